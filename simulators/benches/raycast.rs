@@ -1,0 +1,2 @@
+//! Ray-caster benchmark (skeleton; filled by the simulator issue).
+fn main() {}

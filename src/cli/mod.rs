@@ -1,0 +1,80 @@
+//! The command line: one module per subcommand, each with its clap arguments and its `run`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+pub mod calibrate;
+pub mod decode_poslv;
+pub mod decode_rxp;
+pub mod demo;
+pub mod fit;
+pub mod run_daemon;
+pub mod status;
+pub mod survey;
+
+/// onesite: acquisition daemon and one-site calibration for a VZ-400 + POS LV vehicle.
+#[derive(Debug, Parser)]
+#[command(name = "onesite", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Decode a recording of one of the wire formats to JSON lines.
+    #[command(subcommand)]
+    Decode(DecodeCommand),
+    /// Reduce total-station observations of the targets to ECEF and geodetic coordinates.
+    Survey(survey::SurveyArgs),
+    /// Fit a rigid transformation between two corresponding point sets.
+    Fit(fit::FitArgs),
+    /// Re-run the one-site calibration offline from recorded captures.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Run the acquisition daemon on the vehicle.
+    Run(run_daemon::RunArgs),
+    /// Print the last status of a running daemon from its session folder.
+    Status(status::StatusArgs),
+    /// The whole pipeline against the simulators on loopback, ending in a calibration file.
+    Demo(demo::DemoArgs),
+}
+
+/// `onesite decode ...`
+#[derive(Debug, Subcommand)]
+pub enum DecodeCommand {
+    /// Decode a POS LV recording (raw TCP bytes or a pcap file) to JSON lines.
+    Poslv(decode_poslv::DecodePoslvArgs),
+    /// Decode an RXP stream or file to JSON lines of echoes or packets.
+    Rxp(decode_rxp::DecodeRxpArgs),
+}
+
+/// Parses the command line, runs the subcommand and turns an error into one clear sentence
+/// on stderr and a non-zero exit status.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Decode(DecodeCommand::Poslv(args)) => decode_poslv::run(args),
+        Command::Decode(DecodeCommand::Rxp(args)) => decode_rxp::run(args),
+        Command::Survey(args) => survey::run(args),
+        Command::Fit(args) => fit::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
+        Command::Run(args) => run_daemon::run(args),
+        Command::Status(args) => status::run(args),
+        Command::Demo(args) => demo::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("onesite: {err:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// The error of a subcommand whose issue has not landed yet: says so instead of faking it.
+pub(crate) fn not_built_yet(what: &str, issue: u32) -> anyhow::Result<ExitCode> {
+    anyhow::bail!("`onesite {what}` is not built yet (issue {issue}); nothing was done")
+}

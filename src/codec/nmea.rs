@@ -1,0 +1,1 @@
+//! tokio codec for onesite-nmea (filled by its issue).

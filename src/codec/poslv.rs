@@ -1,0 +1,1 @@
+//! tokio codec for onesite-poslv (filled by its issue).

@@ -1,0 +1,1 @@
+//! tokio codec for onesite-rxp (filled by its issue).

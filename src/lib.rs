@@ -1,0 +1,10 @@
+//! onesite: acquisition daemon for a RIEGL VZ-400 + Applanix POS LV mobile laser scanner, and
+//! the one-site calibration of the scanner's mounting parameters.
+//!
+//! See `ARCHITECTURE.md` for the crates, the data flow and where each frame and time lives.
+#![forbid(unsafe_code)]
+
+pub mod cli;
+pub mod codec;
+pub mod scan;
+pub mod timetag;

@@ -1,0 +1,1 @@
+//! Scanner echo records from the RXP stream (filled by the RXP issue).
