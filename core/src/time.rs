@@ -161,7 +161,7 @@ mod tests {
 
     #[test]
     fn week_and_sow_round_trip() {
-        let t = GpsTime::from_week_sow(1697, 342_656.342_339_578_72);
+        let t = GpsTime::from_week_sow(1697, 342_656.342_339_578_7);
         assert_eq!(t.week(), 1697);
         assert!((t.sow_s() - 342_656.342_339_579).abs() < 1e-9);
     }
