@@ -1,0 +1,439 @@
+//! The daemon's configuration file (`config/onesite.toml`): addresses, ports, serial device, PPS
+//! source, thresholds, site and targets, output folder.
+//!
+//! Every key is kebab-case and unknown keys are refused, so a typo is an error naming the file,
+//! the line and the key instead of a silently ignored setting.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// Why a configuration file could not be used.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read configuration {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The IO error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or a key is unknown, missing or of the wrong type.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the offending key or value.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong, naming the key.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("{path}: `{key}` = {value} is out of range: {reason}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The dotted key.
+        key: &'static str,
+        /// The value as written.
+        value: String,
+        /// The allowed range.
+        reason: &'static str,
+    },
+}
+
+/// The whole daemon configuration.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Config {
+    /// The POS LV connection.
+    pub pos: PosConfig,
+    /// The scanner connection.
+    pub scanner: ScannerConfig,
+    /// NMEA + PPS time input (optional: its absence is reported, not an error).
+    #[serde(default)]
+    pub gnss: Option<GnssConfig>,
+    /// Stop detection thresholds.
+    #[serde(default)]
+    pub stop: StopConfig,
+    /// The calibration site.
+    pub site: SiteConfig,
+    /// Acceptance limits of a calibration stop.
+    #[serde(default)]
+    pub calibration: CalibrationLimits,
+    /// Where sessions and calibration files go.
+    pub output: OutputConfig,
+}
+
+/// Which POS data port the daemon reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PosDataPort {
+    /// Ethernet real-time data port (5602): low latency, may drop under load.
+    RealTime,
+    /// Ethernet logging data port (5603): buffered, no gaps.
+    Logging,
+}
+
+/// POS LV addresses and what to ask it for.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct PosConfig {
+    /// TCP control port (5601 on the unit).
+    pub control: SocketAddr,
+    /// TCP data port address (5602 real-time or 5603 logging on the unit).
+    pub data: SocketAddr,
+    /// Which data port `data` is, so the right group-selection message (52 or 61) is sent.
+    #[serde(default = "default_pos_port")]
+    pub data_port: PosDataPort,
+    /// Optional UDP display port to listen on (5600), for monitoring only.
+    #[serde(default)]
+    pub display_listen: Option<SocketAddr>,
+    /// Groups selected on the data port.
+    #[serde(default = "default_groups")]
+    pub groups: Vec<u16>,
+    /// Output rate of the data port, Hz (1, 2, 10, 20, 25, 50, 100 or 200).
+    #[serde(default = "default_rate")]
+    pub rate_hz: u16,
+    /// Keep-alive period on the control port, s (the POS drops a client silent for 30 s).
+    #[serde(default = "default_keepalive")]
+    pub keepalive_s: f64,
+}
+
+fn default_pos_port() -> PosDataPort {
+    PosDataPort::RealTime
+}
+fn default_groups() -> Vec<u16> {
+    vec![1, 2, 3, 7, 10]
+}
+fn default_rate() -> u16 {
+    50
+}
+fn default_keepalive() -> f64 {
+    10.0
+}
+
+/// Where the scanner's RXP byte stream comes from.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, tag = "kind")]
+pub enum RxpSource {
+    /// A raw RXP byte stream over TCP (the simulator, or a RiVLib-based relay on the vehicle
+    /// that forwards the scanner's RDTP stream).
+    Tcp {
+        /// The relay's address.
+        address: SocketAddr,
+    },
+    /// A file or FIFO that a relay writes raw RXP into.
+    File {
+        /// The path.
+        path: PathBuf,
+    },
+}
+
+/// The 3D panorama the daemon commands at a stop (SOCS angles, degrees at this edge).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct PanoramaConfig {
+    /// Lowest zenith angle, deg.
+    pub theta_min_deg: f64,
+    /// Highest zenith angle, deg.
+    pub theta_max_deg: f64,
+    /// Zenith step, deg.
+    pub theta_step_deg: f64,
+    /// First azimuth, deg.
+    pub phi_min_deg: f64,
+    /// Last azimuth, deg.
+    pub phi_max_deg: f64,
+    /// Azimuth step, deg.
+    pub phi_step_deg: f64,
+}
+
+impl Default for PanoramaConfig {
+    fn default() -> Self {
+        Self {
+            theta_min_deg: 30.0,
+            theta_max_deg: 130.0,
+            theta_step_deg: 0.03,
+            phi_min_deg: 0.0,
+            phi_max_deg: 360.0,
+            phi_step_deg: 0.03,
+        }
+    }
+}
+
+/// The scanner's control port and data input.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct ScannerConfig {
+    /// ASCII control port (TCP 20002 on the unit).
+    pub control: SocketAddr,
+    /// The RXP data input.
+    pub data: RxpSource,
+    /// Measurement program (`MEAS_SET_PROG`).
+    #[serde(default = "default_meas_prog")]
+    pub measurement_program: u8,
+    /// The panorama commanded at a calibration stop.
+    #[serde(default)]
+    pub panorama: PanoramaConfig,
+}
+
+fn default_meas_prog() -> u8 {
+    1
+}
+
+/// The source of PPS edges.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, tag = "kind")]
+pub enum PpsSource {
+    /// No PPS: NMEA alone (coarse; reported as such).
+    None,
+    /// The DCD line of the NMEA serial port.
+    Dcd,
+    /// A kernel PPS device (`/dev/ppsN`).
+    Kernel {
+        /// The device.
+        device: PathBuf,
+    },
+}
+
+/// NMEA + PPS time input.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct GnssConfig {
+    /// Serial device carrying NMEA (ZDA, RMC, GGA).
+    pub serial: PathBuf,
+    /// Baud rate.
+    #[serde(default = "default_baud")]
+    pub baud: u32,
+    /// Where PPS edges come from.
+    #[serde(default = "default_pps")]
+    pub pps: PpsSource,
+}
+
+fn default_baud() -> u32 {
+    9600
+}
+fn default_pps() -> PpsSource {
+    PpsSource::None
+}
+
+/// When the vehicle counts as stopped, and when as driving again.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct StopConfig {
+    /// Speed below which the vehicle may be stopped, m/s.
+    pub speed_max_m_s: f64,
+    /// Angular rate (each axis) below which the vehicle may be stopped, deg/s.
+    pub rate_max_deg_s: f64,
+    /// How long both must hold before the stop is declared, s.
+    pub settle_s: f64,
+    /// Speed above which a stopped vehicle is driving again (hysteresis), m/s.
+    pub resume_speed_m_s: f64,
+}
+
+impl Default for StopConfig {
+    fn default() -> Self {
+        Self {
+            speed_max_m_s: 0.05,
+            rate_max_deg_s: 0.5,
+            settle_s: 3.0,
+            resume_speed_m_s: 0.5,
+        }
+    }
+}
+
+/// The calibration site: its file and the geofence around its origin.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct SiteConfig {
+    /// The site file (origin, target radius, surveyed targets), relative to this file.
+    pub file: PathBuf,
+    /// Calibrate only within this distance of the site origin, m.
+    #[serde(default = "default_geofence")]
+    pub geofence_radius_m: f64,
+}
+
+fn default_geofence() -> f64 {
+    150.0
+}
+
+/// Acceptance limits of a calibration stop.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct CalibrationLimits {
+    /// Reflectance threshold of target points, dB.
+    pub threshold_db: f64,
+    /// Largest allowed spread (max distance from the mean) of POS positions during the scan, m.
+    pub max_position_spread_m: f64,
+    /// Largest allowed spread of POS attitude during the scan, deg.
+    pub max_attitude_spread_deg: f64,
+}
+
+impl Default for CalibrationLimits {
+    fn default() -> Self {
+        Self {
+            threshold_db: 0.0,
+            max_position_spread_m: 0.01,
+            max_attitude_spread_deg: 0.01,
+        }
+    }
+}
+
+/// Output folders.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Session folders (captures, event log, status) go below this folder.
+    pub folder: PathBuf,
+    /// The calibration file written after a successful stop.
+    pub calibration_file: PathBuf,
+}
+
+impl Config {
+    /// Reads and checks a configuration file; relative paths inside it are resolved against
+    /// the file's folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mut config = Self::parse(&text, path)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        config.site.file = base.join(&config.site.file);
+        config.output.folder = base.join(&config.output.folder);
+        config.output.calibration_file = base.join(&config.output.calibration_file);
+        if let RxpSource::File { path } = &mut config.scanner.data {
+            *path = base.join(&*path);
+        }
+        Ok(config)
+    }
+
+    /// Parses configuration text; `path` only names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
+            ConfigError::Parse {
+                path: path.to_owned(),
+                line,
+                column,
+                message: e.message().trim().to_owned(),
+            }
+        })?;
+        config.check(path)?;
+        Ok(config)
+    }
+
+    fn check(&self, path: &Path) -> Result<(), ConfigError> {
+        let invalid = |key, value: String, reason| ConfigError::Invalid {
+            path: path.to_owned(),
+            key,
+            value,
+            reason,
+        };
+        if ![1, 2, 10, 20, 25, 50, 100, 200].contains(&self.pos.rate_hz) {
+            return Err(invalid(
+                "pos.rate-hz",
+                self.pos.rate_hz.to_string(),
+                "the POS accepts 1, 2, 10, 20, 25, 50, 100 or 200 Hz",
+            ));
+        }
+        if !(1.0..=25.0).contains(&self.pos.keepalive_s) {
+            return Err(invalid(
+                "pos.keepalive-s",
+                self.pos.keepalive_s.to_string(),
+                "must be 1 to 25 s to stay inside the POS's 30 s timeout",
+            ));
+        }
+        if self.stop.resume_speed_m_s <= self.stop.speed_max_m_s {
+            return Err(invalid(
+                "stop.resume-speed-m-s",
+                self.stop.resume_speed_m_s.to_string(),
+                "must exceed stop.speed-max-m-s (hysteresis)",
+            ));
+        }
+        let p = &self.scanner.panorama;
+        if p.theta_step_deg <= 0.0 || p.phi_step_deg <= 0.0 || p.theta_max_deg <= p.theta_min_deg {
+            return Err(invalid(
+                "scanner.panorama",
+                format!("{p:?}"),
+                "steps must be positive and theta-max above theta-min",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// 1-based line and column of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[pos]
+control = "127.0.0.1:5601"
+data = "127.0.0.1:5602"
+
+[scanner]
+control = "127.0.0.1:20002"
+data = { kind = "tcp", address = "127.0.0.1:20001" }
+
+[site]
+file = "sites/demo.toml"
+
+[output]
+folder = "sessions"
+calibration-file = "calibration.toml"
+"#;
+
+    #[test]
+    fn minimal_config_parses_with_defaults() {
+        let c = Config::parse(GOOD, Path::new("x.toml")).unwrap();
+        assert_eq!(c.pos.groups, vec![1, 2, 3, 7, 10]);
+        assert_eq!(c.pos.data_port, PosDataPort::RealTime);
+        assert!(c.gnss.is_none());
+    }
+
+    #[test]
+    fn unknown_key_is_refused_with_its_line() {
+        let text = GOOD.replace("[site]\n", "[site]\nfile-name = \"x\"\n");
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        match err {
+            ConfigError::Parse { line, message, .. } => {
+                assert_eq!(line, 11, "{message}");
+                assert!(message.contains("file-name"), "{message}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn out_of_range_rate_is_refused() {
+        let text = GOOD.replace(
+            "data = \"127.0.0.1:5602\"",
+            "data = \"127.0.0.1:5602\"\nrate-hz = 30",
+        );
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                ConfigError::Invalid {
+                    key: "pos.rate-hz",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+}
