@@ -1,5 +1,8 @@
 //! The acquisition daemon: configuration, orchestration, captures and the async drivers.
 
+pub mod backoff;
+pub mod clock;
 pub mod config;
 pub mod orchestrator;
+pub mod pps;
 pub mod session;
