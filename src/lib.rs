@@ -4,7 +4,9 @@
 //! See `ARCHITECTURE.md` for the crates, the data flow and where each frame and time lives.
 #![forbid(unsafe_code)]
 
+pub mod calib;
 pub mod cli;
 pub mod codec;
+pub mod extract;
 pub mod scan;
 pub mod timetag;
