@@ -1,0 +1,83 @@
+//! Errors of the survey reduction.
+
+/// A setup or an observation that cannot be reduced.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SurveyError {
+    /// A value is NaN or infinite.
+    #[error("{field} is not a finite number ({value})")]
+    NotFinite {
+        /// The field, as named in the files.
+        field: &'static str,
+        /// The value found.
+        value: f64,
+    },
+    /// A latitude outside [-90, 90] deg.
+    #[error("latitude {lat_deg} deg is outside [-90, 90] deg")]
+    LatitudeOutOfRange {
+        /// The latitude found, deg.
+        lat_deg: f64,
+    },
+    /// A length that must not be negative is.
+    #[error("{field} is negative ({value_m} m)")]
+    Negative {
+        /// The field, as named in the files.
+        field: &'static str,
+        /// The value found, m.
+        value_m: f64,
+    },
+    /// A zenith angle outside face I.
+    #[error(
+        "zenith angle {zenith_deg} deg is outside [0, 180] deg (reduce face-II readings to \
+         face I first)"
+    )]
+    ZenithOutOfRange {
+        /// The zenith angle found, deg.
+        zenith_deg: f64,
+    },
+    /// A horizontal distance with a vertical sight, where it gives no height.
+    #[error(
+        "a horizontal distance needs a zenith angle strictly between 0 and 180 deg, found \
+         {zenith_deg} deg"
+    )]
+    VerticalSightWithHorizontalDistance {
+        /// The zenith angle found, deg.
+        zenith_deg: f64,
+    },
+    /// The backsight point is (nearly) plumb above or below the instrument: no direction.
+    #[error(
+        "the backsight point is only {horizontal_m} m from the station horizontally, which \
+         gives no direction"
+    )]
+    BacksightTooClose {
+        /// Horizontal distance from the instrument to the backsight point, m.
+        horizontal_m: f64,
+    },
+    /// A deflection of the vertical given at a pole, where astronomic north is undefined.
+    #[error(
+        "a deflection of the vertical cannot be applied at latitude {lat_deg} deg (within \
+         0.01 deg of a pole, where astronomic north is undefined)"
+    )]
+    DeflectionAtPole {
+        /// The station latitude, deg.
+        lat_deg: f64,
+    },
+}
+
+/// `Ok(v)` when finite, else [`SurveyError::NotFinite`].
+pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, SurveyError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(SurveyError::NotFinite { field, value })
+    }
+}
+
+/// `Ok(v)` when finite and not negative.
+pub(crate) fn non_negative(field: &'static str, value_m: f64) -> Result<f64, SurveyError> {
+    if finite(field, value_m)? < 0.0 {
+        Err(SurveyError::Negative { field, value_m })
+    } else {
+        Ok(value_m)
+    }
+}
