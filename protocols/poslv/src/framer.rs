@@ -150,14 +150,19 @@ impl Framer {
         }
     }
 
-    /// Like [`Framer::decode`] at the end of the input: a pending partial frame is reported
-    /// as [`FrameError::Truncated`] and its start token skipped, so repeated calls also find
-    /// frames hidden behind a false start. Returns `Ok(None)` only once `buf` is empty.
+    /// Like [`Framer::decode`] at the end of the input: a pending partial frame (a whole start
+    /// token and more) is reported as [`FrameError::Truncated`] and its start token skipped,
+    /// so repeated calls also find frames hidden behind a false start; a trailing prefix of a
+    /// token (`$`, `$G`, `$GR`) is discarded as garbage. Returns `Ok(None)` only once `buf` is
+    /// empty.
     pub fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<Frame>, FrameError> {
         if let Some(frame) = self.decode(buf)? {
             return Ok(Some(frame));
         }
-        if buf.is_empty() {
+        if buf.len() < 4 {
+            // Only a prefix of a start token is left: garbage, not a frame.
+            let n = buf.len();
+            self.discard(buf, n);
             return Ok(None);
         }
         let error = truncated(buf);
