@@ -1,0 +1,447 @@
+//! Sans-IO measurement assembler: packets in, [`Measurement`] events out.
+//!
+//! Applies the packed shot and echo delta rules (see [`crate::packet::packed`]), deals echoes out
+//! to shots (`num_echoes` per shot, in stream order; a key pairs with the next frame of its type
+//! even when other packets sit between them) and scales raw values with the stream's `units`.
+//!
+//! Plain shots (`laser_shot*`, 10/x, 20/0, 67/0) carry no echo count: their echoes (`echo` 42/0,
+//! `laser_echo*` 11/x) are the echo packets up to the next shot, so they are held until the shot
+//! is closed (next shot, line/frame/measurement stop, header, or [`MeasurementAssembler::finish`]);
+//! events that arrive meanwhile are emitted after those echoes.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::f64::consts::TAU;
+
+use crate::id::PacketId;
+use crate::measurement::{Echo, EchoType, Measurement, Unwrap32};
+use crate::packet::{
+    PackedEchoFrame, PackedShotFrame, Packet, RawEcho, ShotStep, ShotValues, Units,
+};
+
+/// What the assembler produced and what it could not place. All counters only grow.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct AssemblerStats {
+    /// Shots seen (with and without echoes).
+    pub shots: u64,
+    /// Echoes emitted.
+    pub echoes: u64,
+    /// Echoes dropped because no `units` packet had arrived yet.
+    pub echoes_without_units: u64,
+    /// Echoes with no shot left to deal them to (more echoes than the shots announced).
+    pub echoes_without_shot: u64,
+    /// Echoes announced by `num_echoes` that never arrived before the next shot group.
+    pub missing_echoes: u64,
+    /// Shot frames with no open key to pair with.
+    pub orphan_shot_frames: u64,
+    /// Echo frames with no open echo key to continue.
+    pub orphan_echo_frames: u64,
+    /// `void_data` fillers seen.
+    pub voids: u64,
+    /// Packets of ids this crate does not decode, by id.
+    pub unknown: BTreeMap<PacketId, u64>,
+}
+
+#[derive(Debug, Clone)]
+struct PackedGroup {
+    hr: bool,
+    key: ShotValues,
+    key_offset: u64,
+    frame: Option<(PackedShotFrame, ShotStep, u64)>,
+    /// Index of the next shot to produce (0 = key).
+    next: usize,
+    last: ShotValues,
+    dealing: bool,
+}
+
+impl PackedGroup {
+    fn next_shot(&mut self) -> Option<(ShotValues, u64)> {
+        let (shot, offset) = if self.next == 0 {
+            (self.key, self.key_offset)
+        } else {
+            let (frame, base, offset) = self.frame.as_ref()?;
+            let delta = match self.next {
+                1 => None,
+                k => Some(frame.delta(k - 2)?),
+            };
+            (self.last.step(self.hr, base, delta.as_ref()), *offset)
+        };
+        self.next += 1;
+        self.last = shot;
+        Some((shot, offset))
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct CurrentShot {
+    shot: ShotValues,
+    hr: bool,
+    offset: u64,
+    index: u64,
+    internal_time_s: f64,
+    dealt: u8,
+}
+
+#[derive(Debug, Clone)]
+enum Group {
+    None,
+    Packed(PackedGroup),
+    /// A plain shot whose echoes are being collected.
+    Plain,
+}
+
+/// Turns decoded packets into [`Measurement`] events. Push packets with
+/// [`MeasurementAssembler::push`], drain with [`MeasurementAssembler::next_event`]. No allocation
+/// per echo once its queues have grown to a frame's size.
+#[derive(Debug, Clone)]
+pub struct MeasurementAssembler {
+    units: Option<Units>,
+    group: Group,
+    cur: Option<CurrentShot>,
+    /// Last echo of the open echo key, for the frame that may follow it.
+    chain: Option<RawEcho>,
+    plain_echoes: Vec<RawEcho>,
+    deferred: VecDeque<Measurement>,
+    events: VecDeque<Measurement>,
+    unwrap: Unwrap32,
+    shot_counter: u64,
+    stats: AssemblerStats,
+}
+
+impl Default for MeasurementAssembler {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MeasurementAssembler {
+    /// An assembler at the start of a stream.
+    pub fn new() -> Self {
+        Self {
+            units: None,
+            group: Group::None,
+            cur: None,
+            chain: None,
+            plain_echoes: Vec::with_capacity(16),
+            deferred: VecDeque::new(),
+            events: VecDeque::with_capacity(512),
+            unwrap: Unwrap32::new(),
+            shot_counter: 0,
+            stats: AssemblerStats::default(),
+        }
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> &AssemblerStats {
+        &self.stats
+    }
+
+    /// The last `units` packet of the stream.
+    pub fn units(&self) -> Option<&Units> {
+        self.units.as_ref()
+    }
+
+    /// The next event, if any is ready.
+    pub fn next_event(&mut self) -> Option<Measurement> {
+        self.events.pop_front()
+    }
+
+    /// End of stream: closes an open plain shot so its echoes (and the events held behind them)
+    /// become available.
+    pub fn finish(&mut self) {
+        self.close_group();
+    }
+
+    /// Processes one packet; `offset` is the stream byte offset of its marker.
+    pub fn push(&mut self, packet: Packet, offset: u64) {
+        match packet {
+            Packet::PackedKeyShot(key) => {
+                self.close_group();
+                let values = key.values();
+                self.group = Group::Packed(PackedGroup {
+                    hr: key.hr,
+                    key: values,
+                    key_offset: offset,
+                    frame: None,
+                    next: 0,
+                    last: values,
+                    dealing: false,
+                });
+            }
+            Packet::PackedShotFrame(frame) => self.attach_shot_frame(frame, offset),
+            Packet::PackedKeyEcho(key) => {
+                self.chain = Some(key.echo);
+                self.take_echo(key.echo);
+            }
+            Packet::PackedEchoFrame(frame) => self.echo_frame(&frame),
+            Packet::Echo(e) => self.take_echo(RawEcho {
+                range: e.range,
+                ampl: e.ampl,
+                refl: e.refl,
+                flags: e.flags,
+                dev: e.dev,
+            }),
+            Packet::LaserEcho(e) => self.take_echo(RawEcho {
+                range: e.range,
+                ampl: e.amplitude,
+                ..RawEcho::default()
+            }),
+            Packet::LaserEchoQual(e) => self.take_echo(RawEcho {
+                range: e.range,
+                ampl: e.amplitude,
+                flags: u16::from(e.flags),
+                ..RawEcho::default()
+            }),
+            Packet::LaserShot(s) => self.plain_shot(false, u64::from(s.systime), 0, 0, offset),
+            Packet::LaserShot1Angle(s) => {
+                self.plain_shot(false, u64::from(s.systime), s.line_angle, 0, offset)
+            }
+            Packet::LaserShot2Angles(s) => self.plain_shot(
+                false,
+                u64::from(s.systime),
+                s.line_angle,
+                s.frame_angle,
+                offset,
+            ),
+            Packet::LaserShot2AnglesRad(s) => self.plain_shot(
+                false,
+                u64::from(s.systime),
+                s.line_angle,
+                s.frame_angle,
+                offset,
+            ),
+            Packet::LaserShot2AnglesHr(s) => {
+                self.plain_shot(true, s.systime, s.line_angle, s.frame_angle, offset)
+            }
+            Packet::PpsSync(mut p) => {
+                p.stream_offset = offset;
+                self.emit(Measurement::Pps(p));
+            }
+            Packet::MeasStart => self.emit(Measurement::MeasStart),
+            Packet::MeasStop => {
+                self.close_plain();
+                self.emit(Measurement::MeasStop);
+            }
+            Packet::LineStart(d) => {
+                self.close_plain();
+                self.emit(Measurement::LineStart(d));
+            }
+            Packet::LineStop => {
+                self.close_plain();
+                self.emit(Measurement::LineStop);
+            }
+            Packet::FrameStart(d) => {
+                self.close_plain();
+                self.emit(Measurement::FrameStart(d));
+            }
+            Packet::FrameStop => {
+                self.close_plain();
+                self.emit(Measurement::FrameStop);
+            }
+            Packet::Inclination(p) => self.emit(Measurement::Inclination(p)),
+            Packet::HkIncl(p) => self.emit(Measurement::HkIncl(p)),
+            Packet::HkGpsTsStatus(p) => self.emit(Measurement::HkGps(p)),
+            Packet::HkTime(p) => self.emit(Measurement::HkTime(p)),
+            Packet::CounterSync(p) => self.emit(Measurement::CounterSync(p)),
+            Packet::UnsolicitedMessage(p) => self.emit(Measurement::Message(p)),
+            Packet::Void => self.stats.voids += 1,
+            Packet::Unknown { id, .. } => *self.stats.unknown.entry(id).or_insert(0) += 1,
+            Packet::Units(u) => {
+                self.units = Some(u.clone());
+                self.emit(Measurement::Metadata(Box::new(Packet::Units(u))));
+            }
+            Packet::Header(h) => {
+                self.close_group();
+                self.unwrap = Unwrap32::new();
+                self.emit(Measurement::Metadata(Box::new(Packet::Header(h))));
+            }
+            other => self.emit(Measurement::Metadata(Box::new(other))),
+        }
+    }
+
+    fn emit(&mut self, m: Measurement) {
+        if matches!(self.group, Group::Plain) {
+            self.deferred.push_back(m);
+        } else {
+            self.events.push_back(m);
+        }
+    }
+
+    fn attach_shot_frame(&mut self, frame: PackedShotFrame, offset: u64) {
+        let Group::Packed(g) = &mut self.group else {
+            self.stats.orphan_shot_frames += 1;
+            return;
+        };
+        if g.frame.is_some() || g.dealing || g.hr != frame.hr {
+            self.stats.orphan_shot_frames += 1;
+            return;
+        }
+        match frame.base() {
+            Ok(base) => g.frame = Some((frame, base, offset)),
+            Err(_) => self.stats.orphan_shot_frames += 1,
+        }
+    }
+
+    fn echo_frame(&mut self, frame: &PackedEchoFrame) {
+        let Some(mut last) = self.chain.take() else {
+            self.stats.orphan_echo_frames += 1;
+            return;
+        };
+        for k in 0..frame.len() {
+            let Some(d) = frame.delta(k) else { break };
+            last = last.step(&d);
+            self.take_echo(last);
+        }
+    }
+
+    fn take_echo(&mut self, e: RawEcho) {
+        match &mut self.group {
+            Group::Plain => self.plain_echoes.push(e),
+            Group::Packed(g) => {
+                g.dealing = true;
+                self.deal(e);
+            }
+            Group::None => self.stats.echoes_without_shot += 1,
+        }
+    }
+
+    /// Gives `e` to the current shot of the packed group, advancing to the next shot with
+    /// echoes left.
+    fn deal(&mut self, e: RawEcho) {
+        loop {
+            if let Some(c) = &self.cur {
+                if c.dealt < c.shot.num_echoes {
+                    break;
+                }
+            }
+            let Group::Packed(g) = &mut self.group else {
+                return;
+            };
+            let hr = g.hr;
+            match g.next_shot() {
+                Some((shot, offset)) => self.begin_shot(shot, hr, offset),
+                None => {
+                    self.stats.echoes_without_shot += 1;
+                    return;
+                }
+            }
+        }
+        let Some(c) = self.cur.as_mut() else { return };
+        c.dealt += 1;
+        let c = *c;
+        self.push_echo(&c, &e, c.dealt, c.shot.num_echoes);
+    }
+
+    fn begin_shot(&mut self, shot: ShotValues, hr: bool, offset: u64) {
+        let ticks = if hr {
+            (shot.systime >> 16) as u32
+        } else {
+            shot.systime as u32
+        };
+        let unwrapped = self.unwrap.unwrap(ticks);
+        let time_unit = self
+            .units
+            .as_ref()
+            .map_or(f64::NAN, |u| f64::from(u.time_unit_s));
+        if let Some(c) = &self.cur {
+            self.stats.missing_echoes += u64::from(c.shot.num_echoes.saturating_sub(c.dealt));
+        }
+        self.cur = Some(CurrentShot {
+            shot,
+            hr,
+            offset,
+            index: self.shot_counter,
+            internal_time_s: unwrapped as f64 * time_unit,
+            dealt: 0,
+        });
+        self.shot_counter += 1;
+        self.stats.shots += 1;
+    }
+
+    fn push_echo(&mut self, c: &CurrentShot, e: &RawEcho, number: u8, count: u8) {
+        let Some(u) = &self.units else {
+            self.stats.echoes_without_units += 1;
+            return;
+        };
+        let amplitude_unit = u.amplitude_unit_or_default();
+        let echo = Echo {
+            systime: c.shot.systime,
+            systime_hr: c.hr,
+            internal_time_s: c.internal_time_s,
+            range_m: f64::from(e.range) * f64::from(u.range_unit_m),
+            amplitude_db: f32::from(e.ampl) * amplitude_unit,
+            reflectance_db: f32::from(e.refl) * amplitude_unit,
+            deviation: e.dev,
+            flags: e.flags,
+            return_number: number,
+            num_returns: count,
+            echo_type: EchoType::of(number, count),
+            line_angle_rad: c.shot.line_angle as f64 * TAU / f64::from(u.line_circle_count),
+            frame_angle_rad: c.shot.frame_angle as f64 * TAU / f64::from(u.frame_circle_count),
+            line_angle_raw: c.shot.line_angle,
+            frame_angle_raw: c.shot.frame_angle,
+            range_raw: e.range,
+            amplitude_raw: e.ampl,
+            reflectance_raw: e.refl,
+            shot_index: c.index,
+            shot_offset: c.offset,
+        };
+        self.stats.echoes += 1;
+        self.events.push_back(Measurement::Echo(echo));
+    }
+
+    fn plain_shot(&mut self, hr: bool, systime: u64, line: u32, frame: u32, offset: u64) {
+        self.close_group();
+        let shot = ShotValues {
+            systime,
+            num_echoes: 0,
+            line_angle: i64::from(line),
+            frame_angle: i64::from(frame),
+        };
+        self.begin_shot(shot, hr, offset);
+        self.group = Group::Plain;
+    }
+
+    /// Closes an open plain shot: emits its echoes, then the events held behind them.
+    fn close_plain(&mut self) {
+        if !matches!(self.group, Group::Plain) {
+            return;
+        }
+        self.group = Group::None;
+        let count = self.plain_echoes.len().min(usize::from(u8::MAX)) as u8;
+        if let Some(mut c) = self.cur.take() {
+            c.shot.num_echoes = count;
+            let echoes = std::mem::take(&mut self.plain_echoes);
+            for (k, e) in echoes.iter().enumerate() {
+                let number = (k + 1).min(usize::from(u8::MAX)) as u8;
+                self.push_echo(&c, e, number, count);
+            }
+            self.plain_echoes = echoes;
+        }
+        self.plain_echoes.clear();
+        self.events.append(&mut self.deferred);
+    }
+
+    /// Closes the open group (plain or packed), accounting for announced echoes never seen.
+    fn close_group(&mut self) {
+        match std::mem::replace(&mut self.group, Group::None) {
+            Group::Plain => {
+                self.group = Group::Plain;
+                self.close_plain();
+            }
+            Group::Packed(mut g) => {
+                if let Some(c) = self.cur.take() {
+                    self.stats.missing_echoes +=
+                        u64::from(c.shot.num_echoes.saturating_sub(c.dealt));
+                }
+                while let Some((shot, _)) = g.next_shot() {
+                    self.stats.shots += 1;
+                    self.shot_counter += 1;
+                    self.stats.missing_echoes += u64::from(shot.num_echoes);
+                }
+            }
+            Group::None => {}
+        }
+        self.cur = None;
+        self.chain = None;
+    }
+}

@@ -1,0 +1,426 @@
+//! The RXP stream framer: 32-bit words, markers, escapes, short ids, resynchronisation.
+//!
+//! A packet starts at a marker word `0xFFFFFFxx` (`xx != 0`) and runs until the next marker, so a
+//! variable-length packet is complete only when the next marker arrives ([`RxpFramer::decode`]
+//! returns `Ok(None)` until then) or at the end of the stream ([`RxpFramer::decode_eof`]).
+//! Packets whose layout has a fixed length ([`PacketId::fixed_payload_words`]) are complete as
+//! soon as that many payload words are in. The payload handed out is un-escaped and, when it held
+//! no escape, shares the input buffer's memory (no copy).
+
+use bytes::{Buf, Bytes, BytesMut};
+
+use crate::error::FrameError;
+use crate::id::PacketId;
+
+/// The 16-byte stream preamble: word 0x00000010, word 0x0B000000, ASCII `RieglLMS`.
+pub const PREAMBLE: [u8; 16] = [
+    0x10, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x0B, b'R', b'i', b'e', b'g', b'l', b'L', b'M', b'S',
+];
+
+/// Default cap on one packet's un-escaped payload, in bytes (the largest packet in the sample
+/// stream is a 3,972-byte calibration table).
+pub const DEFAULT_MAX_PAYLOAD_LEN: usize = 256 * 1024;
+
+/// Payload word `0xFFFFFF00`: the next word is the complement of an original marker-like word.
+pub const ESCAPE_WORD: u32 = 0xFFFF_FF00;
+
+/// Marker low byte of a long-id packet (the id word follows the marker).
+pub const MARKER_LONG_ID: u8 = 0xFF;
+/// Marker low byte of the hard-wired `void_data` packet.
+pub const MARKER_VOID: u8 = 0xFE;
+/// Marker low byte of the hard-wired `crc32_check` packet.
+pub const MARKER_CRC32: u8 = 0xFD;
+/// Highest short id a marker can carry (short ids are 1..=252).
+pub const MAX_SHORT_ID: u8 = 0xFC;
+
+/// Whether `word` starts a packet (upper 24 bits set, low byte not the escape 0).
+#[inline]
+pub fn is_marker(word: u32) -> bool {
+    word & ESCAPE_WORD == ESCAPE_WORD && word & 0xFF != 0
+}
+
+/// One framed packet.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawPacket {
+    /// Packet id (short ids already resolved through the header's table).
+    pub id: PacketId,
+    /// Un-escaped payload, a whole number of 32-bit little-endian words.
+    pub payload: Bytes,
+    /// Stream byte offset of the packet's marker word (preamble included).
+    pub offset: u64,
+}
+
+/// What the framer skipped, by cause. All counters only grow.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct FramerStats {
+    /// Packets handed out.
+    pub packets: u64,
+    /// Whether the stream began with the preamble.
+    pub preamble: bool,
+    /// Escape pairs replaced by their original word.
+    pub escapes: u64,
+    /// Bytes skipped while looking for a marker (garbage, misaligned data, bytes after a
+    /// fixed-length packet, a partial preamble).
+    pub garbage_bytes: u64,
+    /// Packets dropped because of a bad escape ([`FrameError::BadEscape`]).
+    pub bad_escapes: u64,
+    /// Bytes dropped with those packets.
+    pub bad_escape_bytes: u64,
+    /// Packets dropped for exceeding the payload cap ([`FrameError::PayloadTooLong`]).
+    pub oversized: u64,
+    /// Long-id markers with an invalid id word ([`FrameError::BadLongId`]).
+    pub bad_long_ids: u64,
+    /// Packets with a short id that no header table defines (skipped silently).
+    pub unresolved_short_ids: u64,
+    /// 1..=3 bytes at the end of the stream that did not make a whole word.
+    pub truncated_tail_bytes: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    id: Option<PacketId>,
+    header_len: usize,
+    /// Offset in the buffer of the next word to scan.
+    scan: usize,
+    /// Un-escaped payload words so far.
+    words: usize,
+    escapes: usize,
+    fixed: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum State {
+    /// Stream start: a preamble may come.
+    Start,
+    /// Looking for a marker at any byte offset.
+    Hunting,
+    /// Inside a packet, scanning word-aligned for its end.
+    InPacket(Pending),
+    /// Dropping the rest of a rejected packet, word-aligned, until the next marker.
+    Discard,
+}
+
+/// Sans-IO RXP framer. Feed it bytes through a `BytesMut`; it consumes what it frames.
+#[derive(Debug, Clone)]
+pub struct RxpFramer {
+    state: State,
+    short_ids: [Option<PacketId>; MAX_SHORT_ID as usize],
+    /// Number of short ids defined so far by `header` (+ `header_ext`).
+    short_id_count: usize,
+    max_payload_len: usize,
+    /// Stream offset of `buf[0]`.
+    consumed: u64,
+    stats: FramerStats,
+}
+
+impl Default for RxpFramer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RxpFramer {
+    /// A framer at the start of a stream, with [`DEFAULT_MAX_PAYLOAD_LEN`].
+    pub fn new() -> Self {
+        Self {
+            state: State::Start,
+            short_ids: [None; MAX_SHORT_ID as usize],
+            short_id_count: 0,
+            max_payload_len: DEFAULT_MAX_PAYLOAD_LEN,
+            consumed: 0,
+            stats: FramerStats::default(),
+        }
+    }
+
+    /// Sets the cap on one packet's un-escaped payload, in bytes.
+    pub fn with_max_payload_len(mut self, max: usize) -> Self {
+        self.max_payload_len = max;
+        self
+    }
+
+    /// Counters of what was framed and skipped.
+    pub fn stats(&self) -> &FramerStats {
+        &self.stats
+    }
+
+    /// The id short id `short` (1..=252) stands for, per the last `header` (+ `header_ext`).
+    pub fn short_id(&self, short: u8) -> Option<PacketId> {
+        let i = usize::from(short).checked_sub(1)?;
+        self.short_ids.get(i).copied().flatten()
+    }
+
+    /// Stream byte offset of the first byte still in the caller's buffer.
+    pub fn stream_offset(&self) -> u64 {
+        self.consumed
+    }
+
+    /// Frames the next packet. `Ok(None)`: need more bytes (everything useful is kept in `buf`).
+    /// `Err`: something was rejected and skipped; the error is not fatal, call again.
+    pub fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<RawPacket>, FrameError> {
+        loop {
+            match self.state {
+                State::Start => {
+                    let n = buf.len().min(PREAMBLE.len());
+                    if buf[..n] != PREAMBLE[..n] {
+                        self.state = State::Hunting;
+                    } else if n < PREAMBLE.len() {
+                        return Ok(None);
+                    } else {
+                        self.consume(buf, PREAMBLE.len());
+                        self.stats.preamble = true;
+                        self.state = State::Hunting;
+                    }
+                }
+                State::Hunting => match find_marker(buf) {
+                    Some(p) => {
+                        self.skip_garbage(buf, p);
+                        if !self.begin_packet(buf)? {
+                            return Ok(None);
+                        }
+                    }
+                    None => {
+                        // Keep the last 3 bytes: they may be the start of a marker.
+                        let drop = buf.len().saturating_sub(3);
+                        self.skip_garbage(buf, drop);
+                        return Ok(None);
+                    }
+                },
+                State::Discard => {
+                    let mut at = 0;
+                    while at + 4 <= buf.len() && !is_marker(word_at(buf, at)) {
+                        at += 4;
+                    }
+                    self.stats.bad_escape_bytes += at as u64;
+                    self.consume(buf, at);
+                    if buf.len() < 4 {
+                        return Ok(None);
+                    }
+                    self.state = State::Hunting;
+                }
+                State::InPacket(mut p) => {
+                    let result = self.scan_packet(buf, &mut p);
+                    match result {
+                        Scan::NeedMore => {
+                            self.state = State::InPacket(p);
+                            return Ok(None);
+                        }
+                        Scan::Complete => {
+                            self.state = State::Hunting;
+                            if let Some(packet) = self.complete(buf, &p) {
+                                return Ok(Some(packet));
+                            }
+                        }
+                        Scan::Failed(e) => return Err(e),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Like [`RxpFramer::decode`], for when the stream has ended: the packet still open is
+    /// complete at the last whole word. Returns `Ok(None)` once everything is drained (any
+    /// left-over bytes are counted and cleared).
+    pub fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<RawPacket>, FrameError> {
+        if let Some(packet) = self.decode(buf)? {
+            return Ok(Some(packet));
+        }
+        match self.state {
+            State::InPacket(p) => {
+                self.state = State::Hunting;
+                if buf.len() >= p.scan + 4 {
+                    // Only an escape word can stop the scan with a whole word left.
+                    let offset = self.consumed + p.scan as u64;
+                    let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                    self.stats.bad_escapes += 1;
+                    self.stats.bad_escape_bytes += buf.len() as u64;
+                    let n = buf.len();
+                    self.consume(buf, n);
+                    return Err(FrameError::BadEscape {
+                        id,
+                        offset,
+                        next: None,
+                    });
+                }
+                let tail = buf.len() - p.scan;
+                let packet = self.complete(buf, &p);
+                self.stats.truncated_tail_bytes += tail as u64;
+                self.consume(buf, tail);
+                Ok(packet)
+            }
+            State::Start | State::Hunting | State::Discard => {
+                let n = buf.len();
+                self.skip_garbage(buf, n);
+                self.state = State::Hunting;
+                Ok(None)
+            }
+        }
+    }
+
+    fn consume(&mut self, buf: &mut BytesMut, n: usize) {
+        buf.advance(n);
+        self.consumed += n as u64;
+    }
+
+    fn skip_garbage(&mut self, buf: &mut BytesMut, n: usize) {
+        self.stats.garbage_bytes += n as u64;
+        self.consume(buf, n);
+    }
+
+    /// `buf[0..4]` is a marker: reads the id and opens the packet. `Ok(false)`: need more bytes.
+    fn begin_packet(&mut self, buf: &mut BytesMut) -> Result<bool, FrameError> {
+        let (id, header_len) = match buf[0] {
+            MARKER_LONG_ID => {
+                if buf.len() < 8 {
+                    return Ok(false);
+                }
+                let word = word_at(buf, 4);
+                if word & ESCAPE_WORD == ESCAPE_WORD {
+                    let offset = self.consumed;
+                    self.stats.bad_long_ids += 1;
+                    self.consume(buf, 4);
+                    return Err(FrameError::BadLongId { offset, word });
+                }
+                (Some(PacketId::from_word(word)), 8)
+            }
+            MARKER_VOID => (Some(PacketId::VOID_DATA), 4),
+            MARKER_CRC32 => (Some(PacketId::CRC32_CHECK), 4),
+            short => (self.short_id(short), 4),
+        };
+        self.state = State::InPacket(Pending {
+            id,
+            header_len,
+            scan: header_len,
+            words: 0,
+            escapes: 0,
+            fixed: id.and_then(PacketId::fixed_payload_words),
+        });
+        Ok(true)
+    }
+
+    fn scan_packet(&mut self, buf: &mut BytesMut, p: &mut Pending) -> Scan {
+        loop {
+            if p.fixed == Some(p.words) {
+                return Scan::Complete;
+            }
+            if p.scan + 4 > buf.len() {
+                return Scan::NeedMore;
+            }
+            let word = word_at(buf, p.scan);
+            if is_marker(word) {
+                return Scan::Complete;
+            }
+            if word == ESCAPE_WORD {
+                if p.scan + 8 > buf.len() {
+                    return Scan::NeedMore;
+                }
+                let next = word_at(buf, p.scan + 4);
+                if next > 0xFF {
+                    let offset = self.consumed + p.scan as u64;
+                    let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                    self.stats.bad_escapes += 1;
+                    self.stats.bad_escape_bytes += (p.scan + 8) as u64;
+                    self.consume(buf, p.scan + 8);
+                    self.state = State::Discard;
+                    return Scan::Failed(FrameError::BadEscape {
+                        id,
+                        offset,
+                        next: Some(next),
+                    });
+                }
+                p.escapes += 1;
+                p.scan += 8;
+            } else {
+                p.scan += 4;
+            }
+            p.words += 1;
+            if p.words * 4 > self.max_payload_len {
+                let offset = self.consumed;
+                let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                self.stats.oversized += 1;
+                // Skip only the marker: the rest may hold misaligned packets.
+                self.consume(buf, 4);
+                self.state = State::Hunting;
+                return Scan::Failed(FrameError::PayloadTooLong {
+                    id,
+                    offset,
+                    max: self.max_payload_len,
+                });
+            }
+        }
+    }
+
+    /// Cuts the scanned packet out of `buf`, un-escapes it and updates the id table.
+    fn complete(&mut self, buf: &mut BytesMut, p: &Pending) -> Option<RawPacket> {
+        let offset = self.consumed;
+        let mut raw = buf.split_to(p.scan);
+        self.consumed += p.scan as u64;
+        raw.advance(p.header_len);
+        if p.escapes > 0 {
+            unescape_in_place(&mut raw);
+            self.stats.escapes += p.escapes as u64;
+        }
+        let Some(id) = p.id else {
+            self.stats.unresolved_short_ids += 1;
+            return None;
+        };
+        let payload = raw.freeze();
+        if id == PacketId::HEADER {
+            self.short_id_count = 0;
+            self.short_ids = [None; MAX_SHORT_ID as usize];
+            self.add_short_ids(payload.get(48..).unwrap_or(&[]));
+        } else if id == PacketId::HEADER_EXT {
+            self.add_short_ids(&payload);
+        }
+        self.stats.packets += 1;
+        Some(RawPacket {
+            id,
+            payload,
+            offset,
+        })
+    }
+
+    fn add_short_ids(&mut self, table: &[u8]) {
+        for entry in table.chunks_exact(4) {
+            let Some(slot) = self.short_ids.get_mut(self.short_id_count) else {
+                return;
+            };
+            let word = u32::from_le_bytes([entry[0], entry[1], entry[2], entry[3]]);
+            *slot = Some(PacketId::from_word(word));
+            self.short_id_count += 1;
+        }
+    }
+}
+
+enum Scan {
+    NeedMore,
+    Complete,
+    Failed(FrameError),
+}
+
+#[inline]
+fn word_at(buf: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
+}
+
+/// First byte offset where a marker (`xx FF FF FF`, `xx != 0`) starts, at any alignment.
+fn find_marker(buf: &[u8]) -> Option<usize> {
+    buf.windows(4)
+        .position(|w| w[0] != 0 && w[1] == 0xFF && w[2] == 0xFF && w[3] == 0xFF)
+}
+
+/// Replaces each escape pair `0xFFFFFF00, ~W` by `W`, compacting the words in place.
+fn unescape_in_place(raw: &mut BytesMut) {
+    let mut read = 0;
+    let mut write = 0;
+    while read + 4 <= raw.len() {
+        let mut word = word_at(raw, read);
+        read += 4;
+        if word == ESCAPE_WORD && read + 4 <= raw.len() {
+            word = !word_at(raw, read);
+            read += 4;
+        }
+        raw[write..write + 4].copy_from_slice(&word.to_le_bytes());
+        write += 4;
+    }
+    raw.truncate(write);
+}

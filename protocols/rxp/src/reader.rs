@@ -1,0 +1,105 @@
+//! Framer + packet decoder + assembler in one sans-IO object.
+
+use std::collections::BTreeMap;
+
+use bytes::BytesMut;
+
+use crate::assembler::MeasurementAssembler;
+use crate::error::RxpError;
+use crate::framer::{RawPacket, RxpFramer};
+use crate::id::PacketId;
+use crate::measurement::Measurement;
+use crate::packet::Packet;
+
+/// Bytes in, [`Measurement`] events out: `decode(buf)` with the tri-state contract
+/// (`Ok(None)` = need more bytes). Errors are never fatal: the bad packet is dropped and the
+/// next call continues.
+#[derive(Debug, Clone, Default)]
+pub struct RxpReader {
+    framer: RxpFramer,
+    assembler: MeasurementAssembler,
+    packet_counts: BTreeMap<PacketId, u64>,
+    decode_errors: u64,
+    finished: bool,
+}
+
+impl RxpReader {
+    /// A reader at the start of a stream.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A reader with a custom framer (e.g. another payload cap).
+    pub fn with_framer(framer: RxpFramer) -> Self {
+        Self {
+            framer,
+            ..Self::default()
+        }
+    }
+
+    /// The framer (stats, short-id table).
+    pub fn framer(&self) -> &RxpFramer {
+        &self.framer
+    }
+
+    /// The assembler (stats, units).
+    pub fn assembler(&self) -> &MeasurementAssembler {
+        &self.assembler
+    }
+
+    /// Packets framed, by id.
+    pub fn packet_counts(&self) -> &BTreeMap<PacketId, u64> {
+        &self.packet_counts
+    }
+
+    /// Known packets that failed to decode (each also returned as an error).
+    pub fn decode_errors(&self) -> u64 {
+        self.decode_errors
+    }
+
+    /// The next event. `Ok(None)`: need more bytes.
+    pub fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<Measurement>, RxpError> {
+        loop {
+            if let Some(m) = self.assembler.next_event() {
+                return Ok(Some(m));
+            }
+            match self.framer.decode(buf)? {
+                Some(raw) => self.feed(raw)?,
+                None => return Ok(None),
+            }
+        }
+    }
+
+    /// The next event once the stream has ended; `Ok(None)` when everything is drained.
+    pub fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<Measurement>, RxpError> {
+        loop {
+            if let Some(m) = self.assembler.next_event() {
+                return Ok(Some(m));
+            }
+            match self.framer.decode_eof(buf)? {
+                Some(raw) => self.feed(raw)?,
+                None => {
+                    if self.finished {
+                        return Ok(None);
+                    }
+                    self.finished = true;
+                    self.assembler.finish();
+                }
+            }
+        }
+    }
+
+    fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
+        *self.packet_counts.entry(raw.id).or_insert(0) += 1;
+        match Packet::decode(raw.id, &raw.payload) {
+            Ok(packet) => {
+                self.assembler.push(packet, raw.offset);
+                Ok(())
+            }
+            Err(e) => {
+                self.decode_errors += 1;
+                Err(e.into())
+            }
+        }
+    }
+}
