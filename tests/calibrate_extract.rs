@@ -31,7 +31,12 @@ fn centre_error_is_below_one_millimetre_from_5_to_20_m() {
         for _ in 0..12 {
             let centre = random_direction(&mut rng) * range;
             let incidence = rng.gen_range(0.0..45f64).to_radians();
-            let patch = Patch::disc(centre, 0.05, incidence, rng.gen_range(0.0..std::f64::consts::TAU));
+            let patch = Patch::disc(
+                centre,
+                0.05,
+                incidence,
+                rng.gen_range(0.0..std::f64::consts::TAU),
+            );
             let cloud = scan_patches(&[patch], &model, &mut rng);
             let ex = extract_targets(&cloud, &config);
             assert_eq!(ex.targets.len(), 1, "range {range}: {:?}", ex.rejected);

@@ -1,0 +1,333 @@
+//! The streaming scene buffer of a calibration stop.
+//!
+//! A full 0.03 deg panorama is about 40 million echoes, so the scene is never held whole:
+//! the raw RXP bytes go to disk as they arrive ([`RawSceneRecorder`], a valid `.rxp` once
+//! finished), and memory keeps only what the calibration needs ([`SceneBuffer`]): the echoes
+//! above the threshold with their time and SOCS coordinates, capped, plus running statistics.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use onesite_core::GpsTime;
+use serde::{Deserialize, Serialize};
+
+use crate::extract::{ScenePoint, Threshold};
+
+/// Settings of the scene buffer.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SceneBufferConfig {
+    /// Which echoes are kept.
+    pub threshold: Threshold,
+    /// Most echoes kept in memory (40 bytes each); further echoes are counted, not kept.
+    pub max_kept_points: usize,
+}
+
+impl Default for SceneBufferConfig {
+    fn default() -> Self {
+        Self {
+            threshold: Threshold::default(),
+            max_kept_points: 2_000_000,
+        }
+    }
+}
+
+/// Lowest bin edge of the reflectance histogram (dB).
+pub const HISTOGRAM_MIN_DB: f32 = -40.0;
+/// Number of 1 dB bins of the reflectance histogram; values outside go to the end bins.
+pub const HISTOGRAM_BINS: usize = 80;
+
+/// Running statistics of a scene, over every echo seen (not only the kept ones).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneStats {
+    /// Echoes seen.
+    pub echoes_seen: u64,
+    /// Echoes that passed the threshold and were kept.
+    pub echoes_kept: u64,
+    /// Echoes that passed the threshold but were dropped because the buffer was full.
+    pub echoes_over_cap: u64,
+    /// Echoes whose time was not locked to the PPS.
+    pub echoes_not_pps_locked: u64,
+    /// Raw bytes recorded to disk.
+    pub raw_bytes: u64,
+    /// GPS time of the earliest echo.
+    pub first_time: Option<GpsTime>,
+    /// GPS time of the latest echo.
+    pub last_time: Option<GpsTime>,
+    /// Largest range seen (m).
+    pub max_range_m: f64,
+    /// Echo counts per 1 dB reflectance bin from [`HISTOGRAM_MIN_DB`] (NaN not counted).
+    pub reflectance_histogram: Vec<u64>,
+}
+
+impl Default for SceneStats {
+    fn default() -> Self {
+        Self {
+            echoes_seen: 0,
+            echoes_kept: 0,
+            echoes_over_cap: 0,
+            echoes_not_pps_locked: 0,
+            raw_bytes: 0,
+            first_time: None,
+            last_time: None,
+            max_range_m: 0.0,
+            reflectance_histogram: vec![0; HISTOGRAM_BINS],
+        }
+    }
+}
+
+impl SceneStats {
+    /// Whether every echo was PPS-locked (and there was at least one).
+    pub fn pps_locked(&self) -> bool {
+        self.echoes_seen > 0 && self.echoes_not_pps_locked == 0
+    }
+
+    /// Whether the cap dropped echoes that passed the threshold.
+    pub fn overflowed(&self) -> bool {
+        self.echoes_over_cap > 0
+    }
+
+    /// Echoes at or above `min_db` reflectance, from the histogram (to 1 dB resolution).
+    pub fn echoes_at_or_above_db(&self, min_db: f32) -> u64 {
+        let first = histogram_bin(min_db);
+        self.reflectance_histogram[first..].iter().sum()
+    }
+}
+
+fn histogram_bin(db: f32) -> usize {
+    let b = (db - HISTOGRAM_MIN_DB).floor();
+    if b <= 0.0 {
+        0
+    } else {
+        (b as usize).min(HISTOGRAM_BINS - 1)
+    }
+}
+
+/// Keeps the thresholded echoes of one scene in memory, with statistics.
+#[derive(Debug, Clone)]
+pub struct SceneBuffer {
+    config: SceneBufferConfig,
+    points: Vec<ScenePoint>,
+    stats: SceneStats,
+}
+
+/// What the buffer did with one echo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pushed {
+    /// Below the threshold: counted only.
+    Below,
+    /// Kept.
+    Kept,
+    /// Above the threshold but the buffer is full: counted only. Returned for every such
+    /// echo; the first one is the moment to warn.
+    OverCap,
+}
+
+impl SceneBuffer {
+    /// An empty buffer.
+    pub fn new(config: SceneBufferConfig) -> Self {
+        Self {
+            config,
+            points: Vec::new(),
+            stats: SceneStats::default(),
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SceneBufferConfig {
+        &self.config
+    }
+
+    /// Offers one echo; `pps_locked` tells whether its time was locked to the PPS.
+    pub fn push(&mut self, point: ScenePoint, pps_locked: bool) -> Pushed {
+        let s = &mut self.stats;
+        s.echoes_seen += 1;
+        if !pps_locked {
+            s.echoes_not_pps_locked += 1;
+        }
+        s.first_time = Some(s.first_time.map_or(point.time, |t| t.min(point.time)));
+        s.last_time = Some(s.last_time.map_or(point.time, |t| t.max(point.time)));
+        let range = point.xyz_l_m.norm();
+        if range.is_finite() {
+            s.max_range_m = s.max_range_m.max(range);
+        }
+        if !point.reflectance_db.is_nan() {
+            s.reflectance_histogram[histogram_bin(point.reflectance_db)] += 1;
+        }
+        if !self
+            .config
+            .threshold
+            .keeps(point.reflectance_db, point.amplitude_db)
+        {
+            return Pushed::Below;
+        }
+        if self.points.len() >= self.config.max_kept_points {
+            s.echoes_over_cap += 1;
+            if s.echoes_over_cap == 1 {
+                tracing::warn!(
+                    cap = self.config.max_kept_points,
+                    "scene buffer full: further echoes above the threshold are dropped; \
+                     raise the threshold"
+                );
+            }
+            return Pushed::OverCap;
+        }
+        s.echoes_kept += 1;
+        self.points.push(point);
+        Pushed::Kept
+    }
+
+    /// Counts raw bytes recorded elsewhere (by a [`RawSceneRecorder`]).
+    pub fn note_raw_bytes(&mut self, n: u64) {
+        self.stats.raw_bytes += n;
+    }
+
+    /// The statistics so far.
+    pub fn stats(&self) -> &SceneStats {
+        &self.stats
+    }
+
+    /// The kept echoes so far.
+    pub fn points(&self) -> &[ScenePoint] {
+        &self.points
+    }
+
+    /// Ends the scene.
+    pub fn finish(self) -> Scene {
+        Scene {
+            points: self.points,
+            stats: self.stats,
+            threshold: self.config.threshold,
+        }
+    }
+}
+
+/// A finished scene: the kept echoes and the statistics.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Echoes above the threshold, in arrival order.
+    pub points: Vec<ScenePoint>,
+    /// Statistics over every echo.
+    pub stats: SceneStats,
+    /// The threshold the points passed.
+    pub threshold: Threshold,
+}
+
+/// Writes the raw RXP bytes of a scene to disk as they arrive. The bytes go to
+/// `<path>.partial`, renamed to `path` by [`RawSceneRecorder::finish`] after an fsync, so a
+/// file at `path` is always a whole scene.
+#[derive(Debug)]
+pub struct RawSceneRecorder {
+    out: BufWriter<File>,
+    partial: PathBuf,
+    path: PathBuf,
+    bytes: u64,
+}
+
+impl RawSceneRecorder {
+    /// Creates `<path>.partial` (truncating an old one).
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&partial)?;
+        Ok(Self {
+            out: BufWriter::with_capacity(1 << 20, file),
+            partial,
+            path: path.to_owned(),
+            bytes: 0,
+        })
+    }
+
+    /// Appends bytes exactly as received.
+    pub fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.out.write_all(bytes)?;
+        self.bytes += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// Bytes written so far.
+    pub fn bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// Flushes, syncs and renames the file into place; returns its path and size.
+    pub fn finish(self) -> io::Result<(PathBuf, u64)> {
+        let file = self.out.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&self.partial, &self.path)?;
+        Ok((self.path, self.bytes))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn point(t: i64, refl: f32) -> ScenePoint {
+        ScenePoint {
+            time: GpsTime::from_ns(t),
+            xyz_l_m: Vector3::new(3.0, 4.0, 0.0),
+            reflectance_db: refl,
+            amplitude_db: refl + 10.0,
+        }
+    }
+
+    #[test]
+    fn keeps_only_echoes_above_the_threshold_up_to_the_cap() {
+        let mut buf = SceneBuffer::new(SceneBufferConfig {
+            threshold: Threshold::Reflectance { min_db: 2.0 },
+            max_kept_points: 3,
+        });
+        let outcomes: Vec<Pushed> = [1.0, 2.0, 5.0, -20.0, 3.0, 4.0, f32::NAN]
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| buf.push(point(100 - i as i64, r), i != 2))
+            .collect();
+        use Pushed::*;
+        assert_eq!(outcomes, [Below, Kept, Kept, Below, Kept, OverCap, Below]);
+        let scene = buf.finish();
+        assert_eq!(scene.points.len(), 3);
+        let s = &scene.stats;
+        assert_eq!((s.echoes_seen, s.echoes_kept, s.echoes_over_cap), (7, 3, 1));
+        assert!(s.overflowed());
+        assert!(!s.pps_locked());
+        assert_eq!(s.first_time, Some(GpsTime::from_ns(94)));
+        assert_eq!(s.last_time, Some(GpsTime::from_ns(100)));
+        assert_eq!(s.max_range_m, 5.0);
+        assert_eq!(s.reflectance_histogram.iter().sum::<u64>(), 6);
+        assert_eq!(s.echoes_at_or_above_db(2.0), 4);
+    }
+
+    #[test]
+    fn amplitude_threshold_is_an_option() {
+        let mut buf = SceneBuffer::new(SceneBufferConfig {
+            threshold: Threshold::Amplitude { min_db: 12.0 },
+            ..SceneBufferConfig::default()
+        });
+        assert_eq!(buf.push(point(0, 1.0), true), Pushed::Below);
+        assert_eq!(buf.push(point(1, 2.5), true), Pushed::Kept);
+        assert!(buf.stats().pps_locked());
+    }
+
+    #[test]
+    fn raw_recorder_writes_bytes_verbatim_and_renames_on_finish() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("stop.rxp");
+        let mut rec = RawSceneRecorder::create(&path).unwrap();
+        rec.write(b"\xff\xff\xff\xfeabc").unwrap();
+        rec.write(b"def").unwrap();
+        assert!(!path.exists());
+        let (p, n) = rec.finish().unwrap();
+        assert_eq!((p.as_path(), n), (path.as_path(), 10));
+        assert_eq!(std::fs::read(&path).unwrap(), b"\xff\xff\xff\xfeabcdef");
+        assert!(!dir.path().join("stop.rxp.partial").exists());
+    }
+}

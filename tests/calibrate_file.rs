@@ -1,0 +1,210 @@
+//! The calibration file: round trip, consistency of every representation of the
+//! transformation, atomic writing with history, and the exports applied to points.
+
+use nalgebra::{Matrix4, Rotation3, UnitQuaternion, Vector3, Vector4};
+use onesite::calib::file::{
+    CalibrationFile, CalibrationHeader, ExportsSection, MountingSection, QualitySection, TargetRow,
+    UncertaintySection, HEADER,
+};
+
+/// The paper's example result: lever arm (-1.3787, 0.3238, 0.3745) m, angles
+/// (178.9429, -0.0960, -60.1544) deg.
+fn paper_example(created: &str) -> CalibrationFile {
+    let angles = Vector3::new(178.9429f64, -0.0960, -60.1544).map(f64::to_radians);
+    let r = Rotation3::from_euler_angles(angles.x, angles.y, angles.z);
+    let t = Vector3::new(-1.3787, 0.3238, 0.3745);
+    let mut cov = [[0.0; 6]; 6];
+    for (i, row) in cov.iter_mut().enumerate() {
+        row[i] = if i < 3 { 1e-5 } else { 1e-8 };
+    }
+    CalibrationFile {
+        calibration: CalibrationHeader {
+            created: created.into(),
+            software: "onesite test".into(),
+            method: "one-site".into(),
+            stops: 1,
+            site: "paper".into(),
+        },
+        mounting: MountingSection::new(&r, &t),
+        uncertainty: UncertaintySection {
+            lever_arm_sigma_m: [0.003; 3],
+            boresight_sigma_deg: [0.006; 3],
+            lever_arm_precision_m: [0.002; 3],
+            boresight_precision_deg: [0.004; 3],
+            covariance: cov,
+        },
+        quality: QualitySection {
+            residual_rms_m: 0.006,
+            sigma0: 1.1,
+            targets_used: 9,
+            targets_rejected: 0,
+            pos_alignment: 0,
+            pps_locked: true,
+        },
+        exports: ExportsSection::new(&r, &t),
+        targets: vec![
+            TargetRow {
+                id: "T1".into(),
+                stop: 0,
+                used: true,
+                reason: String::new(),
+                scanner_xyz_m: Some([1.0, 2.0, 3.0]),
+                vehicle_xyz_m: Some([4.0, 5.0, 6.0]),
+                residual_m: Some([0.001, -0.002, 0.0]),
+                points: 312,
+                radius_m: 0.0498,
+                range_m: 3.74,
+                incidence_deg: 12.5,
+            },
+            TargetRow {
+                id: "T2".into(),
+                stop: 0,
+                used: false,
+                reason: "not detected".into(),
+                scanner_xyz_m: None,
+                vehicle_xyz_m: Some([4.0, 5.0, 6.0]),
+                residual_m: None,
+                points: 0,
+                radius_m: 0.0,
+                range_m: 0.0,
+                incidence_deg: 0.0,
+            },
+        ],
+    }
+}
+
+#[test]
+fn round_trips_and_every_representation_agrees() {
+    let file = paper_example("2026-12-12T22:00:00Z");
+    let text = file.to_toml_string().unwrap();
+    assert!(text.starts_with(HEADER));
+    assert!(text.contains("[mounting]") && text.contains("[[targets]]"));
+    let back = CalibrationFile::from_toml_str(&text, "x.toml".as_ref()).unwrap();
+    assert_eq!(back, file);
+    back.check_consistency(1e-9).unwrap();
+    let b = back.mounting.boresight_deg;
+    assert!((b[0] - 178.9429).abs() < 1e-9 && (b[2] + 60.1544).abs() < 1e-9);
+    assert!(back.mounting.quaternion_wxyz[0] >= 0.0);
+}
+
+#[test]
+fn exports_reproduce_the_transformation_on_points() {
+    let file = paper_example("2026-12-12T22:00:00Z");
+    let m = &file.mounting;
+    let t_v = Matrix4::from_fn(|i, j| m.t_v_from_l[i][j]);
+    let pdal = Matrix4::from_fn(|i, j| file.exports.pdal_transformation[4 * i + j]);
+    let [w, x, y, z] = m.quaternion_wxyz;
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    let [qx, qy, qz, qw] = file.exports.ros_quaternion_xyzw;
+    let q_ros = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz));
+    let ros_t = Vector3::from(file.exports.ros_xyz_m);
+    let t_l = Matrix4::from_fn(|i, j| m.t_l_from_v[i][j]);
+    for x_l in [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(10.0, -3.0, 1.5),
+        Vector3::new(-2.0, 7.0, -0.5),
+    ] {
+        // The reference: x_v = Rz(oz) Ry(oy) Rx(ox) x_l + lever arm, with the elementary
+        // rotations written out here.
+        let [ox, oy, oz] = m.boresight_deg.map(f64::to_radians);
+        let (rx, ry, rz) = (
+            nalgebra::Matrix3::new(
+                1.0,
+                0.0,
+                0.0,
+                0.0,
+                ox.cos(),
+                -ox.sin(),
+                0.0,
+                ox.sin(),
+                ox.cos(),
+            ),
+            nalgebra::Matrix3::new(
+                oy.cos(),
+                0.0,
+                oy.sin(),
+                0.0,
+                1.0,
+                0.0,
+                -oy.sin(),
+                0.0,
+                oy.cos(),
+            ),
+            nalgebra::Matrix3::new(
+                oz.cos(),
+                -oz.sin(),
+                0.0,
+                oz.sin(),
+                oz.cos(),
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ),
+        );
+        let x_v = rz * ry * rx * x_l + Vector3::from(m.lever_arm_m);
+        let h = Vector4::new(x_l.x, x_l.y, x_l.z, 1.0);
+        assert!(((t_v * h).xyz() - x_v).norm() < 1e-9);
+        assert!(((pdal * h).xyz() - x_v).norm() < 1e-9);
+        assert!((q * x_l + Vector3::from(m.lever_arm_m) - x_v).norm() < 1e-9);
+        let x_ros = q_ros * x_l + ros_t;
+        assert!((Vector3::new(x_ros.x, -x_ros.y, -x_ros.z) - x_v).norm() < 1e-9);
+        let hv = Vector4::new(x_v.x, x_v.y, x_v.z, 1.0);
+        assert!(((t_l * hv).xyz() - x_l).norm() < 1e-9);
+    }
+    // URDF origin: the same rotation as rpy = Rz(y) Ry(p) Rx(r).
+    let urdf = &file.exports.urdf;
+    let rpy: Vec<f64> = urdf
+        .split("rpy=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .unwrap()
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let r_urdf = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+    assert!(r_urdf.angle_to(&q_ros.to_rotation_matrix()) < 1e-8);
+}
+
+#[test]
+fn inconsistent_files_are_refused() {
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.mounting.boresight_deg[2] += 0.01;
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.pdal_transformation[3] += 0.001;
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.ros_xyz_m[1] = -file.exports.ros_xyz_m[1];
+    assert!(file.check_consistency(1e-9).is_err());
+    let text = paper_example("t").to_toml_string().unwrap() + "\n[extra]\nkey = 1\n";
+    assert!(CalibrationFile::from_toml_str(&text, "x.toml".as_ref()).is_err());
+}
+
+#[test]
+fn writes_atomically_and_keeps_every_previous_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("calibration.toml");
+    let first = paper_example("2026-12-12T22:00:00Z");
+    assert_eq!(first.write_atomic(&path).unwrap(), None);
+    assert_eq!(CalibrationFile::read(&path).unwrap(), first);
+
+    let second = paper_example("2026-12-12T23:00:00Z");
+    let moved = second.write_atomic(&path).unwrap().unwrap();
+    assert!(moved.starts_with(dir.path().join("history")));
+    assert_eq!(CalibrationFile::read(&moved).unwrap(), first);
+    assert_eq!(CalibrationFile::read(&path).unwrap(), second);
+
+    // A third file with the same `created` as the one it replaces: a new history name.
+    let third = paper_example("2026-12-12T23:00:00Z");
+    let moved2 = third.write_atomic(&path).unwrap().unwrap();
+    assert_ne!(moved, moved2);
+    assert_eq!(CalibrationFile::read(&moved).unwrap(), first);
+    assert_eq!(CalibrationFile::read(&moved2).unwrap(), second);
+    // No temporary files left behind.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
