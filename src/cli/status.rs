@@ -1,12 +1,65 @@
-//! `onesite status`: last status of a running daemon (filled by issue 7).
+//! `onesite status`: prints the last status line of a running (or finished) daemon, read from
+//! its session folder's `status.json`.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::Context;
+
+use crate::daemon::config::Config;
+use crate::daemon::status::Status;
 
 /// Arguments of `onesite status`.
 #[derive(Debug, clap::Args)]
-pub struct StatusArgs {}
+pub struct StatusArgs {
+    /// A session folder (contains `status.json`).
+    #[arg(long, conflicts_with = "config")]
+    pub session: Option<PathBuf>,
+    /// The daemon's configuration: the newest session below its output folder is shown.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print the status as JSON instead of one line.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// Runs `onesite status`.
-pub fn run(_args: StatusArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("status", 7)
+pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
+    let folder = match (&args.session, &args.config) {
+        (Some(s), _) => s.clone(),
+        (None, Some(c)) => {
+            let config = Config::load(c)?;
+            newest_session(&config.output.folder)?
+        }
+        (None, None) => anyhow::bail!("give --session DIR or --config FILE"),
+    };
+    let path = folder.join("status.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("no status in {} (is the daemon running?)", path.display()))?;
+    let status: Status = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a onesite status file", path.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&status)?);
+    } else {
+        println!("{status}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The most recently modified sub-folder holding a `status.json`.
+fn newest_session(output: &Path) -> anyhow::Result<PathBuf> {
+    let entries = std::fs::read_dir(output)
+        .with_context(|| format!("cannot read the output folder {}", output.display()))?;
+    let mut best: Option<(std::time::SystemTime, PathBuf)> = None;
+    for entry in entries.flatten() {
+        let status = entry.path().join("status.json");
+        if let Ok(meta) = std::fs::metadata(&status) {
+            let modified = meta.modified().unwrap_or(std::time::UNIX_EPOCH);
+            if best.as_ref().is_none_or(|(t, _)| modified > *t) {
+                best = Some((modified, entry.path()));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+        .with_context(|| format!("no session with a status.json below {}", output.display()))
 }

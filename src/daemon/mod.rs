@@ -6,3 +6,4 @@ pub mod config;
 pub mod orchestrator;
 pub mod pps;
 pub mod session;
+pub mod status;
