@@ -7,6 +7,7 @@
 pub mod calib;
 pub mod cli;
 pub mod codec;
+pub mod daemon;
 pub mod extract;
 pub mod scan;
 pub mod timetag;
