@@ -92,8 +92,9 @@ struct Pending {
 enum State {
     /// Stream start: a preamble may come.
     Start,
-    /// Looking for a marker at any byte offset.
-    Hunting,
+    /// At a packet boundary. `synced`: the previous packet ended at an aligned marker, so
+    /// `buf[0..4]` is one; otherwise look for a plausible marker at any byte offset.
+    Hunting { synced: bool },
     /// Inside a packet, scanning word-aligned for its end.
     InPacket(Pending),
     /// Dropping the rest of a rejected packet, word-aligned, until the next marker.
@@ -162,26 +163,32 @@ impl RxpFramer {
                 State::Start => {
                     let n = buf.len().min(PREAMBLE.len());
                     if buf[..n] != PREAMBLE[..n] {
-                        self.state = State::Hunting;
+                        self.state = State::Hunting { synced: false };
                     } else if n < PREAMBLE.len() {
                         return Ok(None);
                     } else {
                         self.consume(buf, PREAMBLE.len());
                         self.stats.preamble = true;
-                        self.state = State::Hunting;
+                        self.state = State::Hunting { synced: false };
                     }
                 }
-                State::Hunting => match find_marker(buf) {
-                    Some(p) => {
+                State::Hunting { synced: true } => {
+                    if buf.len() < 4 {
+                        return Ok(None);
+                    }
+                    if !self.begin_packet(buf)? {
+                        return Ok(None);
+                    }
+                }
+                State::Hunting { synced: false } => match self.find_plausible_marker(buf) {
+                    Hunt::Found(p) => {
                         self.skip_garbage(buf, p);
                         if !self.begin_packet(buf)? {
                             return Ok(None);
                         }
                     }
-                    None => {
-                        // Keep the last 3 bytes: they may be the start of a marker.
-                        let drop = buf.len().saturating_sub(3);
-                        self.skip_garbage(buf, drop);
+                    Hunt::NeedMore(p) => {
+                        self.skip_garbage(buf, p);
                         return Ok(None);
                     }
                 },
@@ -195,7 +202,7 @@ impl RxpFramer {
                     if buf.len() < 4 {
                         return Ok(None);
                     }
-                    self.state = State::Hunting;
+                    self.state = State::Hunting { synced: true };
                 }
                 State::InPacket(mut p) => {
                     let result = self.scan_packet(buf, &mut p);
@@ -204,8 +211,8 @@ impl RxpFramer {
                             self.state = State::InPacket(p);
                             return Ok(None);
                         }
-                        Scan::Complete => {
-                            self.state = State::Hunting;
+                        Scan::Complete { at_marker } => {
+                            self.state = State::Hunting { synced: at_marker };
                             if let Some(packet) = self.complete(buf, &p) {
                                 return Ok(Some(packet));
                             }
@@ -226,7 +233,7 @@ impl RxpFramer {
         }
         match self.state {
             State::InPacket(p) => {
-                self.state = State::Hunting;
+                self.state = State::Hunting { synced: false };
                 if buf.len() >= p.scan + 4 {
                     // Only an escape word can stop the scan with a whole word left.
                     let offset = self.consumed + p.scan as u64;
@@ -247,13 +254,53 @@ impl RxpFramer {
                 self.consume(buf, tail);
                 Ok(packet)
             }
-            State::Start | State::Hunting | State::Discard => {
+            State::Start | State::Hunting { .. } | State::Discard => {
                 let n = buf.len();
                 self.skip_garbage(buf, n);
-                self.state = State::Hunting;
+                self.state = State::Hunting { synced: false };
                 Ok(None)
             }
         }
+    }
+
+    /// Looks for a marker at any byte offset that is plausible out of sync: a short id the
+    /// table defines, void, crc32, or a long id whose id word is not marker-like and has
+    /// `main` not 0 or 0xFFFF and `sub` < 0xFF (so `xx FF FF FF FF id` resolves to the long
+    /// marker, not to a short id `xx`).
+    fn find_plausible_marker(&self, buf: &[u8]) -> Hunt {
+        let mut p = 0;
+        while p + 4 <= buf.len() {
+            let w = &buf[p..p + 4];
+            if w[0] != 0 && w[1] == 0xFF && w[2] == 0xFF && w[3] == 0xFF {
+                let plausible = match w[0] {
+                    MARKER_LONG_ID => match plausible_long_id(buf, p) {
+                        Some(ok) => ok,
+                        None => return Hunt::NeedMore(p),
+                    },
+                    MARKER_VOID | MARKER_CRC32 => true,
+                    short => self.short_id(short).is_some(),
+                };
+                if plausible {
+                    // Past garbage, `xx FF FF FF FF id` is more likely a stray byte before a
+                    // long marker than a short marker whose payload starts with 0xFF.
+                    if p > 0 && w[0] != MARKER_LONG_ID {
+                        match buf.get(p + 4) {
+                            None => return Hunt::NeedMore(p),
+                            Some(0xFF) => match plausible_long_id(buf, p + 1) {
+                                None => return Hunt::NeedMore(p),
+                                Some(true) => return Hunt::Found(p + 1),
+                                Some(false) => {}
+                            },
+                            Some(_) => {}
+                        }
+                    }
+                    return Hunt::Found(p);
+                }
+            }
+            p += 1;
+        }
+        // Keep the last 3 bytes: they may be the start of a marker.
+        Hunt::NeedMore(buf.len().saturating_sub(3))
     }
 
     fn consume(&mut self, buf: &mut BytesMut, n: usize) {
@@ -278,6 +325,7 @@ impl RxpFramer {
                     let offset = self.consumed;
                     self.stats.bad_long_ids += 1;
                     self.consume(buf, 4);
+                    self.state = State::Hunting { synced: false };
                     return Err(FrameError::BadLongId { offset, word });
                 }
                 (Some(PacketId::from_word(word)), 8)
@@ -300,14 +348,14 @@ impl RxpFramer {
     fn scan_packet(&mut self, buf: &mut BytesMut, p: &mut Pending) -> Scan {
         loop {
             if p.fixed == Some(p.words) {
-                return Scan::Complete;
+                return Scan::Complete { at_marker: false };
             }
             if p.scan + 4 > buf.len() {
                 return Scan::NeedMore;
             }
             let word = word_at(buf, p.scan);
             if is_marker(word) {
-                return Scan::Complete;
+                return Scan::Complete { at_marker: true };
             }
             if word == ESCAPE_WORD {
                 if p.scan + 8 > buf.len() {
@@ -339,7 +387,7 @@ impl RxpFramer {
                 self.stats.oversized += 1;
                 // Skip only the marker: the rest may hold misaligned packets.
                 self.consume(buf, 4);
-                self.state = State::Hunting;
+                self.state = State::Hunting { synced: false };
                 return Scan::Failed(FrameError::PayloadTooLong {
                     id,
                     offset,
@@ -393,19 +441,33 @@ impl RxpFramer {
 
 enum Scan {
     NeedMore,
-    Complete,
+    /// `at_marker`: ended because the next aligned word is a marker.
+    Complete {
+        at_marker: bool,
+    },
     Failed(FrameError),
+}
+
+enum Hunt {
+    /// A plausible marker starts at this offset.
+    Found(usize),
+    /// None before this offset; the rest may still start one.
+    NeedMore(usize),
+}
+
+/// Whether a long marker at `p` has a plausible id word (`None`: not all bytes there yet).
+fn plausible_long_id(buf: &[u8], p: usize) -> Option<bool> {
+    if p + 8 > buf.len() {
+        return None;
+    }
+    let id = word_at(buf, p + 4);
+    let (main, sub) = (id >> 16, id & 0xFFFF);
+    Some(id & ESCAPE_WORD != ESCAPE_WORD && main != 0 && main != 0xFFFF && sub < 0xFF)
 }
 
 #[inline]
 fn word_at(buf: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
-}
-
-/// First byte offset where a marker (`xx FF FF FF`, `xx != 0`) starts, at any alignment.
-fn find_marker(buf: &[u8]) -> Option<usize> {
-    buf.windows(4)
-        .position(|w| w[0] != 0 && w[1] == 0xFF && w[2] == 0xFF && w[3] == 0xFF)
 }
 
 /// Replaces each escape pair `0xFFFFFF00, ~W` by `W`, compacting the words in place.

@@ -575,10 +575,11 @@ pub(crate) fn pack_echoes(hr: bool, echoes: &[RawEcho], w: &mut BitWriter) -> us
         if n == MAX_ECHO_FRAME_ELEMENTS {
             break;
         }
-        let d_r = i64::from(e.range) - i64::from(prev.range);
-        let d_a = i64::from(e.ampl) - i64::from(prev.ampl);
-        let d_x = i64::from(e.refl) - i64::from(prev.refl);
-        let d_d = i64::from(e.dev) - i64::from(prev.dev);
+        // Differences wrap in the fields' types, as the decoder's sums do.
+        let d_r = i64::from(e.range.wrapping_sub(prev.range));
+        let d_a = i64::from(e.ampl.wrapping_sub(prev.ampl) as i16);
+        let d_x = i64::from(e.refl.wrapping_sub(prev.refl));
+        let d_d = i64::from(e.dev.wrapping_sub(prev.dev));
         if !fits_signed(d_r, l[0].1)
             || !fits_signed(d_a, l[1].1)
             || !fits_signed(d_x, l[2].1)
