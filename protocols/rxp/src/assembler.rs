@@ -332,12 +332,7 @@ impl MeasurementAssembler {
     }
 
     fn begin_shot(&mut self, shot: ShotValues, hr: bool, offset: u64) {
-        let ticks = if hr {
-            (shot.systime >> 16) as u32
-        } else {
-            shot.systime as u32
-        };
-        let unwrapped = self.unwrap.unwrap(ticks);
+        let unwrapped = self.unwrap.unwrap(ticks32(shot.systime, hr));
         let time_unit = self
             .units
             .as_ref()
@@ -434,6 +429,8 @@ impl MeasurementAssembler {
                         u64::from(c.shot.num_echoes.saturating_sub(c.dealt));
                 }
                 while let Some((shot, _)) = g.next_shot() {
+                    // Unwrap every shot, so that the counter is followed step by step.
+                    self.unwrap.unwrap(ticks32(shot.systime, g.hr));
                     self.stats.shots += 1;
                     self.shot_counter += 1;
                     self.stats.missing_echoes += u64::from(shot.num_echoes);
@@ -443,5 +440,14 @@ impl MeasurementAssembler {
         }
         self.cur = None;
         self.chain = None;
+    }
+}
+
+/// A shot counter in LSB of `time_unit`, truncated to 32 bits (hr: fraction dropped).
+fn ticks32(systime: u64, hr: bool) -> u32 {
+    if hr {
+        (systime >> 16) as u32
+    } else {
+        systime as u32
     }
 }

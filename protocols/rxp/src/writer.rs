@@ -7,7 +7,10 @@ use crate::bits::BitWriter;
 use crate::framer::{ESCAPE_WORD, MARKER_CRC32, MARKER_LONG_ID, MARKER_VOID, PREAMBLE};
 use crate::id::PacketId;
 use crate::packet::packed::{pack_echoes, pack_shots};
-use crate::packet::{Body, Header, PackedKeyEcho, PackedKeyShot, RawEcho, ShotValues};
+use crate::packet::{
+    Body, EchoPacket, Header, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot,
+    RawEcho, ShotValues,
+};
 
 /// Appends RXP packets to an in-memory buffer. Reuses its scratch space: writing a packet does
 /// not allocate once the output buffer has grown.
@@ -139,6 +142,66 @@ impl RxpWriter {
             }
             self.frame = frame;
             rest = &rest[n.min(rest.len())..];
+        }
+        self
+    }
+
+    /// Writes shots and their echoes in the packed form: each key + frame group of shots is
+    /// followed by the echoes of its shots (the order the assembler deals them in), `num_echoes`
+    /// per shot taken from `echoes` in order. `echoes.len()` should equal the sum of the shots'
+    /// `num_echoes`; surplus echoes are written after the last group, a shortfall leaves the
+    /// last shots short.
+    pub fn packed_shots_with_echoes(
+        &mut self,
+        hr: bool,
+        shots: &[ShotValues],
+        echoes: &[RawEcho],
+    ) -> &mut Self {
+        let mut rest = shots;
+        let mut echoes_left = echoes;
+        while !rest.is_empty() {
+            let mut frame = std::mem::take(&mut self.frame);
+            let n = pack_shots(hr, rest, &mut frame).clamp(1, rest.len());
+            self.frame = frame;
+            // Re-planning the prefix gives the same single group.
+            self.packed_shots(hr, &rest[..n]);
+            let want: usize = rest[..n].iter().map(|s| usize::from(s.num_echoes)).sum();
+            let take = want.min(echoes_left.len());
+            self.packed_echoes(hr, &echoes_left[..take]);
+            echoes_left = &echoes_left[take..];
+            rest = &rest[n..];
+        }
+        if !echoes_left.is_empty() {
+            self.packed_echoes(hr, echoes_left);
+        }
+        self
+    }
+
+    /// Writes one shot in the plain form (`laser_shot_2angles` 10/2, or `laser_shot_2angles_hr`
+    /// 67/0 if `hr`) followed by one `echo` 42/0 per echo. Angles are truncated to the fields
+    /// (u32; 24 bits for the hr line angle).
+    pub fn plain_shot(&mut self, hr: bool, shot: &ShotValues, echoes: &[RawEcho]) -> &mut Self {
+        if hr {
+            self.write(&LaserShot2AnglesHr {
+                systime: shot.systime,
+                line_angle: (shot.line_angle as u32) & 0x00FF_FFFF,
+                frame_angle: shot.frame_angle as u32,
+            });
+        } else {
+            self.write(&LaserShot2Angles {
+                systime: shot.systime as u32,
+                line_angle: shot.line_angle as u32,
+                frame_angle: shot.frame_angle as u32,
+            });
+        }
+        for e in echoes {
+            self.write(&EchoPacket {
+                range: e.range,
+                ampl: e.ampl,
+                refl: e.refl,
+                flags: e.flags,
+                dev: e.dev,
+            });
         }
         self
     }

@@ -137,3 +137,46 @@ pub fn expected(packets: &[TestPacket]) -> Vec<(PacketId, Vec<u8>)> {
         .map(|p| (p.id, bytes_of(&p.payload)))
         .collect()
 }
+
+/// Test-side LSB-first packer, bit by bit (deliberately unlike the crate's word-chunked one).
+#[derive(Default)]
+pub struct Pack {
+    pub bits: Vec<bool>,
+}
+
+impl Pack {
+    pub fn new(total_bits: usize) -> Self {
+        Self {
+            bits: vec![false; total_bits],
+        }
+    }
+    pub fn put(&mut self, offset: usize, width: usize, value: u64) -> &mut Self {
+        if self.bits.len() < offset + width {
+            self.bits.resize(offset + width, false);
+        }
+        for i in 0..width {
+            self.bits[offset + i] = (value >> i) & 1 == 1;
+        }
+        self
+    }
+    pub fn text(&mut self, offset: usize, n: usize, s: &str) -> &mut Self {
+        for i in 0..n {
+            self.put(
+                offset + 8 * i,
+                8,
+                u64::from(*s.as_bytes().get(i).unwrap_or(&0)),
+            );
+        }
+        self
+    }
+    pub fn words(&self) -> Vec<u32> {
+        self.bits
+            .chunks(32)
+            .map(|c| {
+                c.iter()
+                    .enumerate()
+                    .fold(0u32, |w, (i, &b)| w | (u32::from(b) << i))
+            })
+            .collect()
+    }
+}
