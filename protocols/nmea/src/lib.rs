@@ -17,6 +17,7 @@ mod encode;
 mod framer;
 mod sentence;
 mod time_model;
+mod time_status;
 
 pub use checksum::checksum;
 pub use date::{Date, NS_PER_DAY, SECONDS_PER_DAY};
@@ -30,7 +31,7 @@ pub use framer::{
 pub use sentence::{
     parse_time_sentence, GgaFix, LocalZone, ParseError, RmcFix, SentenceKind, Talker, TimeSentence,
 };
-pub use time_model::{
-    EdgeFix, Inconsistency, Lock, OffsetStats, SentenceTiming, TimeModel, TimeModelConfig,
-    TimeModelStats, TimeStatus, UtcSecond,
+pub use time_model::{SentenceTiming, TimeModel, TimeModelConfig};
+pub use time_status::{
+    EdgeFix, Inconsistency, Lock, OffsetStats, TimeModelStats, TimeStatus, UtcSecond,
 };

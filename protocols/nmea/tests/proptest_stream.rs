@@ -7,7 +7,10 @@ mod common;
 
 use bytes::BytesMut;
 use common::{units_to_deg, Spec};
-use onesite_nmea::{parse_time_sentence, Date, NmeaFramer, TimeSentence, MAX_LINE_LEN};
+use onesite_nmea::{
+    encode_gga, encode_rmc, encode_zda_fields, parse_time_sentence, Date, GgaFields, LocalZone,
+    NmeaFramer, RmcFields, SentenceKind, TimeSentence, ZdaFields, MAX_LINE_LEN,
+};
 use proptest::prelude::*;
 
 const CENTIS_PER_DAY: u32 = 8_640_000;
@@ -153,6 +156,59 @@ fn matches(spec: &Spec, s: &TimeSentence) -> bool {
     }
 }
 
+/// The crate's encoder applied to a decoded sentence (the test-side writer uses the same
+/// layout, so the result must be the original line).
+fn re_encode(s: &TimeSentence) -> Option<String> {
+    let tod = s.time_of_day_ns?;
+    Some(match s.kind {
+        SentenceKind::Zda => encode_zda_fields(&ZdaFields {
+            talker: s.talker,
+            date: s.date?,
+            time_of_day_ns: tod,
+            local_zone: s.local_zone.unwrap_or(LocalZone {
+                hours: 0,
+                minutes: 0,
+            }),
+        }),
+        SentenceKind::Gga => {
+            let g = s.gga?;
+            encode_gga(&GgaFields {
+                talker: s.talker,
+                time_of_day_ns: tod,
+                latitude_deg: g.latitude_deg?,
+                longitude_deg: g.longitude_deg?,
+                quality: g.quality,
+                satellites: g.satellites?,
+                hdop: g.hdop?,
+                altitude_m: g.altitude_m?,
+                geoid_separation_m: g.geoid_separation_m?,
+            })
+        }
+        SentenceKind::Rmc => {
+            let r = s.rmc?;
+            encode_rmc(&RmcFields {
+                talker: s.talker,
+                time_of_day_ns: tod,
+                date: s.date?,
+                valid: r.valid,
+                latitude_deg: r.latitude_deg?,
+                longitude_deg: r.longitude_deg?,
+                speed_knots: r.speed_knots?,
+                course_deg: r.course_deg,
+            })
+        }
+    })
+}
+
+/// Characters a time sentence's fields are made of, plus a few that should not be there.
+fn field_text() -> impl Strategy<Value = String> {
+    prop::collection::vec(
+        prop::sample::select(b"0123456789.,-+NSEWAVMDe*$ ".to_vec()),
+        0..70,
+    )
+    .prop_map(|v| String::from_utf8(v).unwrap_or_default())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -205,5 +261,50 @@ proptest! {
         read_sizes in prop::collection::vec(1usize..200, 1..4),
     ) {
         let _ = decode_all(&stream, &read_sizes);
+    }
+
+    #[test]
+    fn decode_then_encode_gives_the_line_back(spec in spec()) {
+        let line = spec.to_line();
+        let decoded = parse_time_sentence(line.trim_end()).unwrap().unwrap();
+        prop_assert_eq!(re_encode(&decoded), Some(line));
+    }
+
+    /// The `nmea` crate sees lines with valid checksums and random fields: no panic (the
+    /// daemon is built with `panic = "abort"`), and an accepted sentence re-parses the same.
+    #[test]
+    fn random_fields_with_valid_checksum_never_panic(
+        formatter in prop::sample::select(vec!["GPZDA", "GNGGA", "GPRMC"]),
+        fields in field_text(),
+    ) {
+        let line = common::line(&format!("{formatter},{fields}"));
+        if let Ok(Some(s)) = parse_time_sentence(line.trim_end()) {
+            prop_assert_eq!(parse_time_sentence(line.trim_end()), Ok(Some(s)));
+        }
+    }
+
+    /// Valid sentences with a few characters replaced, checksum recomputed: whatever the
+    /// parser accepts stays within range.
+    #[test]
+    fn mutated_fields_with_valid_checksum_stay_in_range(
+        spec in spec(),
+        edits in prop::collection::vec(
+            (any::<prop::sample::Index>(), prop::sample::select(b"0123456789.,-NSEWAV9".to_vec())),
+            1..4
+        ),
+    ) {
+        let line = spec.to_line();
+        let mut body = line.trim_end().as_bytes()[1..line.trim_end().len() - 3].to_vec();
+        for (at, c) in edits {
+            let i = 6 + at.index(body.len() - 6);
+            body[i] = c;
+        }
+        let mutated = common::line(&String::from_utf8(body).unwrap());
+        if let Ok(Some(s)) = parse_time_sentence(mutated.trim_end()) {
+            prop_assert!(s.time_of_day_ns.is_none_or(|t| t < 86_400 * 1_000_000_000));
+            if let Some(g) = s.gga {
+                prop_assert!(g.quality <= 8);
+            }
+        }
     }
 }
