@@ -149,7 +149,7 @@ pub struct TimeModelStats {
     pub labelled_edges: u64,
     /// Edges settled without a sentence.
     pub unlabelled_edges: u64,
-    /// Edges delivered after a later edge had already settled (dropped).
+    /// Edges dropped: delivered after a later edge had settled, or beyond the 64 pending.
     pub late_edges: u64,
     /// Labelling sentences no edge claimed.
     pub orphan_sentences: u64,
