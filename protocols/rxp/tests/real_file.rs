@@ -195,3 +195,62 @@ fn real_file_decodes_cleanly_and_matches_rivlib() {
     assert_eq!(by_type["pps"], 18);
     assert_eq!(by_type["line_stop"], 65);
 }
+
+/// The reference's PPS rule (§10) applied to this crate's events: with the two most recent
+/// distinct pulses `(sys0, pps0)`, `(sys1, pps1)` received before the shot,
+/// `time = pps1/1000 + (systime_hr/65536 - sys1) * ((pps1 - pps0)/1000) / (sys1 - sys0)`;
+/// echoes count once the second distinct pulse has been received. RiVLib's published output:
+/// 177,208 points, the first three at the times, ranges, amplitudes and deviations below.
+#[test]
+fn real_file_pps_synchronised_echoes_match_rivlib() {
+    let Some(path) = data_file() else { return };
+    let bytes = std::fs::read(&path).unwrap();
+    let d = decode_all(&bytes, 1 << 20);
+    let mut pulses: Vec<(u32, u64)> = Vec::new();
+    let mut synced = Vec::new();
+    for m in &d.events {
+        match m {
+            Measurement::Pps(p) => {
+                let pulse = (p.ticks32(), p.pps);
+                if pulses.last() != Some(&pulse) {
+                    pulses.push(pulse);
+                }
+            }
+            Measurement::Echo(e) if pulses.len() >= 2 => {
+                let (sys0, pps0) = pulses[pulses.len() - 2];
+                let (sys1, pps1) = pulses[pulses.len() - 1];
+                let seconds_per_tick =
+                    ((pps1 - pps0) as f64 / 1000.0) / f64::from(sys1.wrapping_sub(sys0));
+                let t = pps1 as f64 / 1000.0 + e.ticks_since(sys1) * seconds_per_tick;
+                synced.push((t, *e));
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(
+        pulses.len(),
+        9,
+        "each pulse arrives twice (pps_sync_ext, pps_sync)"
+    );
+    assert_eq!(synced.len(), 177_208);
+    // PDAL's RxpReaderTest values (full digits; the data README rounds them).
+    let published = [
+        ("342656.34233957872", "2.6865001276019029", "19.8699989", 4),
+        ("342656.34235912003", "2.687250127637526", "19.5299988", 2),
+        ("342656.34237866144", "2.6917501278512646", "19.3699989", 5),
+    ];
+    for ((t, e), (time, range, ampl, dev)) in synced.iter().zip(published) {
+        let time: f64 = time.parse().unwrap();
+        let range: f64 = range.parse().unwrap();
+        let ampl: f32 = ampl.parse().unwrap();
+        println!(
+            "synced echo: t {t:.11} (RiVLib {time:.11}), range {}, ampl {}",
+            e.range_m, e.amplitude_db
+        );
+        assert_eq!(*t, time);
+        assert_eq!(e.range_m, range);
+        assert_eq!(e.amplitude_db, ampl);
+        assert_eq!(e.deviation, dev);
+        assert_eq!(e.echo_type, EchoType::Single);
+    }
+}
