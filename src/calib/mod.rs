@@ -2,10 +2,19 @@
 //! the calibration file.
 
 pub mod file;
+pub mod pipeline;
+mod report;
 pub mod scene;
+pub mod site;
 pub mod stop;
 
+pub use pipeline::{
+    calibrate_stop, CalibrateError, Calibration, CalibrationConfig, Calibrator, PreparedStop,
+    TargetReport,
+};
+pub use report::SOFTWARE;
 pub use scene::{Pushed, RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig, SceneStats};
+pub use site::{read_survey_csv, SiteFile, SurveyedTarget};
 pub use stop::{
     solve_stop, NavRecord, PerformanceRecord, PosAccuracy, PosRecords, StopError, StopLimits,
     StopSolution, TimeSyncRecord,

@@ -4,6 +4,8 @@
 //! footprint (mixed edge echoes) and reflectance mixing.
 #![allow(dead_code)]
 
+pub mod world;
+
 use nalgebra::Vector3;
 use onesite::extract::ScenePoint;
 use onesite_core::GpsTime;
@@ -254,7 +256,7 @@ pub fn scan_patches<R: Rng>(
                     theta + angle_noise.sample(rng),
                     phi + angle_noise.sample(rng),
                 ) * (true_range + range_noise.sample(rng));
-                t_ns += 10_000;
+                t_ns += 200_000;
                 out.push(ScenePoint {
                     time: GpsTime::from_ns(t_ns),
                     xyz_l_m: meas,

@@ -1,0 +1,585 @@
+//! The one-site calibration pipeline: per stop, scene checks, the POS stop solution, target
+//! extraction, the surveyed targets moved into the vehicle frame and the automatic
+//! correspondence; over all stops, the weighted adjustment with outlier removal and the two
+//! uncertainties (precision from the residuals, accuracy with the POS's reported errors).
+//!
+//! The daemon and `onesite calibrate` both go through [`Calibrator`] (or [`calibrate_stop`]
+//! for a single stop).
+
+use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use onesite_core::geodesy::{r_n_from_e, Geodetic};
+use onesite_core::solver::{
+    self, match_points, pos_error_covariance, propagate_xv_covariance, CorrespondenceError, Fit,
+    MatchOptions, PointPair, PosStopErrors, SolverError, SolverOptions,
+};
+use serde::{Deserialize, Serialize};
+
+use super::scene::{Scene, SceneStats};
+use super::site::SurveyedTarget;
+use super::stop::{solve_stop, PosRecords, StopError, StopLimits, StopSolution};
+use crate::extract::{extract_targets, ExtractConfig, Extraction};
+
+/// Settings of the calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CalibrationConfig {
+    /// Target extraction.
+    pub extract: ExtractConfig,
+    /// Limits of a usable stop.
+    pub stop: StopLimits,
+    /// Distance agreement of the automatic correspondence (m).
+    pub match_tolerance_m: f64,
+    /// Fewest matched targets per stop.
+    pub min_matches: usize,
+    /// Significance level of the outlier test (data snooping).
+    pub outlier_alpha: f64,
+    /// Refuse scenes whose echoes were not all PPS-locked.
+    pub require_pps_lock: bool,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        Self {
+            extract: ExtractConfig::default(),
+            stop: StopLimits::default(),
+            match_tolerance_m: 0.02,
+            min_matches: 4,
+            outlier_alpha: 0.001,
+            require_pps_lock: true,
+        }
+    }
+}
+
+/// Why a calibration was refused or failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CalibrateError {
+    /// The stop is not fit to calibrate (moving, not aligned, not synchronised, not locked).
+    #[error("stop {stop}: {source}")]
+    Stop {
+        /// Stop index.
+        stop: usize,
+        /// The reason.
+        source: StopError,
+    },
+    /// The scene had no echoes.
+    #[error("stop {stop}: the scene has no echoes")]
+    EmptyScene {
+        /// Stop index.
+        stop: usize,
+    },
+    /// The scene buffer dropped echoes above the threshold.
+    #[error(
+        "stop {stop}: {dropped} echoes above the threshold were dropped (buffer cap {cap}); \
+         raise the threshold"
+    )]
+    SceneOverflow {
+        /// Stop index.
+        stop: usize,
+        /// Echoes dropped.
+        dropped: u64,
+        /// The cap.
+        cap: u64,
+    },
+    /// Extracted and surveyed targets could not be paired.
+    #[error("stop {stop}: {found} targets extracted, {surveyed} surveyed: {source}")]
+    Correspondence {
+        /// Stop index.
+        stop: usize,
+        /// Targets extracted.
+        found: usize,
+        /// Targets surveyed.
+        surveyed: usize,
+        /// The reason.
+        source: CorrespondenceError,
+    },
+    /// Too few matched targets in a stop.
+    #[error("stop {stop}: {matched} targets matched, at least {min} needed")]
+    TooFewMatches {
+        /// Stop index.
+        stop: usize,
+        /// Targets matched.
+        matched: usize,
+        /// Configured minimum.
+        min: usize,
+    },
+    /// No stop was added.
+    #[error("no stop to calibrate from")]
+    NoStops,
+    /// The adjustment failed.
+    #[error("adjustment: {0}")]
+    Solver(#[from] SolverError),
+    /// The adjustment of one stop failed.
+    #[error("stop {stop}: adjustment: {source}")]
+    StopSolver {
+        /// Stop index.
+        stop: usize,
+        /// The reason.
+        source: SolverError,
+    },
+    /// The solution is at gimbal lock (omega_y = +-90 deg): no angle covariance.
+    #[error("boresight omega_y at +-90 deg: the angles have no covariance")]
+    GimbalLock,
+}
+
+/// One stop ready for the adjustment.
+#[derive(Debug, Clone)]
+pub struct PreparedStop {
+    /// The POS solution.
+    pub solution: StopSolution,
+    /// The extracted targets (and rejected clusters).
+    pub extraction: Extraction,
+    /// Statistics of the scene.
+    pub scene_stats: SceneStats,
+    /// ECEF position of the POS reference point (m).
+    pub p_e_m: Vector3<f64>,
+    /// `r_v_from_e = r_v_from_n r_n_from_e` at the stop.
+    pub r_v_from_e: Matrix3<f64>,
+    /// Every surveyed target in this stop's vehicle frame (m), in survey order.
+    pub survey_v_m: Vec<Vector3<f64>>,
+    /// `(extracted target index, surveyed target index)` pairs.
+    pub matches: Vec<(usize, usize)>,
+    /// Confidence of the correspondence (1: no other motion explains any pair).
+    pub match_confidence: f64,
+}
+
+/// One row of the per-target report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetReport {
+    /// Surveyed id ("" for an unmatched detection).
+    pub id: String,
+    /// Stop index.
+    pub stop: usize,
+    /// In the final solution.
+    pub used: bool,
+    /// Why not ("" when used).
+    pub reason: String,
+    /// Extracted centre in `l` (m).
+    pub scanner_xyz_m: Option<Vector3<f64>>,
+    /// Surveyed position in `v` (m).
+    pub vehicle_xyz_m: Option<Vector3<f64>>,
+    /// Residual `x_v - (r_v_from_l x_l + lever_arm)` in `v` (m).
+    pub residual_m: Option<Vector3<f64>>,
+    /// Cluster points (0 when not detected).
+    pub points: usize,
+    /// Fitted radius (m).
+    pub radius_m: f64,
+    /// Range (m).
+    pub range_m: f64,
+    /// Incidence angle (rad).
+    pub incidence_rad: f64,
+}
+
+/// A solved calibration.
+///
+/// Each stop is adjusted on its own (weights from the targets' standard errors, outliers
+/// removed by data snooping); the stops are then combined as independent estimates weighted by
+/// the inverse of (precision + POS-induced) covariance, because a stop's POS error moves all
+/// its targets together: that is the generalised least-squares solution with the POS errors
+/// correlated within a stop and independent between stops. With one stop the combination is
+/// that stop's adjustment.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// Rotation from the scanner frame to the vehicle frame.
+    pub r_v_from_l: Rotation3<f64>,
+    /// Scanner origin in `v` (m).
+    pub lever_arm_m: Vector3<f64>,
+    /// `(omega_x, omega_y, omega_z)` (rad).
+    pub angles_rad: Vector3<f64>,
+    /// Precision: covariance from the residuals (lever arm m, angles rad).
+    pub precision_covariance: Matrix6<f64>,
+    /// The POS reported errors propagated into the parameters.
+    pub pos_covariance: Matrix6<f64>,
+    /// Accuracy: precision + POS.
+    pub accuracy_covariance: Matrix6<f64>,
+    /// RMS of the 3D residuals of the used targets against the combined solution (m).
+    pub residual_rms_m: f64,
+    /// Pooled a-posteriori standard deviation of unit weight of the stop adjustments.
+    pub sigma0: f64,
+    /// Targets removed as outliers (all stops).
+    pub outliers: usize,
+    /// The solver's result per stop.
+    pub stop_fits: Vec<Fit>,
+    /// The stops used.
+    pub stops: Vec<PreparedStop>,
+    /// Per-target report.
+    pub targets: Vec<TargetReport>,
+}
+
+fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
+    c.diagonal().map(|v| v.max(0.0).sqrt())
+}
+
+impl Calibration {
+    /// Accuracy standard deviations `[lever arm (m); angles (rad)]`.
+    pub fn accuracy_sigmas(&self) -> Vector6<f64> {
+        sigmas(&self.accuracy_covariance)
+    }
+
+    /// Precision standard deviations `[lever arm (m); angles (rad)]`.
+    pub fn precision_sigmas(&self) -> Vector6<f64> {
+        sigmas(&self.precision_covariance)
+    }
+
+    /// Whether every echo of every stop was PPS-locked.
+    pub fn pps_locked(&self) -> bool {
+        self.stops.iter().all(|s| s.scene_stats.pps_locked())
+    }
+}
+
+/// Collects stops and solves the calibration from them.
+#[derive(Debug, Clone)]
+pub struct Calibrator {
+    config: CalibrationConfig,
+    survey: Vec<SurveyedTarget>,
+    stops: Vec<PreparedStop>,
+}
+
+impl Calibrator {
+    /// A calibrator for a site's surveyed targets.
+    pub fn new(config: CalibrationConfig, survey: Vec<SurveyedTarget>) -> Self {
+        Self {
+            config,
+            survey,
+            stops: Vec::new(),
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &CalibrationConfig {
+        &self.config
+    }
+
+    /// The stops added so far.
+    pub fn stops(&self) -> &[PreparedStop] {
+        &self.stops
+    }
+
+    /// Adds one stop: checks the scene, solves the stop's POS solution over the scene's time
+    /// window, extracts the targets and pairs them with the survey. A refused stop is not
+    /// added.
+    pub fn add_stop(
+        &mut self,
+        scene: &Scene,
+        pos: &PosRecords,
+    ) -> Result<&PreparedStop, CalibrateError> {
+        let stop = self.stops.len();
+        let stats = &scene.stats;
+        let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
+            return Err(CalibrateError::EmptyScene { stop });
+        };
+        if stats.overflowed() {
+            return Err(CalibrateError::SceneOverflow {
+                stop,
+                dropped: stats.echoes_over_cap,
+                cap: stats.echoes_kept,
+            });
+        }
+        if self.config.require_pps_lock && !stats.pps_locked() {
+            return Err(CalibrateError::Stop {
+                stop,
+                source: StopError::ScannerNotPpsLocked {
+                    unlocked: stats.echoes_not_pps_locked,
+                    total: stats.echoes_seen,
+                },
+            });
+        }
+        let solution = solve_stop(pos, (start, end), &self.config.stop)
+            .map_err(|source| CalibrateError::Stop { stop, source })?;
+        let extraction = extract_targets(&scene.points, &self.config.extract);
+        self.add_prepared(solution, extraction, stats.clone())
+    }
+
+    /// Adds one stop from its parts (for callers that solved and extracted themselves).
+    pub fn add_prepared(
+        &mut self,
+        solution: StopSolution,
+        extraction: Extraction,
+        scene_stats: SceneStats,
+    ) -> Result<&PreparedStop, CalibrateError> {
+        let stop = self.stops.len();
+        let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
+            .to_ecef()
+            .0;
+        let r_v_from_e = solution.r_n_from_v.matrix().transpose()
+            * r_n_from_e(solution.lat_rad, solution.lon_rad);
+        // Subtract first, in f64, then rotate (conventions.md).
+        let survey_v_m: Vec<Vector3<f64>> = self
+            .survey
+            .iter()
+            .map(|t| r_v_from_e * (t.x_e_m - p_e_m))
+            .collect();
+        let centre = self.config.extract.centre;
+        let x_l: Vec<Vector3<f64>> = extraction
+            .targets
+            .iter()
+            .map(|t| t.centre(centre))
+            .collect();
+        let options = MatchOptions {
+            tolerance_m: self.config.match_tolerance_m,
+            min_matches: self.config.min_matches.max(3),
+            ..MatchOptions::default()
+        };
+        let corr = match_points(&x_l, &survey_v_m, &options).map_err(|source| {
+            CalibrateError::Correspondence {
+                stop,
+                found: x_l.len(),
+                surveyed: survey_v_m.len(),
+                source,
+            }
+        })?;
+        if corr.pairs.len() < self.config.min_matches {
+            return Err(CalibrateError::TooFewMatches {
+                stop,
+                matched: corr.pairs.len(),
+                min: self.config.min_matches,
+            });
+        }
+        self.stops.push(PreparedStop {
+            solution,
+            extraction,
+            scene_stats,
+            p_e_m,
+            r_v_from_e,
+            survey_v_m,
+            matches: corr.pairs,
+            match_confidence: corr.confidence,
+        });
+        Ok(&self.stops[stop])
+    }
+
+    /// Solves the mounting parameters from every stop added.
+    pub fn solve(&self) -> Result<Calibration, CalibrateError> {
+        if self.stops.is_empty() {
+            return Err(CalibrateError::NoStops);
+        }
+        let options = SolverOptions {
+            alpha: self.config.outlier_alpha,
+            ..SolverOptions::default()
+        };
+        let mut solved = Vec::with_capacity(self.stops.len());
+        for (s, stop) in self.stops.iter().enumerate() {
+            solved.push(self.solve_one(s, stop, &options)?);
+        }
+
+        // Combine in [lever arm; rotation vector of a left perturbation of the first stop's
+        // rotation]: x = (sum W_s)^-1 sum W_s x_s, W_s = (P_s + Q_s)^-1.
+        let r0 = solved[0].fit.r_v_from_l;
+        let mut w_sum = Matrix6::zeros();
+        let mut wx_sum = Vector6::zeros();
+        let mut weights = Vec::with_capacity(solved.len());
+        for st in &solved {
+            let w = (st.precision_rotvec + st.pos_rotvec).try_inverse().ok_or(
+                CalibrateError::Solver(SolverError::SingularNormalMatrix {
+                    condition_number: f64::INFINITY,
+                }),
+            )?;
+            let phi = (st.fit.r_v_from_l * r0.inverse()).scaled_axis();
+            let x = Vector6::new(
+                st.fit.lever_arm_m.x,
+                st.fit.lever_arm_m.y,
+                st.fit.lever_arm_m.z,
+                phi.x,
+                phi.y,
+                phi.z,
+            );
+            w_sum += w;
+            wx_sum += w * x;
+            weights.push(w);
+        }
+        let w_inv = w_sum.try_inverse().ok_or(CalibrateError::Solver(
+            SolverError::SingularNormalMatrix {
+                condition_number: f64::INFINITY,
+            },
+        ))?;
+        let x = w_inv * wx_sum;
+        let r_v_from_l = Rotation3::new(Vector3::new(x[3], x[4], x[5])) * r0;
+        let lever_arm_m = Vector3::new(x[0], x[1], x[2]);
+        let (mut precision_rotvec, mut pos_rotvec) = (Matrix6::zeros(), Matrix6::zeros());
+        for (st, w) in solved.iter().zip(&weights) {
+            let a = w_inv * w;
+            precision_rotvec += a * st.precision_rotvec * a.transpose();
+            pos_rotvec += a * st.pos_rotvec * a.transpose();
+        }
+        let angles_rad = solver::angles_from_rotation(&r_v_from_l);
+        let to_angles = |c: &Matrix6<f64>| {
+            solver::rotvec_to_angles_covariance(&((c + c.transpose()) * 0.5), &angles_rad)
+                .ok_or(CalibrateError::GimbalLock)
+        };
+        let precision = to_angles(&precision_rotvec)?;
+        let pos_cov = to_angles(&pos_rotvec)?;
+
+        let targets = self.target_report(&solved, &r_v_from_l, &lever_arm_m);
+        let used: Vec<&TargetReport> = targets.iter().filter(|t| t.used).collect();
+        let residual_rms_m = (used
+            .iter()
+            .filter_map(|t| t.residual_m)
+            .map(|v| v.norm_squared())
+            .sum::<f64>()
+            / used.len().max(1) as f64)
+            .sqrt();
+        let (vtwv, dof) = solved.iter().fold((0.0, 0usize), |(a, d), st| {
+            (
+                a + st.fit.sigma0.powi(2) * st.fit.dof as f64,
+                d + st.fit.dof,
+            )
+        });
+        Ok(Calibration {
+            r_v_from_l,
+            lever_arm_m,
+            angles_rad,
+            precision_covariance: precision,
+            pos_covariance: pos_cov,
+            accuracy_covariance: precision + pos_cov,
+            residual_rms_m,
+            sigma0: (vtwv / dof.max(1) as f64).sqrt(),
+            outliers: solved.iter().map(|st| st.fit.outliers.len()).sum(),
+            stop_fits: solved.into_iter().map(|st| st.fit).collect(),
+            stops: self.stops.clone(),
+            targets,
+        })
+    }
+
+    /// Adjusts one stop and propagates its POS errors.
+    fn solve_one(
+        &self,
+        s: usize,
+        stop: &PreparedStop,
+        options: &SolverOptions,
+    ) -> Result<StopFit, CalibrateError> {
+        let centre = self.config.extract.centre;
+        let pairs: Vec<PointPair> = stop
+            .matches
+            .iter()
+            .map(|&(ti, si)| {
+                let t = &stop.extraction.targets[ti];
+                let sv = &self.survey[si];
+                PointPair {
+                    id: sv.id.clone(),
+                    x_l: t.centre(centre),
+                    x_v: stop.survey_v_m[si],
+                    cov_l_m2: t.covariance_l_m2,
+                    cov_v_m2: Matrix3::identity() * sv.sigma_m.powi(2),
+                }
+            })
+            .collect();
+        let fit = solver::solve(&pairs, options)
+            .map_err(|source| CalibrateError::StopSolver { stop: s, source })?;
+        let rph = stop.solution.roll_pitch_heading_rad;
+        let errors = PosStopErrors {
+            roll_rad: rph.x,
+            pitch_rad: rph.y,
+            heading_rad: rph.z,
+            sigma_position_ned_m: stop.solution.reported.position_ned_m,
+            sigma_attitude_rad: stop.solution.reported.attitude_rad,
+        };
+        let x_v: Vec<Vector3<f64>> = pairs.iter().map(|p| p.x_v).collect();
+        let c_pos: DMatrix<f64> = pos_error_covariance(&x_v, &errors);
+        let propagated = propagate_xv_covariance(&fit, &pairs, &c_pos)?;
+        Ok(StopFit {
+            precision_rotvec: fit.covariance_rotvec_unscaled * fit.sigma0.powi(2),
+            pos_rotvec: propagated.rotvec,
+            fit,
+        })
+    }
+
+    fn target_report(
+        &self,
+        solved: &[StopFit],
+        r_v_from_l: &Rotation3<f64>,
+        lever_arm_m: &Vector3<f64>,
+    ) -> Vec<TargetReport> {
+        let centre = self.config.extract.centre;
+        let mut rows = Vec::new();
+        for (s, (stop, st)) in self.stops.iter().zip(solved).enumerate() {
+            let detected = |ti: usize, row: &mut TargetReport| {
+                let t = &stop.extraction.targets[ti];
+                row.scanner_xyz_m = Some(t.centre(centre));
+                row.points = t.points;
+                row.radius_m = t.radius_m;
+                row.range_m = t.range_m;
+                row.incidence_rad = t.incidence_rad;
+            };
+            for (si, sv) in self.survey.iter().enumerate() {
+                let x_v = stop.survey_v_m[si];
+                let mut row = TargetReport {
+                    id: sv.id.clone(),
+                    stop: s,
+                    used: false,
+                    reason: String::new(),
+                    scanner_xyz_m: None,
+                    vehicle_xyz_m: Some(x_v),
+                    residual_m: None,
+                    points: 0,
+                    radius_m: 0.0,
+                    range_m: 0.0,
+                    incidence_rad: 0.0,
+                };
+                match stop.matches.iter().position(|&(_, i)| i == si) {
+                    Some(k) => {
+                        let ti = stop.matches[k].0;
+                        detected(ti, &mut row);
+                        let x_l = stop.extraction.targets[ti].centre(centre);
+                        row.residual_m = Some(x_v - (r_v_from_l * x_l + lever_arm_m));
+                        row.used = st.fit.points.get(k).is_some_and(|p| p.used);
+                        if !row.used {
+                            row.reason = st
+                                .fit
+                                .outliers
+                                .iter()
+                                .find(|o| o.index == k)
+                                .map(|o| o.reason())
+                                .unwrap_or_else(|| "removed by the adjustment".into());
+                        }
+                    }
+                    None => {
+                        row.reason = "not detected (occluded, or no cluster passed the shape \
+                                      tests)"
+                            .into()
+                    }
+                }
+                rows.push(row);
+            }
+            for ti in 0..stop.extraction.targets.len() {
+                if stop.matches.iter().any(|&(t, _)| t == ti) {
+                    continue;
+                }
+                let mut row = TargetReport {
+                    id: String::new(),
+                    stop: s,
+                    used: false,
+                    reason: "extracted but matches no surveyed target".into(),
+                    scanner_xyz_m: None,
+                    vehicle_xyz_m: None,
+                    residual_m: None,
+                    points: 0,
+                    radius_m: 0.0,
+                    range_m: 0.0,
+                    incidence_rad: 0.0,
+                };
+                detected(ti, &mut row);
+                rows.push(row);
+            }
+        }
+        rows
+    }
+}
+
+/// One stop's adjustment with its covariances in `[lever arm; rotation vector]`.
+struct StopFit {
+    fit: Fit,
+    precision_rotvec: Matrix6<f64>,
+    pos_rotvec: Matrix6<f64>,
+}
+
+/// Calibrates from one stop: the scene and the POS records of the session.
+pub fn calibrate_stop(
+    scene: &Scene,
+    pos: &PosRecords,
+    survey: Vec<SurveyedTarget>,
+    config: CalibrationConfig,
+) -> Result<Calibration, CalibrateError> {
+    let mut c = Calibrator::new(config, survey);
+    c.add_stop(scene, pos)?;
+    c.solve()
+}

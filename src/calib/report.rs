@@ -1,0 +1,146 @@
+//! A solved [`Calibration`] as a calibration file and as a human summary.
+
+use std::fmt::Write as _;
+
+use nalgebra::Matrix6;
+
+use super::file::{
+    CalibrationFile, CalibrationHeader, ExportsSection, MountingSection, QualitySection, TargetRow,
+    UncertaintySection,
+};
+use super::pipeline::Calibration;
+
+/// Software name and version written into calibration files.
+pub const SOFTWARE: &str = concat!("onesite ", env!("CARGO_PKG_VERSION"));
+
+fn rows6(m: &Matrix6<f64>) -> [[f64; 6]; 6] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+impl Calibration {
+    /// The calibration file of this solution. `created` is the time of the calibration, as
+    /// RFC 3339 (time is an input: pure code reads no clock).
+    pub fn to_file(&self, created: &str, site: &str) -> CalibrationFile {
+        let acc = self.accuracy_sigmas();
+        let pre = self.precision_sigmas();
+        let used = self.targets.iter().filter(|t| t.used).count();
+        let rejected = self.outliers;
+        let alignment = self
+            .stops
+            .iter()
+            .map(|s| s.solution.alignment)
+            .max()
+            .unwrap_or(0);
+        CalibrationFile {
+            calibration: CalibrationHeader {
+                created: created.to_owned(),
+                software: SOFTWARE.into(),
+                method: "one-site".into(),
+                stops: self.stops.len() as u32,
+                site: site.to_owned(),
+            },
+            mounting: MountingSection::new(&self.r_v_from_l, &self.lever_arm_m),
+            uncertainty: UncertaintySection {
+                lever_arm_sigma_m: [acc[0], acc[1], acc[2]],
+                boresight_sigma_deg: [acc[3], acc[4], acc[5]].map(f64::to_degrees),
+                lever_arm_precision_m: [pre[0], pre[1], pre[2]],
+                boresight_precision_deg: [pre[3], pre[4], pre[5]].map(f64::to_degrees),
+                covariance: rows6(&self.accuracy_covariance),
+            },
+            quality: QualitySection {
+                residual_rms_m: self.residual_rms_m,
+                sigma0: self.sigma0,
+                targets_used: used as u32,
+                targets_rejected: rejected as u32,
+                pos_alignment: alignment,
+                pps_locked: self.pps_locked(),
+            },
+            exports: ExportsSection::new(&self.r_v_from_l, &self.lever_arm_m),
+            targets: self
+                .targets
+                .iter()
+                .map(|t| TargetRow {
+                    id: t.id.clone(),
+                    stop: t.stop as u32,
+                    used: t.used,
+                    reason: t.reason.clone(),
+                    scanner_xyz_m: t.scanner_xyz_m.map(Into::into),
+                    vehicle_xyz_m: t.vehicle_xyz_m.map(Into::into),
+                    residual_m: t.residual_m.map(Into::into),
+                    points: t.points as u32,
+                    radius_m: t.radius_m,
+                    range_m: t.range_m,
+                    incidence_deg: t.incidence_rad.to_degrees(),
+                })
+                .collect(),
+        }
+    }
+
+    /// A few lines for people: the parameters with both uncertainties, quality figures, the
+    /// stops and every target that was not used, with the reason.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let acc = self.accuracy_sigmas();
+        let pre = self.precision_sigmas();
+        let deg = self.angles_rad.map(f64::to_degrees);
+        let la = self.lever_arm_m;
+        let _ = writeln!(
+            s,
+            "lever arm (m, frame v):     {:>9.4} {:>9.4} {:>9.4}   accuracy +-{:.4} {:.4} {:.4}   precision +-{:.4} {:.4} {:.4}",
+            la.x, la.y, la.z, acc[0], acc[1], acc[2], pre[0], pre[1], pre[2]
+        );
+        let _ = writeln!(
+            s,
+            "boresight (deg, Rz Ry Rx):  {:>9.4} {:>9.4} {:>9.4}   accuracy +-{:.4} {:.4} {:.4}   precision +-{:.4} {:.4} {:.4}",
+            deg.x,
+            deg.y,
+            deg.z,
+            acc[3].to_degrees(),
+            acc[4].to_degrees(),
+            acc[5].to_degrees(),
+            pre[3].to_degrees(),
+            pre[4].to_degrees(),
+            pre[5].to_degrees()
+        );
+        let used = self.targets.iter().filter(|t| t.used).count();
+        let _ = writeln!(
+            s,
+            "residual rms {:.4} m, sigma0 {:.3}, {} targets used, {} rejected as outliers, {} stop(s)",
+            self.residual_rms_m,
+            self.sigma0,
+            used,
+            self.outliers,
+            self.stops.len()
+        );
+        for (i, stop) in self.stops.iter().enumerate() {
+            let rph = stop.solution.roll_pitch_heading_rad.map(f64::to_degrees);
+            let _ = writeln!(
+                s,
+                "stop {i}: heading {:.3} deg, {} POS records, spread {:.4} m / {:.4} deg; {} clusters: {} targets, {} rejected; {} matched (confidence {:.2})",
+                rph.z,
+                stop.solution.nav_records,
+                stop.solution.position_max_deviation_m,
+                stop.solution.attitude_max_deviation_rad.to_degrees(),
+                stop.extraction.targets.len() + stop.extraction.rejected.len(),
+                stop.extraction.targets.len(),
+                stop.extraction.rejected.len(),
+                stop.matches.len(),
+                stop.match_confidence
+            );
+        }
+        for t in self.targets.iter().filter(|t| !t.used) {
+            let id = if t.id.is_empty() {
+                "(unmatched)"
+            } else {
+                &t.id
+            };
+            let _ = writeln!(s, "  stop {} target {id}: {}", t.stop, t.reason);
+        }
+        for (i, fit) in self.stop_fits.iter().enumerate() {
+            for w in &fit.warnings {
+                let _ = writeln!(s, "stop {i} warning: {w:?}");
+            }
+        }
+        s
+    }
+}
