@@ -357,7 +357,8 @@ impl MeasurementAssembler {
             self.stats.echoes_without_units += 1;
             return;
         };
-        let amplitude_unit = u.amplitude_unit_or_default();
+        // `units` 2/0 has no amplitude unit: amplitudes are then unknown (NaN), not guessed.
+        let amplitude_unit = u.amplitude_unit_db.unwrap_or(f32::NAN);
         let echo = Echo {
             systime: c.shot.systime,
             systime_hr: c.hr,

@@ -126,18 +126,25 @@ impl PacketId {
 
     /// RIEGL's name of this exact id, if it is one this crate decodes.
     pub fn name(self) -> Option<&'static str> {
-        KNOWN.iter().find(|k| k.0 == self).map(|k| k.1)
+        Self::known(self).map(|k| k.1)
     }
 
     /// The exact payload length in 32-bit words of a fixed-layout packet this crate knows
     /// (`None` for variable-length or unknown packets). The framer uses it to end such a packet
     /// without waiting for the next marker, and to resynchronise when bytes follow it.
     pub fn fixed_payload_words(self) -> Option<usize> {
-        KNOWN.iter().find(|k| k.0 == self).and_then(|k| k.2)
+        Self::known(self).and_then(|k| k.2)
+    }
+
+    fn known(self) -> Option<&'static (PacketId, &'static str, Option<usize>)> {
+        KNOWN
+            .binary_search_by_key(&self, |k| k.0)
+            .ok()
+            .and_then(|i| KNOWN.get(i))
     }
 }
 
-/// (id, name, fixed payload words) of every packet this crate decodes.
+/// (id, name, fixed payload words) of every packet this crate decodes, sorted by id.
 const KNOWN: &[(PacketId, &str, Option<usize>)] = &[
     (PacketId::HEADER, "header", None),
     (PacketId::new(2, 0), "units", Some(4)),
@@ -239,6 +246,14 @@ impl fmt::Display for PacketId {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn known_table_is_sorted_for_binary_search() {
+        assert!(KNOWN.windows(2).all(|w| w[0].0 < w[1].0));
+        assert_eq!(PacketId::VOID_DATA.fixed_payload_words(), Some(0));
+        assert_eq!(PacketId::HEADER.fixed_payload_words(), None);
+        assert_eq!(PacketId::HK_GPS_TS_STATUS.fixed_payload_words(), Some(14));
+    }
 
     #[test]
     fn word_round_trip_and_names() {

@@ -51,7 +51,8 @@ pub struct Echo {
     /// Echo range, m: raw range * `units.range_unit` (f32 unit widened to f64). Small negative
     /// ranges occur near the scanner.
     pub range_m: f64,
-    /// Amplitude over the detection limit, dB: raw * `units.amplitude_unit` (as f32).
+    /// Amplitude over the detection limit, dB: raw * `units.amplitude_unit` (as f32; NaN when
+    /// the stream's `units` packet is level 0, which has no amplitude unit).
     pub amplitude_db: f32,
     /// The stream's raw reflectance field * `units.amplitude_unit`, dB. NOT RiVLib's calibrated
     /// reflectance (that needs calibration tables whose use is not public).
@@ -172,4 +173,32 @@ pub enum Measurement {
     /// Instrument description (header, units, scan pattern, extents, geometry, mounting, range
     /// finder program, crc32 check, header_ext). Units are also kept by the assembler.
     Metadata(Box<Packet>),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unwrap32_follows_wraps_both_ways() {
+        let mut u = Unwrap32::new();
+        assert_eq!(u.unwrap(0xFFFF_FFF0), 0xFFFF_FFF0);
+        assert_eq!(u.unwrap(0x0000_0010), 0x1_0000_0010);
+        assert_eq!(u.unwrap(0xFFFF_FFFF), 0xFFFF_FFFF);
+        assert_eq!(u.unwrap(0x8000_0000), 0x8000_0000);
+    }
+
+    #[test]
+    fn echo_types_and_event_sizes() {
+        assert_eq!(EchoType::of(1, 1), EchoType::Single);
+        assert_eq!(EchoType::of(1, 3), EchoType::First);
+        assert_eq!(EchoType::of(2, 3), EchoType::Interior);
+        assert_eq!(EchoType::of(3, 3), EchoType::Last);
+        // Events are moved per echo: keep them small.
+        assert!(
+            std::mem::size_of::<Measurement>() <= 128,
+            "{}",
+            std::mem::size_of::<Measurement>()
+        );
+    }
 }

@@ -514,3 +514,64 @@ fn unknown_packets_are_counted_by_id() {
     assert_eq!(unknown.get(&PacketId::new(12345, 0)), Some(&1));
     assert_eq!(reader.decode_errors(), 0);
 }
+
+/// The `.bin` vectors in `testdata/` (see its README).
+mod testdata {
+    use super::*;
+    use onesite_rxp::{DecodeError, FrameError};
+
+    #[test]
+    fn golden_file_is_the_spelled_out_stream() {
+        let file = include_bytes!("../testdata/golden_packed_hr.bin");
+        assert_eq!(file.as_slice(), bytes_of(&stream_words()).as_slice());
+    }
+
+    fn run(file: &[u8]) -> (Vec<RawPacket>, Vec<FrameError>, RxpFramer) {
+        let mut framer = RxpFramer::new();
+        let mut buf = BytesMut::from(file);
+        let (mut packets, mut errors) = (Vec::new(), Vec::new());
+        loop {
+            match framer.decode_eof(&mut buf) {
+                Ok(Some(p)) => packets.push(p),
+                Ok(None) => break,
+                Err(e) => errors.push(e),
+            }
+        }
+        (packets, errors, framer)
+    }
+
+    #[test]
+    fn bad_escape_file() {
+        let (packets, errors, _) = run(include_bytes!("../testdata/bad_escape.bin"));
+        assert_eq!(
+            errors,
+            [FrameError::BadEscape {
+                id: PacketId::new(99, 1),
+                offset: 4 * 19 + 16,
+                next: Some(0x1234)
+            }]
+        );
+        let ids: Vec<PacketId> = packets.iter().map(|p| p.id).collect();
+        assert_eq!(ids, [PacketId::HEADER, PacketId::new(99, 0)]);
+        assert_eq!(packets[1].payload.as_ref(), &[3, 0, 0, 0]);
+    }
+
+    #[test]
+    fn truncated_pps_file() {
+        let (packets, errors, framer) = run(include_bytes!("../testdata/truncated_pps.bin"));
+        assert!(errors.is_empty());
+        assert_eq!(framer.stats().truncated_tail_bytes, 2);
+        let p = &packets[1];
+        assert_eq!(p.id, PacketId::PPS_SYNC_EXT);
+        assert_eq!(
+            Packet::decode(p.id, &p.payload),
+            Err(DecodeError::Truncated {
+                id: PacketId::PPS_SYNC_EXT,
+                field: "year",
+                offset: 64,
+                end: 80,
+                have_bits: 64
+            })
+        );
+    }
+}

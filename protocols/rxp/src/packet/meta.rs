@@ -146,12 +146,6 @@ impl Units {
                 .transpose()?,
         })
     }
-
-    /// dB per LSB of amplitude (0.01 dB when the stream has only `units` 2/0, which lacks it
-    /// [INFERRED default]).
-    pub fn amplitude_unit_or_default(&self) -> f32 {
-        self.amplitude_unit_db.unwrap_or(0.01)
-    }
 }
 
 impl Body for Units {
