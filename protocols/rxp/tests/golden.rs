@@ -547,7 +547,7 @@ mod testdata {
             errors,
             [FrameError::BadEscape {
                 id: PacketId::new(99, 1),
-                offset: 4 * 19 + 16,
+                offset: 4 * (19 + 3),
                 next: Some(0x1234)
             }]
         );
