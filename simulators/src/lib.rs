@@ -1,2 +1,20 @@
-//! Hardware simulators for onesite (skeleton; filled by the simulator issue).
+//! Hardware simulators for onesite: a simulated calibration site (walls, ground, retro-reflective
+//! targets, clutter), a vehicle trajectory with a POS error model, a fast ray caster, and
+//! deterministic "world steppers" that produce the byte streams of the POS LV, the VZ-400 and a
+//! GNSS time source as functions of simulated time. Thin tokio servers pace those streams onto
+//! loopback sockets; `capture` writes them to files without any socket.
+//!
+//! Frames follow `../shared/reference/conventions.md`; the site frame `s` is the east-north-up
+//! tangent frame at the site's geodetic origin.
 #![forbid(unsafe_code)]
+
+pub mod geo;
+pub mod pos_model;
+pub mod raycast;
+pub mod rng;
+pub mod scanner;
+pub mod scenario;
+pub mod trajectory;
+pub mod world;
+
+pub use scenario::Scenario;
