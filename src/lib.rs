@@ -10,4 +10,5 @@ pub mod codec;
 pub mod daemon;
 pub mod extract;
 pub mod scan;
+pub mod survey_io;
 pub mod timetag;

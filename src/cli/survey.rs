@@ -1,12 +1,72 @@
-//! `onesite survey`: total-station survey reduction (filled by issue 4).
+//! `onesite survey`: total-station survey reduction of the targets to WGS-84 ECEF and geodetic
+//! coordinates. File formats: `crate::survey_io`; mathematics: `onesite_core::survey`.
 
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::Context as _;
+
+use crate::survey_io;
 
 /// Arguments of `onesite survey`.
 #[derive(Debug, clap::Args)]
-pub struct SurveyArgs {}
+pub struct SurveyArgs {
+    /// Station file (TOML): one `[[setup]]` table per instrument setup.
+    #[arg(long, value_name = "STATION.toml")]
+    pub station: PathBuf,
+    /// Observations file (CSV: id,hz_deg,zenith_deg,slant_m[,target_height_m][,setup]); may be
+    /// repeated, and may be left out when the setups name their own `obs` files.
+    #[arg(long, value_name = "OBS.csv")]
+    pub obs: Vec<PathBuf>,
+    /// Output file (CSV); written whole or not at all. Default: standard output.
+    #[arg(short = 'o', long, value_name = "OUT.csv")]
+    pub output: Option<PathBuf>,
+}
 
 /// Runs `onesite survey`.
-pub fn run(_args: SurveyArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("survey", 4)
+pub fn run(args: SurveyArgs) -> anyhow::Result<ExitCode> {
+    let input = survey_io::load(&args.station, &args.obs)?;
+    let targets = survey_io::reduce(&input)?;
+    let text = survey_io::format_targets_csv(&survey_io::header_notes(&input), &targets);
+    match &args.output {
+        Some(path) => {
+            write_atomically(path, text.as_bytes())?;
+            eprintln!(
+                "onesite survey: {} targets from {} setups written to {}",
+                targets.len(),
+                input.setups.len(),
+                path.display()
+            );
+        }
+        None => std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .context("cannot write to standard output")?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`: a reader
+/// never sees a half-written file, and a failure leaves the old file (if any) in place.
+fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    }
+    Ok(())
 }

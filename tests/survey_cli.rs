@@ -1,0 +1,329 @@
+//! `onesite survey` and its files: the examples in `config/survey/`, several setups, the
+//! output, and one clear error per kind of bad input.
+
+use std::error::Error as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use nalgebra::Vector3;
+use onesite::survey_io::{self, parse_targets_csv, SurveyFileError, SurveyedTarget};
+use onesite_core::geodesy::{Ecef, Geodetic, LocalLevel};
+
+fn config(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/survey")
+        .join(name)
+}
+
+fn onesite(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_onesite"))
+        .args(args)
+        .output()
+        .expect("run onesite")
+}
+
+/// The error and its causes on one line, as the CLI prints them.
+fn chain(e: &SurveyFileError) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}
+
+fn target<'a>(targets: &'a [SurveyedTarget], id: &str) -> &'a SurveyedTarget {
+    targets.iter().find(|t| t.id == id).expect(id)
+}
+
+const A: (f64, f64, f64) = (34.78, 113.65, 110.0);
+
+fn ned_from_a(p: &Ecef) -> Vector3<f64> {
+    LocalLevel::at(Geodetic::from_deg(A.0, A.1, A.2)).ned_of(p)
+}
+
+#[test]
+fn example_single_setup_reduces_the_wall_of_targets() {
+    let st = config("station.toml");
+    let obs = config("observations.csv");
+    let out = onesite(&[
+        "survey",
+        "--station",
+        st.to_str().unwrap(),
+        "--obs",
+        obs.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("# reduction: n = s*sin(z)*cos(A)"), "{text}");
+    assert!(text.contains("sin(zenith)"));
+    assert!(text.contains("# distance: slant"));
+    assert!(text.contains("# setup A: plumb line taken as the ellipsoid normal"));
+    let targets = parse_targets_csv(&text, Path::new("stdout")).unwrap();
+    assert_eq!(targets.len(), 9);
+    // The example was made from targets on a wall 14 m north: T05 at (n 14, e 2, up 1.6) from
+    // the mark, written with 1e-5 deg and 0.1 mm.
+    let ned = ned_from_a(&target(&targets, "T05").ecef);
+    assert!((ned - Vector3::new(14.0, 2.0, -1.6)).norm() < 2e-4, "{ned}");
+    let ned = ned_from_a(&target(&targets, "T07").ecef);
+    assert!(
+        (ned - Vector3::new(14.0, -2.0, -2.6)).norm() < 2e-4,
+        "{ned}"
+    );
+    // Geodetic columns agree with ECEF.
+    let t = target(&targets, "T01");
+    let g = Geodetic::from_deg(t.geodetic.lat_deg(), t.geodetic.lon_deg(), t.geodetic.h_m);
+    assert!((g.to_ecef().0 - t.ecef.0).norm() < 1e-3);
+}
+
+#[test]
+fn example_two_setups_with_obs_keys_backsight_point_and_deflection() {
+    let st = config("two_setups.toml");
+    let input = survey_io::load(&st, &[]).unwrap();
+    assert_eq!(input.setups.len(), 2);
+    let targets = survey_io::reduce(&input).unwrap();
+    assert_eq!(targets.len(), 14);
+    assert_eq!(target(&targets, "T11").setup, "B");
+    // B's targets were made 12 m east of B (B is 20 m east of A) with the backsight on A.
+    let ned = ned_from_a(&target(&targets, "T11").ecef);
+    assert!((ned - Vector3::new(0.0, 32.0, -1.8)).norm() < 2e-3, "{ned}");
+    // The prism: 1.8 m pole on the ground mark 6 m west and 8 m south of B.
+    let ned = ned_from_a(&target(&targets, "P01").ecef);
+    assert!((ned - Vector3::new(-8.0, 14.0, 0.0)).norm() < 2e-3, "{ned}");
+    let notes = survey_io::header_notes(&input).join("\n");
+    assert!(notes.contains("setup B: deflection of the vertical applied, xi = 2.100 arcsec"));
+    assert!(notes.contains("setup B: oriented on backsight point ECEF"));
+    assert!(notes.contains("setup A: oriented on backsight azimuth 37.51234000 deg"));
+}
+
+#[test]
+fn setup_column_assigns_rows_and_output_file_is_written_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("st.toml");
+    let two = std::fs::read_to_string(config("two_setups.toml")).unwrap();
+    // Same setups, without the obs keys (B's station as the example gives it).
+    let no_obs: String = two
+        .lines()
+        .filter(|l| !l.starts_with("obs ="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&st, no_obs).unwrap();
+    let obs = dir.path().join("obs.csv");
+    std::fs::write(
+        &obs,
+        "setup,id,hz_deg,zenith_deg,horiz_m\nA,N1,322.48766,90,10\nB,S1,90,90,5\n",
+    )
+    .unwrap();
+    let out_path = dir.path().join("targets.csv");
+    let out = onesite(&[
+        "survey",
+        "--station",
+        st.to_str().unwrap(),
+        "--obs",
+        obs.to_str().unwrap(),
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    assert!(text.contains("horizontal where given as horiz_m"), "{text}");
+    let targets = parse_targets_csv(&text, &out_path).unwrap();
+    // hz 322.48766 from a backsight at 37.51234 is due north: 10 m north of A, instrument height.
+    let ned = ned_from_a(&target(&targets, "N1").ecef);
+    assert!(
+        (ned - Vector3::new(10.0, 0.0, -1.552)).norm() < 1e-4,
+        "{ned}"
+    );
+    assert_eq!(target(&targets, "S1").setup, "B");
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+/// Writes a station file and an observations file, and returns the load-and-reduce error.
+fn error_of(station: &str, obs: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("st.toml");
+    let ob = dir.path().join("obs.csv");
+    std::fs::write(&st, station).unwrap();
+    std::fs::write(&ob, obs).unwrap();
+    let r = survey_io::load(&st, &[ob]).and_then(|i| survey_io::reduce(&i));
+    let e = r.expect_err("must fail");
+    chain(&e).replace(&dir.path().display().to_string(), "DIR")
+}
+
+const ST: &str = "[[setup]]\nname = \"A\"\nstation = { lat_deg = 34.78, lon_deg = 113.65, h_m = 110.0 }\ninstrument_height_m = 1.5\nbacksight_azimuth_deg = 10.0\n";
+const OBS: &str = "id,hz_deg,zenith_deg,slant_m\n";
+
+#[test]
+fn bad_number_names_file_line_field_and_value() {
+    let e = error_of(ST, &format!("{OBS}# comment\nT1,10,90,5\nT2,1O.5,90,5\n"));
+    assert_eq!(
+        e,
+        "DIR/obs.csv:4: field `hz_deg`, value `1O.5`: not a number"
+    );
+    let e = error_of(ST, &format!("{OBS}T1,10,90,nan\n"));
+    assert_eq!(
+        e,
+        "DIR/obs.csv:2: field `slant_m`, value `nan`: not a finite number"
+    );
+    let e = error_of(ST, &format!("{OBS}T1,10,,5\n"));
+    assert_eq!(
+        e,
+        "DIR/obs.csv:2: field `zenith_deg`, value ``: missing value"
+    );
+}
+
+#[test]
+fn csv_structure_errors() {
+    let e = error_of(ST, "id,hz_deg,slant_m\nT1,1,2\n");
+    assert_eq!(
+        e,
+        "DIR/obs.csv:1: header, column `zenith_deg`: missing column"
+    );
+    let e = error_of(ST, "id,hz_deg,zenith_deg\nT1,1,2\n");
+    assert!(
+        e.starts_with("DIR/obs.csv:1: header, column `slant_m`: missing column"),
+        "{e}"
+    );
+    let e = error_of(ST, "id,hz_deg,zenith_deg,slant_m,horiz_m\n");
+    assert!(e.contains("not both"), "{e}");
+    let e = error_of(ST, "id,hz_deg,zenith_deg,slant_m,prism\n");
+    assert!(
+        e.starts_with("DIR/obs.csv:1: header, column `prism`: unknown column"),
+        "{e}"
+    );
+    let e = error_of(ST, &format!("{OBS}T1,1,90\n"));
+    assert_eq!(
+        e,
+        "DIR/obs.csv:2: field ``, value ``: 3 fields where the header has 4"
+    );
+}
+
+#[test]
+fn observation_out_of_range_and_duplicates() {
+    let e = error_of(ST, &format!("{OBS}T1,10,190,5\n"));
+    assert!(
+        e.starts_with("DIR/obs.csv:2: target `T1`: zenith angle 190"),
+        "{e}"
+    );
+    let e = error_of(ST, &format!("{OBS}T1,10,90,-5\n"));
+    assert_eq!(e, "DIR/obs.csv:2: target `T1`: slant_m is negative (-5 m)");
+    let e = error_of(ST, &format!("{OBS}T1,10,90,5\nT1,11,90,5\n"));
+    assert!(
+        e.starts_with("DIR/obs.csv:3: target `T1` was already observed at DIR/obs.csv:2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn toml_errors_name_the_line() {
+    let unknown = ST.replace(
+        "instrument_height_m = 1.5",
+        "instrument_height_m = 1.5\ninstrument_hieght = 1.5",
+    );
+    let e = error_of(&unknown, OBS);
+    assert!(e.starts_with("DIR/st.toml:"), "{e}");
+    assert!(e.contains("unknown field `instrument_hieght`"), "{e}");
+    let line: usize = e.split(':').nth(1).unwrap().parse().unwrap();
+    assert!((1..=7).contains(&line), "{e}");
+    let bad = ST.replace("1.5", "\"tall\"");
+    let e = error_of(&bad, OBS);
+    assert_eq!(
+        e,
+        "DIR/st.toml:4: field `instrument_height_m`: invalid type: string \"tall\", expected f64"
+    );
+    let bad = ST.replace("lat_deg = 34.78", "lat_deg = \"N34\"");
+    let e = error_of(&bad, OBS);
+    assert!(
+        e.starts_with("DIR/st.toml:3: field `lat_deg`: invalid type"),
+        "{e}"
+    );
+    let both = format!("{ST}backsight = {{ x_m = 1.0, y_m = 2.0, z_m = 3.0 }}\n");
+    let e = error_of(&both, OBS);
+    assert_eq!(
+        e,
+        "DIR/st.toml:1: setup `A`, field `backsight`: give exactly one of backsight_azimuth_deg and backsight"
+    );
+    let mixed = ST.replace("h_m = 110.0", "z_m = 110.0");
+    let e = error_of(&mixed, OBS);
+    assert!(
+        e.contains("field `station`: give either lat_deg, lon_deg and h_m, or x_m, y_m and z_m"),
+        "{e}"
+    );
+    let neg = ST.replace("1.5", "-1.5");
+    let e = error_of(&neg, OBS);
+    assert_eq!(
+        e,
+        "DIR/st.toml:1: setup `A`: instrument_height_m is negative (-1.5 m)"
+    );
+}
+
+#[test]
+fn setups_and_rows_must_match() {
+    let two = format!("{ST}{}", ST.replace("name = \"A\"", "name = \"B\""));
+    let e = error_of(&two, &format!("{OBS}T1,10,90,5\n"));
+    assert!(e.contains("field `setup`"), "{e}");
+    assert!(
+        e.contains("no `setup` column but the station file has 2 setups"),
+        "{e}"
+    );
+    let e = error_of(&two, "setup,id,hz_deg,zenith_deg,slant_m\nC,T1,10,90,5\n");
+    assert_eq!(
+        e,
+        "DIR/obs.csv:2: field `setup`, value `C`: no such setup in the station file (A, B)"
+    );
+    let dup = format!("{ST}{ST}");
+    let e = error_of(&dup, OBS);
+    assert!(
+        e.contains("field `name`: already used by the setup at line 1"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_error_is_one_sentence_and_keeps_the_old_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("st.toml");
+    let ob = dir.path().join("obs.csv");
+    let out_path = dir.path().join("out.csv");
+    std::fs::write(&st, ST).unwrap();
+    std::fs::write(&ob, format!("{OBS}T1,10,90,5\nT2,10,90,x\n")).unwrap();
+    std::fs::write(&out_path, "old").unwrap();
+    let out = onesite(&[
+        "survey",
+        "--station",
+        st.to_str().unwrap(),
+        "--obs",
+        ob.to_str().unwrap(),
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("obs.csv:3: field `slant_m`, value `x`: not a number"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_to_string(&out_path).unwrap(), "old");
+    let missing = onesite(&["survey", "--station", "/nonexistent/st.toml"]);
+    let stderr = String::from_utf8(missing.stderr).unwrap();
+    assert!(
+        stderr.starts_with("onesite: cannot read /nonexistent/st.toml: "),
+        "{stderr}"
+    );
+}
