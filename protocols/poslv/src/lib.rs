@@ -13,6 +13,26 @@
 //! Values keep the units of the wire (degrees, m, m/s, s) with the unit in every field name;
 //! values the POS marks invalid (NaN/Inf floats, all-ones or maximum integers) are `None`.
 //! No IO, no clock.
+//!
+//! ```
+//! use bytes::BytesMut;
+//! use onesite_poslv::{encode_group_into, Frame, Framer, Group, NavSolution, TimeDistance};
+//!
+//! // A simulator appending 200 Hz Group 1 frames to a socket buffer.
+//! let mut out = BytesMut::new();
+//! for i in 0..3 {
+//!     let nav = NavSolution { latitude_deg: Some(44.0), heading_deg: Some(20.8), ..Default::default() };
+//!     let time = TimeDistance::gps_pos(152182.0 + f64::from(i) * 0.005, 1756.0, 0.0);
+//!     encode_group_into(&Group::NavSolution(nav), &time, &mut out).unwrap();
+//! }
+//! // A client pulling them off a TCP stream.
+//! let mut framer = Framer::new();
+//! while let Some(frame) = framer.decode(&mut out).unwrap() {
+//!     let Frame::Group(g) = frame else { unreachable!() };
+//!     assert_eq!(g.time.time1.seconds.map(|s| s.floor()), Some(152182.0));
+//! }
+//! assert_eq!(framer.stats().frames, 3);
+//! ```
 #![forbid(unsafe_code)]
 
 mod datagram;

@@ -84,36 +84,35 @@ impl Group {
 
     /// Decodes the body (bytes after the time/distance block up to the checksum) of group `id`.
     pub(crate) fn decode_body(id: GroupId, body: Bytes) -> Result<Group, DecodeError> {
-        let fixed = |len| Some(len);
         Ok(match id {
             GroupId::NAV_SOLUTION => Group::NavSolution(parse(
                 &body,
-                fixed(NavSolution::DATA_LEN),
+                Some(NavSolution::DATA_LEN),
                 NavSolution::read,
             )?),
             GroupId::NAV_PERFORMANCE => Group::NavPerformance(parse(
                 &body,
-                fixed(NavPerformance::DATA_LEN),
+                Some(NavPerformance::DATA_LEN),
                 NavPerformance::read,
             )?),
             GroupId::PRIMARY_GNSS_STATUS => {
                 Group::PrimaryGnssStatus(parse(&body, None, PrimaryGnssStatus::read)?)
             }
             GroupId::IMU_DATA => {
-                Group::ImuData(parse(&body, fixed(ImuData::DATA_LEN), ImuData::read)?)
+                Group::ImuData(parse(&body, Some(ImuData::DATA_LEN), ImuData::read)?)
             }
-            GroupId::EVENT_1 => Group::Event1(parse(&body, fixed(Event::DATA_LEN), Event::read)?),
-            GroupId::EVENT_2 => Group::Event2(parse(&body, fixed(Event::DATA_LEN), Event::read)?),
+            GroupId::EVENT_1 => Group::Event1(parse(&body, Some(Event::DATA_LEN), Event::read)?),
+            GroupId::EVENT_2 => Group::Event2(parse(&body, Some(Event::DATA_LEN), Event::read)?),
             GroupId::PPS_TIME_RECOVERY => Group::PpsTimeRecovery(parse(
                 &body,
-                fixed(PpsTimeRecovery::DATA_LEN),
+                Some(PpsTimeRecovery::DATA_LEN),
                 PpsTimeRecovery::read,
             )?),
             GroupId::GENERAL_STATUS => {
                 Group::GeneralStatus(parse(&body, None, GeneralStatus::read)?)
             }
             GroupId::VERSIONS => {
-                Group::Versions(parse(&body, fixed(Versions::DATA_LEN), Versions::read)?)
+                Group::Versions(parse(&body, Some(Versions::DATA_LEN), Versions::read)?)
             }
             id => Group::Unknown { id, payload: body },
         })
