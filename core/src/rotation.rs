@@ -292,4 +292,25 @@ mod tests {
         let h = std::f64::consts::FRAC_1_SQRT_2;
         assert_abs_diff_eq!(q.as_slice(), [h, 0.0, 0.0, h].as_slice(), epsilon = 1e-15);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn prop_angles_and_quaternion_round_trip(
+            x in -PI..PI,
+            y in -FRAC_PI_2..FRAC_PI_2,
+            z in -PI..PI,
+        ) {
+            let r = r_zyx(&Vector3::new(x, y, z));
+            let back = r_zyx(&zyx_angles(&r));
+            proptest::prop_assert!((back - r).abs().max() < 1e-9);
+            let q = quat_wxyz_from_matrix(&r);
+            proptest::prop_assert!((matrix_from_quat_wxyz(&q) - r).abs().max() < 1e-14);
+            if y.cos() > 1e-6 {
+                let a = zyx_angles(&r);
+                proptest::prop_assert!((wrap_pi(a.x - x)).abs() < 1e-9);
+                proptest::prop_assert!((a.y - y).abs() < 1e-9);
+                proptest::prop_assert!((wrap_pi(a.z - z)).abs() < 1e-9);
+            }
+        }
+    }
 }
