@@ -3,6 +3,7 @@
 pub mod backoff;
 pub mod clock;
 pub mod config;
+pub mod drivers;
 pub mod orchestrator;
 pub mod pps;
 pub mod session;

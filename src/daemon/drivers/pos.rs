@@ -1,0 +1,261 @@
+//! POS LV drivers: the TCP data port (real-time 5602 or logging 5603) and the TCP control port
+//! (group selection, acknowledgements, keep-alive before the POS's 30 s timeout), plus the
+//! optional UDP display port.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use bytes::{Bytes, BytesMut};
+use futures::{SinkExt, StreamExt};
+use onesite_poslv::{
+    DataPortControl, Frame, Framer, FramerStats, GroupId, Message, MessageFrame, ProgramControl,
+    ResponseCode,
+};
+use tokio::io::AsyncReadExt;
+use tokio::net::{TcpStream, UdpSocket};
+use tokio::sync::mpsc;
+use tokio_util::codec::Framed;
+use tokio_util::sync::CancellationToken;
+use tracing::Instrument;
+
+use super::LinkChange;
+use crate::codec::poslv::PoslvCodec;
+use crate::daemon::backoff::Backoff;
+use crate::daemon::clock::SharedClock;
+use crate::daemon::config::{PosConfig, PosDataPort};
+
+/// What the POS drivers report to the hub.
+#[derive(Debug, Clone)]
+pub enum PosEvent {
+    /// Raw bytes as read from the data port (for the capture), with the host receive time.
+    Raw {
+        /// The bytes.
+        bytes: Bytes,
+        /// Host receive time, ns.
+        host_ns: i64,
+    },
+    /// A decoded frame from the data port, stamped with the receive time of the read that
+    /// completed it.
+    Frame {
+        /// The frame.
+        frame: Box<Frame>,
+        /// Host receive time, ns.
+        host_ns: i64,
+    },
+    /// The data-port framer's counts after a read that changed them.
+    Stats(FramerStats),
+    /// The POS answered a control message.
+    Acknowledged {
+        /// Which message.
+        message_id: u16,
+        /// The response code.
+        code: ResponseCode,
+    },
+    /// A link change.
+    Link(LinkChange),
+}
+
+/// Reads the data port until cancelled, reconnecting with back-off.
+pub async fn run_data(
+    config: PosConfig,
+    clock: SharedClock,
+    tx: mpsc::Sender<PosEvent>,
+    cancel: CancellationToken,
+) {
+    let span = tracing::info_span!("pos.data", addr = %config.data);
+    async move {
+        let mut backoff = Backoff::default();
+        while !cancel.is_cancelled() {
+            match TcpStream::connect(config.data).await {
+                Ok(stream) => {
+                    backoff.reset();
+                    link(&tx, &clock, "pos.data", true, format!("connected to {}", config.data)).await;
+                    let why = read_data(stream, &clock, &tx, &cancel).await;
+                    link(&tx, &clock, "pos.data", false, why).await;
+                }
+                Err(e) => {
+                    tracing::debug!(error = %e, "connect failed");
+                }
+            }
+            let delay = backoff.next_delay();
+            tokio::select! {
+                () = cancel.cancelled() => break,
+                () = tokio::time::sleep(delay) => {}
+            }
+        }
+    }
+    .instrument(span)
+    .await;
+}
+
+async fn read_data(
+    mut stream: TcpStream,
+    clock: &SharedClock,
+    tx: &mpsc::Sender<PosEvent>,
+    cancel: &CancellationToken,
+) -> String {
+    let mut framer = Framer::new();
+    let mut buf = BytesMut::with_capacity(64 * 1024);
+    let mut last_rejected = 0;
+    loop {
+        let n = tokio::select! {
+            () = cancel.cancelled() => return "cancelled".into(),
+            r = stream.read_buf(&mut buf) => r,
+        };
+        let host_ns = clock.now_ns();
+        match n {
+            Ok(0) => return "the POS closed the data connection".into(),
+            Ok(n) => {
+                let raw = Bytes::copy_from_slice(&buf[buf.len() - n..]);
+                if tx.send(PosEvent::Raw { bytes: raw, host_ns }).await.is_err() {
+                    return "hub gone".into();
+                }
+            }
+            Err(e) => return format!("data port read failed: {e}"),
+        }
+        loop {
+            match framer.decode(&mut buf) {
+                Ok(Some(frame)) => {
+                    let event = PosEvent::Frame { frame: Box::new(frame), host_ns };
+                    if tx.send(event).await.is_err() {
+                        return "hub gone".into();
+                    }
+                }
+                Ok(None) => break,
+                Err(error) => tracing::debug!(%error, "frame rejected"),
+            }
+        }
+        let rejected = framer.stats().rejected.total();
+        if rejected != last_rejected {
+            last_rejected = rejected;
+            let _ = tx.send(PosEvent::Stats(*framer.stats())).await;
+        }
+    }
+}
+
+/// Holds the control connection: selects the groups and rate on the data port, waits for the
+/// acknowledgement, then sends Message 90 "controller alive" every `keepalive_s`.
+pub async fn run_control(
+    config: PosConfig,
+    clock: SharedClock,
+    tx: mpsc::Sender<PosEvent>,
+    cancel: CancellationToken,
+) {
+    let span = tracing::info_span!("pos.control", addr = %config.control);
+    async move {
+        let mut backoff = Backoff::default();
+        while !cancel.is_cancelled() {
+            match TcpStream::connect(config.control).await {
+                Ok(stream) => {
+                    backoff.reset();
+                    link(&tx, &clock, "pos.control", true, format!("connected to {}", config.control))
+                        .await;
+                    let why = hold_control(stream, &config, &tx, &cancel).await;
+                    link(&tx, &clock, "pos.control", false, why).await;
+                }
+                Err(e) => tracing::debug!(error = %e, "connect failed"),
+            }
+            let delay = backoff.next_delay();
+            tokio::select! {
+                () = cancel.cancelled() => break,
+                () = tokio::time::sleep(delay) => {}
+            }
+        }
+    }
+    .instrument(span)
+    .await;
+}
+
+/// The group-selection message for the configured data port.
+pub fn group_selection(config: &PosConfig) -> Message {
+    let control = DataPortControl {
+        groups: config.groups.iter().copied().map(GroupId).collect(),
+        output_rate_hz: Some(config.rate_hz),
+    };
+    match config.data_port {
+        PosDataPort::RealTime => Message::PrimaryDataPortControl(control),
+        PosDataPort::Logging => Message::SecondaryDataPortControl(control),
+    }
+}
+
+async fn hold_control(
+    stream: TcpStream,
+    config: &PosConfig,
+    tx: &mpsc::Sender<PosEvent>,
+    cancel: &CancellationToken,
+) -> String {
+    let mut framed = Framed::new(stream, PoslvCodec::new());
+    let mut transaction: u16 = 1;
+    let selection = Frame::Message(MessageFrame { transaction, message: group_selection(config) });
+    if let Err(e) = framed.send(&selection).await {
+        return format!("sending the group selection failed: {e}");
+    }
+    let mut keepalive = tokio::time::interval(Duration::from_secs_f64(config.keepalive_s));
+    keepalive.tick().await;
+    loop {
+        tokio::select! {
+            () = cancel.cancelled() => return "cancelled".into(),
+            _ = keepalive.tick() => {
+                transaction = transaction.wrapping_add(1).max(1);
+                let alive = Frame::Message(MessageFrame {
+                    transaction,
+                    message: ProgramControl::alive().into(),
+                });
+                if let Err(e) = framed.send(&alive).await {
+                    return format!("keep-alive failed: {e}");
+                }
+            }
+            item = framed.next() => match item {
+                None => return "the POS closed the control connection".into(),
+                Some(Err(e)) => return format!("control port read failed: {e}"),
+                Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
+                    if ack.response_code != ResponseCode::ACCEPTED {
+                        tracing::warn!(message = ack.message_id.0, code = ?ack.response_code, "POS refused a control message");
+                    }
+                    let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
+                }
+                Some(Ok(_)) => {}
+            }
+        }
+    }
+}
+
+/// Listens on the UDP display port (monitoring only) and forwards its frames.
+pub async fn run_display(
+    listen: SocketAddr,
+    clock: SharedClock,
+    tx: mpsc::Sender<PosEvent>,
+    cancel: CancellationToken,
+) {
+    let span = tracing::info_span!("pos.display", addr = %listen);
+    async move {
+        let socket = match UdpSocket::bind(listen).await {
+            Ok(s) => s,
+            Err(e) => {
+                link(&tx, &clock, "pos.display", false, format!("cannot bind {listen}: {e}")).await;
+                return;
+            }
+        };
+        let mut decoder = onesite_poslv::DatagramDecoder::new();
+        let mut buf = vec![0u8; 65_536];
+        loop {
+            let n = tokio::select! {
+                () = cancel.cancelled() => return,
+                r = socket.recv(&mut buf) => match r { Ok(n) => n, Err(_) => continue },
+            };
+            let host_ns = clock.now_ns();
+            for frame in decoder.decode(&buf[..n]).into_iter().flatten() {
+                if tx.send(PosEvent::Frame { frame: Box::new(frame), host_ns }).await.is_err() {
+                    return;
+                }
+            }
+        }
+    }
+    .instrument(span)
+    .await;
+}
+
+async fn link(tx: &mpsc::Sender<PosEvent>, clock: &SharedClock, name: &'static str, up: bool, what: String) {
+    tracing::info!(up, %what, "{name}");
+    let _ = tx.send(PosEvent::Link(LinkChange { link: name, up, what, host_ns: clock.now_ns() })).await;
+}

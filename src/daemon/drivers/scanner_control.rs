@@ -1,0 +1,170 @@
+//! The scanner's control port client (TCP 20002, ASCII): identify, configure and start the 3D
+//! panorama, poll its progress, abort. Each call waits for the reply, with a time-out.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use bytes::BytesMut;
+use onesite_vzctl::{Answer, ClientCodec, Property, RectFov, Request, Setting};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpStream;
+
+use crate::daemon::config::PanoramaConfig;
+
+/// Why a control exchange failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControlError {
+    /// The connection could not be made or broke.
+    #[error("scanner control port {addr}: {source}")]
+    Io {
+        /// The control port.
+        addr: SocketAddr,
+        /// The IO error.
+        source: std::io::Error,
+    },
+    /// No reply within the time-out.
+    #[error("scanner control port {addr}: no reply to {request} within {timeout_s} s")]
+    Timeout {
+        /// The control port.
+        addr: SocketAddr,
+        /// The request's wire name.
+        request: String,
+        /// The time-out, s.
+        timeout_s: f64,
+    },
+    /// The scanner closed the connection.
+    #[error("scanner control port {addr} closed the connection during {request}")]
+    Closed {
+        /// The control port.
+        addr: SocketAddr,
+        /// The request's wire name.
+        request: String,
+    },
+    /// The reply was malformed or reported an error.
+    #[error("scanner refused {request}: {message}")]
+    Refused {
+        /// The request's wire name.
+        request: String,
+        /// The scanner's words.
+        message: String,
+    },
+    /// The instrument is not the expected one.
+    #[error("the instrument identifies as {ident:?}, not a VZ-400")]
+    WrongInstrument {
+        /// What `INST_IDENT` returned.
+        ident: String,
+    },
+}
+
+/// A connected control-port client.
+#[derive(Debug)]
+pub struct ScannerControl {
+    addr: SocketAddr,
+    stream: TcpStream,
+    codec: ClientCodec,
+    buf: BytesMut,
+    timeout: Duration,
+}
+
+impl ScannerControl {
+    /// Connects to the control port.
+    pub async fn connect(addr: SocketAddr, timeout: Duration) -> Result<Self, ControlError> {
+        let stream = tokio::time::timeout(timeout, TcpStream::connect(addr))
+            .await
+            .map_err(|_| ControlError::Timeout {
+                addr,
+                request: "connect".into(),
+                timeout_s: timeout.as_secs_f64(),
+            })?
+            .map_err(|source| ControlError::Io { addr, source })?;
+        Ok(Self { addr, stream, codec: ClientCodec::new(), buf: BytesMut::new(), timeout })
+    }
+
+    /// Sends one request and waits for its answer.
+    pub async fn call(&mut self, request: Request) -> Result<Answer, ControlError> {
+        let name = request.name().to_owned();
+        let mut out = BytesMut::new();
+        self.codec.encode_request(&request, &mut out);
+        let addr = self.addr;
+        self.stream.write_all(&out).await.map_err(|source| ControlError::Io { addr, source })?;
+        let reply = tokio::time::timeout(self.timeout, async {
+            loop {
+                match self.codec.decode_reply(&mut self.buf) {
+                    Ok(Some(reply)) => return Ok(reply),
+                    Ok(None) => {}
+                    Err(e) => {
+                        return Err(ControlError::Refused {
+                            request: name.clone(),
+                            message: e.to_string(),
+                        })
+                    }
+                }
+                let n = self
+                    .stream
+                    .read_buf(&mut self.buf)
+                    .await
+                    .map_err(|source| ControlError::Io { addr, source })?;
+                if n == 0 {
+                    return Err(ControlError::Closed { addr, request: name.clone() });
+                }
+            }
+        })
+        .await
+        .map_err(|_| ControlError::Timeout {
+            addr,
+            request: name.clone(),
+            timeout_s: self.timeout.as_secs_f64(),
+        })??;
+        request
+            .answer(&reply)
+            .map_err(|e| ControlError::Refused { request: name, message: e.to_string() })
+    }
+
+    /// The RIEGL sequence for a remote 3D scan up to `MEAS_START`: abort anything running, wait
+    /// until idle, check the instrument, select the program and the field of view, no internal
+    /// storage, start. Returns the identification string.
+    pub async fn start_panorama(
+        &mut self,
+        program: u8,
+        panorama: &PanoramaConfig,
+    ) -> Result<String, ControlError> {
+        self.call(Request::MeasAbort).await?;
+        self.call(Request::MeasBusy { wait: true }).await?;
+        let ident = match self.call(Request::Get(Property::InstIdent)).await? {
+            Answer::Ident(s) => s,
+            other => format!("{other:?}"),
+        };
+        if !ident.starts_with("VZ-400") {
+            return Err(ControlError::WrongInstrument { ident });
+        }
+        self.call(Request::MeasSetProg { program: u32::from(program) }).await?;
+        self.call(Request::ScnSetRectFov(RectFov {
+            theta_min_deg: panorama.theta_min_deg,
+            theta_max_deg: panorama.theta_max_deg,
+            theta_incr_deg: panorama.theta_step_deg,
+            phi_min_deg: panorama.phi_min_deg,
+            phi_max_deg: panorama.phi_max_deg,
+            phi_incr_deg: panorama.phi_step_deg,
+        }))
+        .await?;
+        self.call(Request::Set(Setting::StorMedia(0))).await?;
+        self.call(Request::MeasStart).await?;
+        Ok(ident)
+    }
+
+    /// Scan progress in percent and whether a measurement still runs.
+    pub async fn progress(&mut self) -> Result<(f64, bool), ControlError> {
+        let percent = match self.call(Request::Get(Property::ScnProgress)).await? {
+            Answer::Percent(p) => p,
+            _ => 0.0,
+        };
+        let busy = matches!(self.call(Request::MeasBusy { wait: false }).await?, Answer::Busy(true));
+        Ok((percent, busy))
+    }
+
+    /// Aborts the running measurement.
+    pub async fn abort(&mut self) -> Result<(), ControlError> {
+        self.call(Request::MeasAbort).await.map(|_| ())
+    }
+}
