@@ -256,9 +256,14 @@ pub struct Fit {
 }
 
 impl Fit {
-    /// The rotation as a unit quaternion.
+    /// The rotation as a unit quaternion, sign chosen so that `w >= 0`.
     pub fn quaternion(&self) -> UnitQuaternion<f64> {
-        UnitQuaternion::from_rotation_matrix(&self.r_v_from_l)
+        let q = UnitQuaternion::from_rotation_matrix(&self.r_v_from_l);
+        if q.w < 0.0 {
+            UnitQuaternion::new_unchecked(-q.into_inner())
+        } else {
+            q
+        }
     }
 
     /// The angles in degrees, `(omega_x, omega_y, omega_z)`.
