@@ -5,7 +5,14 @@
 //! returns `Ok(None)` until then) or at the end of the stream ([`RxpFramer::decode_eof`]).
 //! Packets whose layout has a fixed length ([`PacketId::fixed_payload_words`]) are complete as
 //! soon as that many payload words are in. The payload handed out is un-escaped and, when it held
-//! no escape, shares the input buffer's memory (no copy).
+//! no escape, shares the input buffer's memory (no copy); escapes are removed in place.
+//!
+//! Resynchronisation: after garbage, an error or a fixed-length packet, the next marker is
+//! looked for at every byte offset and must be plausible (a short id the header defined, void,
+//! crc32, or a long id with a sensible id word), so a stream that is not word-aligned or has
+//! stray bytes between packets recovers at the next packet. Word-aligned bytes after a
+//! variable-length packet cannot be told from its payload (RXP has no length field): they stay
+//! in that packet, whose typed decode ignores tails.
 
 use bytes::{Buf, Bytes, BytesMut};
 
