@@ -68,6 +68,14 @@ fn naive_lines(s: &Setup, samples: &[(f64, f64)], thetas: &[(f64, f64)], phis: &
     n
 }
 
+/// CPU time of this thread, s (Linux `/proc/thread-self/schedstat`: ns on the CPU), so that
+/// the per-core figure is not diluted by other processes sharing the machine.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
 fn theta_table(step_deg: f64) -> Vec<(f64, f64)> {
     let n = (100.0 / step_deg).round() as usize + 1;
     (0..n)
@@ -117,16 +125,24 @@ fn main() {
     let all_phis: Vec<f64> = (0..12_000)
         .map(|k| (k as f64 * 0.03).to_radians())
         .collect();
+    let cpu0 = thread_cpu_s();
     let t0 = Instant::now();
     let caster = Caster::new(&s.world, &s.origin, s.beam);
     let echoes = fast_lines(&s, &caster, &thetas, &all_phis);
     let dt = t0.elapsed().as_secs_f64();
+    let cpu = thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
     let n = (thetas.len() * all_phis.len()) as f64;
     println!(
-        "full panorama 0.03 deg: {} shots, {} echoes, {:.2} s, {:.2} M shots/s (one core)",
+        "full panorama 0.03 deg: {} shots, {} echoes, {:.2} s wall, {:.2} M shots/s wall",
         n as u64,
         echoes,
         dt,
         n / dt / 1e6
     );
+    if let Some(cpu) = cpu {
+        println!(
+            "full panorama 0.03 deg: {cpu:.2} s on the CPU (this thread), {:.2} M shots/s per core",
+            n / cpu / 1e6
+        );
+    }
 }

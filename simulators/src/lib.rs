@@ -8,13 +8,18 @@
 //! tangent frame at the site's geodetic origin.
 #![forbid(unsafe_code)]
 
+pub mod capture;
 pub mod geo;
+pub mod gnss;
 pub mod pos_model;
+pub mod pos_sim;
 pub mod raycast;
 pub mod rng;
 pub mod scanner;
 pub mod scenario;
+pub mod survey_out;
 pub mod trajectory;
+pub mod truth;
 pub mod world;
 
 pub use scenario::Scenario;

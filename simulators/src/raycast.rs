@@ -197,7 +197,7 @@ impl Caster {
     }
 
     #[inline]
-    fn intersect(&self, idx: u32, d: &Vector3<f64>) -> Option<Hit> {
+    fn intersect(&self, idx: u32, d: &Vector3<f64>, t_max: f64) -> Option<Hit> {
         let p = &self.preps[idx as usize];
         if p.axis.dot(d) < p.cos_half {
             return None;
@@ -207,7 +207,7 @@ impl Caster {
             return None;
         }
         let t = p.dn / denom;
-        if t <= 1e-6 {
+        if t <= 1e-6 || t > t_max {
             return None;
         }
         let rel = d * t - p.co;
@@ -223,14 +223,20 @@ impl Caster {
     /// Like `intersect` from `origin + delta`, without the cone test (the cones belong to
     /// the prepared origin).
     #[inline]
-    fn intersect_offset(&self, idx: u32, delta: &Vector3<f64>, d: &Vector3<f64>) -> Option<Hit> {
+    fn intersect_offset(
+        &self,
+        idx: u32,
+        delta: &Vector3<f64>,
+        d: &Vector3<f64>,
+        t_max: f64,
+    ) -> Option<Hit> {
         let p = &self.preps[idx as usize];
         let denom = p.normal.dot(d);
         if denom.abs() < 1e-12 {
             return None;
         }
         let t = (p.dn - p.normal.dot(delta)) / denom;
-        if t <= 1e-6 {
+        if t <= 1e-6 || t > t_max {
             return None;
         }
         let rel = d * t - (p.co - delta);
@@ -251,14 +257,14 @@ impl Caster {
     /// Casts one shot from `origin + delta_s` (a moving scanner; exact for any delta, fastest
     /// when the caster is re-prepared every few metres) against all primitives.
     pub fn cast_from_offset(&self, delta_s: &Vector3<f64>, dir_s: &Vector3<f64>) -> Returns {
-        self.cast_impl(&self.all, dir_s, |i, d| {
-            self.intersect_offset(i, delta_s, d)
+        self.cast_impl(&self.all, dir_s, |i, d, m| {
+            self.intersect_offset(i, delta_s, d, m)
         })
     }
 
     /// Casts one shot against a candidate subset (from [`Caster::line_candidates`]).
     pub fn cast_with(&self, cands: &Candidates, dir_s: &Vector3<f64>) -> Returns {
-        self.cast_impl(cands, dir_s, |i, d| self.intersect(i, d))
+        self.cast_impl(cands, dir_s, |i, d, m| self.intersect(i, d, m))
     }
 
     #[inline]
@@ -266,23 +272,24 @@ impl Caster {
         &self,
         cands: &Candidates,
         dir_s: &Vector3<f64>,
-        hit: impl Fn(u32, &Vector3<f64>) -> Option<Hit>,
+        hit: impl Fn(u32, &Vector3<f64>, f64) -> Option<Hit>,
     ) -> Returns {
         let mut bg: Option<Hit> = None;
+        let mut bg_t = f64::INFINITY;
         for &i in &cands.surfaces {
-            if let Some(h) = hit(i, dir_s) {
-                if h.edge_s >= 0.0 && bg.as_ref().is_none_or(|b| h.t < b.t) {
+            if let Some(h) = hit(i, dir_s, bg_t) {
+                if h.edge_s >= 0.0 {
+                    bg_t = h.t;
                     bg = Some(h);
                 }
             }
         }
-        let bg_t = bg.as_ref().map_or(f64::INFINITY, |b| b.t);
         let mut decal: Option<(Hit, f64)> = None;
         for &i in &cands.decals {
-            if let Some(h) = hit(i, dir_s) {
-                if h.t > bg_t + DECAL_TOLERANCE_M {
-                    continue;
-                }
+            let t_max = decal
+                .as_ref()
+                .map_or(bg_t + DECAL_TOLERANCE_M, |(d, _)| d.t);
+            if let Some(h) = hit(i, dir_s, t_max) {
                 let rho = self.beam.footprint_radius_m(h.t);
                 if h.edge_s <= -rho {
                     continue;
