@@ -3,7 +3,9 @@
 mod solver_common;
 
 use nalgebra::Vector3;
-use onesite_core::solver::{chi2_quantile, solve, SolverError, SolverOptions, SolverWarning};
+use onesite_core::solver::{
+    chi2_quantile, f_quantile, solve, SolverError, SolverOptions, SolverWarning, TestVariance,
+};
 use solver_common::{layout, pairs, paper_truth, rng};
 
 #[test]
@@ -102,4 +104,40 @@ fn snooping_never_goes_below_three_points() {
     let fit = solve(&p, &SolverOptions::default()).unwrap();
     assert!(fit.used_indices.len() >= 3);
     assert!(fit.outliers.len() <= 1);
+}
+
+#[test]
+fn estimated_variance_copes_with_optimistic_sigmas() {
+    // Stated 1 mm per side, actual 4 mm, one 6 cm blunder: the a-priori test rejects good
+    // points as well; the F test with the estimated variance factor finds only the blunder.
+    let t = paper_truth();
+    let mut g = rng(46);
+    let x_l = layout(&mut g, 12);
+    let mut p = pairs(&t, &x_l, 4e-3, 4e-3, &mut g);
+    for q in &mut p {
+        q.cov_l_m2 /= 16.0;
+        q.cov_v_m2 /= 16.0;
+    }
+    p[7].x_v += Vector3::new(0.0, 0.06, 0.0);
+    let a_priori = solve(&p, &SolverOptions::default()).unwrap();
+    assert!(a_priori.outliers.len() > 1, "{:#?}", a_priori.outliers);
+    let estimated = SolverOptions {
+        test_variance: TestVariance::Estimated,
+        ..SolverOptions::default()
+    };
+    let fit = solve(&p, &estimated).unwrap();
+    let ids: Vec<&str> = fit.outliers.iter().map(|o| o.id.as_str()).collect();
+    assert_eq!(ids, ["T7"], "{:#?}", fit.outliers);
+    let o = &fit.outliers[0];
+    assert_eq!(
+        (o.test, o.dof, o.dof_denominator),
+        (TestVariance::Estimated, 3, 27)
+    );
+    assert!((o.critical_value - f_quantile(0.999, 3, 27)).abs() < 1e-9);
+    assert!(o.reason().contains("F(3, 27"), "{}", o.reason());
+    assert!(
+        fit.sigma0 > 2.0 && fit.sigma0 < 6.0,
+        "sigma0 {}",
+        fit.sigma0
+    );
 }

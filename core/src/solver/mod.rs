@@ -6,7 +6,8 @@
 //! 2. Horn's closed form ([`horn_fit`]) with scalar weights `3 / trace(cov)`;
 //! 3. weighted Gauss-Newton with per-point 3x3 weights and a multiplicative rotation update
 //!    (regular at 180 deg and at `omega_y = +-90 deg`);
-//! 4. Baarda data snooping (3-dof statistic per point, level `alpha`), one point at a time;
+//! 4. Baarda data snooping (3-dof statistic per point, level `alpha`), one point at a time
+//!    (or its F form with the variance factor estimated, [`TestVariance::Estimated`]);
 //! 5. the covariances (rotation vector and angles, scaled by `sigma0^2` and unscaled), residual
 //!    analysis of every input point, and warnings (weak parameter by the condition number of the
 //!    scaled normal matrix, near gimbal lock, global variance test).
@@ -38,8 +39,10 @@ pub use error::{CorrespondenceError, PointSet, SolverError};
 pub use gauss_newton::point_jacobian;
 pub use geometry_checks::{principal_spreads, MIN_POINTS};
 pub use horn::{horn_fit, RigidTransform};
-pub use stats::{chi2_cdf, chi2_quantile};
-pub use types::{Fit, Outlier, Parameter, PointPair, PointResult, SolverOptions, SolverWarning};
+pub use stats::{chi2_cdf, chi2_quantile, f_cdf, f_quantile};
+pub use types::{
+    Fit, Outlier, Parameter, PointPair, PointResult, SolverOptions, SolverWarning, TestVariance,
+};
 
 use nalgebra::Vector3;
 
@@ -56,10 +59,12 @@ pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, Solver
     let mut outliers = Vec::new();
     let mut adj = adjust(pairs, &active, options)?;
     while options.snooping && options.max_outliers.is_none_or(|m| outliers.len() < m) {
-        let Some((k, test, ratio)) = snooping::worst_point(&adj, options.alpha) else {
+        let Some((k, test, decision)) =
+            snooping::worst_point(&adj, options.alpha, options.test_variance)
+        else {
             break;
         };
-        if ratio <= 1.0 || active.len() <= MIN_POINTS {
+        if decision.ratio <= 1.0 || active.len() <= MIN_POINTS {
             break;
         }
         let mut rest = active.clone();
@@ -73,9 +78,11 @@ pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, Solver
             index,
             id: pairs[index].id.clone(),
             residual_m: adj.residuals[k],
-            statistic: test.statistic,
-            critical_value: chi2_quantile(1.0 - options.alpha, test.dof),
+            statistic: decision.statistic,
+            critical_value: decision.critical_value,
             dof: test.dof,
+            test: options.test_variance,
+            dof_denominator: decision.dof_denominator,
             alpha: options.alpha,
             round: outliers.len() + 1,
         });

@@ -4,6 +4,10 @@
 //! with the largest `T_i / chi2_(1-alpha)(dof_i)` is rejected if that ratio exceeds 1, then the
 //! adjustment is repeated without it, one point at a time.
 //!
+//! With [`TestVariance::Estimated`] the variance factor is not trusted: the statistic is
+//! `F_i = (T_i / k) / ((v^T W v - T_i) / (dof - k))`, the leave-one-out variance ratio, which is
+//! F(k, dof - k) under H0 (`v^T W v - T_i` is the `v^T W v` of the adjustment without point i).
+//!
 //! `Q_vv,i = Q_ll,i - A_i Q_xx A_i^T` for a point in the adjustment. For a point already
 //! removed, its residual is predicted from the others, so its covariance is
 //! `Q_ll,i + A_i Q_xx A_i^T`.
@@ -11,8 +15,8 @@
 use nalgebra::{Cholesky, Matrix3, SymmetricEigen, Vector3};
 
 use super::gauss_newton::{combined_covariance, point_jacobian, Adjustment};
-use super::stats::chi2_quantile;
-use super::types::PointPair;
+use super::stats::{chi2_quantile, f_quantile};
+use super::types::{PointPair, TestVariance};
 
 /// Eigenvalues of the whitened residual covariance below this count as zero (its eigenvalues
 /// are the point's redundancy components, between 0 and 1 for a used point).
@@ -27,14 +31,54 @@ pub(crate) struct PointTest {
     pub redundancy: f64,
 }
 
+/// A point's test against its critical value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Decision {
+    /// `T` (a priori) or `F` (estimated).
+    pub statistic: f64,
+    pub critical_value: f64,
+    pub dof_denominator: usize,
+    /// `statistic / critical_value`.
+    pub ratio: f64,
+}
+
 impl PointTest {
-    /// `statistic / critical value` (0 when the point has no redundancy).
-    pub fn ratio(&self, alpha: f64) -> f64 {
-        if self.dof == 0 {
-            0.0
-        } else {
-            self.statistic / chi2_quantile(1.0 - alpha, self.dof)
+    /// The test of this point in an adjustment with `v^T W v = vtwv` and `dof_total`; `None`
+    /// when the point cannot be tested (no redundancy, or too few dof for the F test).
+    pub fn decide(
+        &self,
+        alpha: f64,
+        mode: TestVariance,
+        vtwv: f64,
+        dof_total: usize,
+    ) -> Option<Decision> {
+        if self.dof == 0 || !self.statistic.is_finite() {
+            return None;
         }
+        let d = match mode {
+            TestVariance::Estimated => {
+                let den = dof_total.checked_sub(self.dof).filter(|d| *d > 0)?;
+                let rest = (vtwv - self.statistic).max(f64::MIN_POSITIVE) / den as f64;
+                let f = (self.statistic / self.dof as f64) / rest;
+                let critical_value = f_quantile(1.0 - alpha, self.dof, den);
+                Decision {
+                    statistic: f,
+                    critical_value,
+                    dof_denominator: den,
+                    ratio: f / critical_value,
+                }
+            }
+            _ => {
+                let critical_value = chi2_quantile(1.0 - alpha, self.dof);
+                Decision {
+                    statistic: self.statistic,
+                    critical_value,
+                    dof_denominator: 0,
+                    ratio: self.statistic / critical_value,
+                }
+            }
+        };
+        Some(d)
     }
 }
 
@@ -105,13 +149,18 @@ pub(crate) fn test_unused(adj: &Adjustment, pair: &PointPair) -> (Vector3<f64>, 
     )
 }
 
-/// The worst point of the adjustment, `(k, test, ratio)`, if any point has redundancy.
-pub(crate) fn worst_point(adj: &Adjustment, alpha: f64) -> Option<(usize, PointTest, f64)> {
+/// The worst testable point of the adjustment, `(k, test, decision)`.
+pub(crate) fn worst_point(
+    adj: &Adjustment,
+    alpha: f64,
+    mode: TestVariance,
+) -> Option<(usize, PointTest, Decision)> {
+    let dof_total = (3 * adj.residuals.len()).saturating_sub(6);
     (0..adj.residuals.len())
-        .map(|k| {
+        .filter_map(|k| {
             let t = test_used(adj, k);
-            (k, t, t.ratio(alpha))
+            let d = t.decide(alpha, mode, adj.vtwv, dof_total)?;
+            d.ratio.is_finite().then_some((k, t, d))
         })
-        .filter(|(_, t, r)| t.dof > 0 && r.is_finite())
-        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .max_by(|a, b| a.2.ratio.total_cmp(&b.2.ratio))
 }

@@ -86,14 +86,78 @@ pub fn chi2_cdf(x: f64, dof: usize) -> f64 {
 /// The `p`-quantile of chi-square with `dof` degrees of freedom (`0 < p < 1`, `dof >= 1`):
 /// e.g. `chi2_quantile(1.0 - 0.001, 3)` = 16.266.
 pub fn chi2_quantile(p: f64, dof: usize) -> f64 {
-    let mut hi = (dof as f64).max(1.0);
-    while chi2_cdf(hi, dof) < p && hi < 1e12 {
+    bisect(|x| chi2_cdf(x, dof), p)
+}
+
+/// Regularised incomplete beta `I_x(a, b)` (continued fraction, modified Lentz).
+fn beta_i(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    // The fraction converges fast below the mean; use the symmetry above it.
+    if x > (a + 1.0) / (a + b + 2.0) {
+        return 1.0 - beta_i(b, a, 1.0 - x);
+    }
+    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
+    let tiny = 1e-300;
+    let mut c = 1.0;
+    let mut d = 1.0 - (a + b) * x / (a + 1.0);
+    if d.abs() < tiny {
+        d = tiny;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    for m in 1..1000 {
+        let m = m as f64;
+        for num in [
+            m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m)),
+            -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0)),
+        ] {
+            d = 1.0 + num * d;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = 1.0 + num / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            h *= d * c;
+        }
+        if (d * c - 1.0).abs() < 1e-16 {
+            break;
+        }
+    }
+    (ln_front.exp() * h / a).clamp(0.0, 1.0)
+}
+
+/// Fisher F cumulative distribution with `d1`, `d2` degrees of freedom (both >= 1).
+pub fn f_cdf(x: f64, d1: usize, d2: usize) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    let (a, b) = (d1 as f64, d2 as f64);
+    beta_i(a / 2.0, b / 2.0, a * x / (a * x + b))
+}
+
+/// The `p`-quantile of F(`d1`, `d2`) (`0 < p < 1`), e.g. `f_quantile(0.999, 3, 10)` = 12.55.
+pub fn f_quantile(p: f64, d1: usize, d2: usize) -> f64 {
+    bisect(|x| f_cdf(x, d1, d2), p)
+}
+
+/// Solves `cdf(x) = p` for an increasing `cdf` on `[0, inf)`.
+fn bisect(cdf: impl Fn(f64) -> f64, p: f64) -> f64 {
+    let mut hi = 1.0;
+    while cdf(hi) < p && hi < 1e12 {
         hi *= 2.0;
     }
     let mut lo = 0.0;
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if chi2_cdf(mid, dof) < p {
+        if cdf(mid) < p {
             lo = mid;
         } else {
             hi = mid;
@@ -124,6 +188,24 @@ mod tests {
             let got = chi2_quantile(p, k);
             assert!((got - q).abs() < 1e-5, "chi2({k}) at {p}: {got} vs {q}");
         }
+    }
+
+    #[test]
+    fn f_quantiles_match_tables() {
+        for (p, d1, d2, q) in [
+            (0.95, 1, 10, 4.964_603),
+            (0.99, 3, 12, 5.952_545),
+            (0.999, 3, 10, 12.552_6),
+            (0.95, 3, 30, 2.922_277),
+        ] {
+            let got = f_quantile(p, d1, d2);
+            assert!(
+                (got - q).abs() < 1e-4 * q,
+                "F({d1},{d2}) at {p}: {got} vs {q}"
+            );
+        }
+        // F(1, d) is the square of Student's t(d), F(k, inf) is chi2(k)/k.
+        assert!((f_quantile(0.999, 3, 100_000) - chi2_quantile(0.999, 3) / 3.0).abs() < 1e-3);
     }
 
     #[test]

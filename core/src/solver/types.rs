@@ -43,6 +43,20 @@ impl PointPair {
     }
 }
 
+/// Which variance factor the per-point outlier test assumes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum TestVariance {
+    /// Baarda: the a-priori covariances are right (variance factor 1); `T_i` against
+    /// chi-square(k). Default.
+    #[default]
+    APriori,
+    /// The variance factor is estimated from the other points (leave-one-out):
+    /// `F_i = (T_i / k) / ((v^T W v - T_i) / (dof - k))` against F(k, dof - k). Use when the
+    /// a-priori sigmas are only a guess; needs `dof > k`.
+    Estimated,
+}
+
 /// Options of [`super::solve`]; `Default` gives the documented defaults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverOptions {
@@ -50,6 +64,8 @@ pub struct SolverOptions {
     pub alpha: f64,
     /// Run data snooping at all. Default true.
     pub snooping: bool,
+    /// Variance factor assumed by the outlier test. Default [`TestVariance::APriori`].
+    pub test_variance: TestVariance,
     /// Most points snooping may remove; `None` lets it go on while 3 points remain.
     pub max_outliers: Option<usize>,
     /// A set whose second principal RMS spread is below this fraction of the first is refused
@@ -67,6 +83,7 @@ impl Default for SolverOptions {
         Self {
             alpha: 0.001,
             snooping: true,
+            test_variance: TestVariance::APriori,
             max_outliers: None,
             collinear_ratio: 1e-3,
             condition_warning: 1e4,
@@ -168,12 +185,16 @@ pub struct Outlier {
     pub id: String,
     /// Residual `x_v - (r x_l + lever_arm)` in frame v when it was rejected, m.
     pub residual_m: Vector3<f64>,
-    /// Test statistic `T = v^T Q_vv^+ v` (a-priori variance factor 1).
+    /// Test statistic: `T = v^T Q_vv^+ v` (a-priori), or `F` (estimated variance factor).
     pub statistic: f64,
-    /// Chi-square critical value at `1 - alpha` for `dof`.
+    /// Critical value at `1 - alpha`: chi-square(`dof`), or F(`dof`, `dof_denominator`).
     pub critical_value: f64,
     /// Degrees of freedom of the test (rank of the point's residual covariance, up to 3).
     pub dof: usize,
+    /// Which test: chi-square (a priori) or F (estimated variance factor).
+    pub test: TestVariance,
+    /// Denominator degrees of freedom of the F test (`dof_adjustment - dof`); 0 for chi-square.
+    pub dof_denominator: usize,
     /// The significance level.
     pub alpha: f64,
     /// Rejection round (1 = first point removed).
@@ -183,11 +204,14 @@ pub struct Outlier {
 impl Outlier {
     /// One sentence saying why the point was removed, with the numbers.
     pub fn reason(&self) -> String {
+        let (name, dist) = match self.test {
+            TestVariance::Estimated => ("F", format!("F({}, {}", self.dof, self.dof_denominator)),
+            _ => ("T", format!("chi2({}", self.dof)),
+        };
         format!(
-            "data snooping round {}: T = {:.2} > chi2({}, 1-{}) = {:.2}, residual {:.4} m",
+            "data snooping round {}: {name} = {:.2} > {dist}, 1-{}) = {:.2}, residual {:.4} m",
             self.round,
             self.statistic,
-            self.dof,
             self.alpha,
             self.critical_value,
             self.residual_m.norm()
