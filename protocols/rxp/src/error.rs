@@ -9,24 +9,25 @@ use crate::id::PacketId;
 pub enum FrameError {
     /// An escape word `0xFFFFFF00` was not followed by a word <= 0xFF (the complement of a
     /// marker-like word), or was the last word of a packet. The packet is dropped.
-    #[error("bad escape in packet {id} at stream offset {offset}: next word {next:?}")]
+    #[error("bad escape in packet {id:?} at stream offset {offset}: next word {next:?}")]
     BadEscape {
-        /// Packet whose payload held the bad escape.
-        id: PacketId,
+        /// Packet whose payload held the bad escape (`None`: a short id no table defines).
+        id: Option<PacketId>,
         /// Stream byte offset of the escape word.
         offset: u64,
         /// The word after the escape (`None` when the packet ended there).
         next: Option<u32>,
     },
-    /// The un-escaped payload grew past the configured cap before the next marker arrived.
+    /// The un-escaped payload grew past the configured cap (or the bound of its packet type,
+    /// [`PacketId::max_payload_words`]) before the next marker arrived.
     /// Only the marker word is skipped; the framer resynchronises on the following bytes.
-    #[error("payload of packet {id} at stream offset {offset} longer than {max} bytes")]
+    #[error("payload of packet {id:?} at stream offset {offset} longer than {max} bytes")]
     PayloadTooLong {
-        /// Packet whose payload was too long.
-        id: PacketId,
+        /// Packet whose payload was too long (`None`: a short id no table defines).
+        id: Option<PacketId>,
         /// Stream byte offset of its marker.
         offset: u64,
-        /// The configured cap in bytes.
+        /// The cap that applied, bytes.
         max: usize,
     },
     /// A long-id marker (`0xFFFFFFFF`) whose id word is itself a marker word.

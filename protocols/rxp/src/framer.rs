@@ -71,7 +71,7 @@ pub struct FramerStats {
     pub garbage_bytes: u64,
     /// Packets dropped because of a bad escape ([`FrameError::BadEscape`]).
     pub bad_escapes: u64,
-    /// Bytes dropped with those packets.
+    /// Bytes dropped with those packets (up to and including the bad pair).
     pub bad_escape_bytes: u64,
     /// Packets dropped for exceeding the payload cap ([`FrameError::PayloadTooLong`]).
     pub oversized: u64,
@@ -93,6 +93,8 @@ struct Pending {
     words: usize,
     escapes: usize,
     fixed: Option<usize>,
+    /// Payload cap for this packet, bytes.
+    max_len: usize,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -104,8 +106,6 @@ enum State {
     Hunting { synced: bool },
     /// Inside a packet, scanning word-aligned for its end.
     InPacket(Pending),
-    /// Dropping the rest of a rejected packet, word-aligned, until the next marker.
-    Discard,
 }
 
 /// Sans-IO RXP framer. Feed it bytes through a `BytesMut`; it consumes what it frames.
@@ -199,18 +199,6 @@ impl RxpFramer {
                         return Ok(None);
                     }
                 },
-                State::Discard => {
-                    let mut at = 0;
-                    while at + 4 <= buf.len() && !is_marker(word_at(buf, at)) {
-                        at += 4;
-                    }
-                    self.stats.bad_escape_bytes += at as u64;
-                    self.consume(buf, at);
-                    if buf.len() < 4 {
-                        return Ok(None);
-                    }
-                    self.state = State::Hunting { synced: true };
-                }
                 State::InPacket(mut p) => {
                     let result = self.scan_packet(buf, &mut p);
                     match result {
@@ -244,7 +232,7 @@ impl RxpFramer {
                 if buf.len() >= p.scan + 4 {
                     // Only an escape word can stop the scan with a whole word left.
                     let offset = self.consumed + p.scan as u64;
-                    let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                    let id = p.id;
                     self.stats.bad_escapes += 1;
                     self.stats.bad_escape_bytes += buf.len() as u64;
                     let n = buf.len();
@@ -261,7 +249,7 @@ impl RxpFramer {
                 self.consume(buf, tail);
                 Ok(packet)
             }
-            State::Start | State::Hunting { .. } | State::Discard => {
+            State::Start | State::Hunting { .. } => {
                 let n = buf.len();
                 self.skip_garbage(buf, n);
                 self.state = State::Hunting { synced: false };
@@ -348,6 +336,9 @@ impl RxpFramer {
             words: 0,
             escapes: 0,
             fixed: id.and_then(PacketId::fixed_payload_words),
+            max_len: id
+                .and_then(PacketId::max_payload_words)
+                .map_or(self.max_payload_len, |w| (4 * w).min(self.max_payload_len)),
         });
         Ok(true)
     }
@@ -371,11 +362,12 @@ impl RxpFramer {
                 let next = word_at(buf, p.scan + 4);
                 if next > 0xFF {
                     let offset = self.consumed + p.scan as u64;
-                    let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                    let id = p.id;
                     self.stats.bad_escapes += 1;
                     self.stats.bad_escape_bytes += (p.scan + 8) as u64;
                     self.consume(buf, p.scan + 8);
-                    self.state = State::Discard;
+                    // The escape may be a symptom of misalignment: hunt at any offset.
+                    self.state = State::Hunting { synced: false };
                     return Scan::Failed(FrameError::BadEscape {
                         id,
                         offset,
@@ -388,9 +380,9 @@ impl RxpFramer {
                 p.scan += 4;
             }
             p.words += 1;
-            if p.words * 4 > self.max_payload_len {
+            if p.words * 4 > p.max_len {
                 let offset = self.consumed;
-                let id = p.id.unwrap_or(PacketId::VOID_DATA);
+                let id = p.id;
                 self.stats.oversized += 1;
                 // Skip only the marker: the rest may hold misaligned packets.
                 self.consume(buf, 4);
@@ -398,7 +390,7 @@ impl RxpFramer {
                 return Scan::Failed(FrameError::PayloadTooLong {
                     id,
                     offset,
-                    max: self.max_payload_len,
+                    max: p.max_len,
                 });
             }
         }

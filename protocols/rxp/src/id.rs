@@ -136,6 +136,18 @@ impl PacketId {
         Self::known(self).and_then(|k| k.2)
     }
 
+    /// The largest payload in 32-bit words a variable-length packet of this id can have, where
+    /// the reference bounds it: `header` (12 words + at most 254 table entries) and the packed
+    /// echo frames (at most 256 elements of 2 words). The framer rejects longer ones like any
+    /// payload over its cap, which bounds what a misaligned stream can swallow.
+    pub fn max_payload_words(self) -> Option<usize> {
+        match self {
+            Self::HEADER => Some(12 + 254),
+            Self::PACKED_FRAME_ECHO | Self::PACKED_FRAME_ECHO_HR => Some(2 * 256),
+            _ => self.fixed_payload_words(),
+        }
+    }
+
     fn known(self) -> Option<&'static (PacketId, &'static str, Option<usize>)> {
         KNOWN
             .binary_search_by_key(&self, |k| k.0)

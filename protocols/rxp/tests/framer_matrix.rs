@@ -189,7 +189,7 @@ fn bad_escape_costs_that_packet_only() {
         assert_eq!(
             o.errors,
             [FrameError::BadEscape {
-                id: PacketId::new(99, 1),
+                id: Some(PacketId::new(99, 1)),
                 offset: bad_at,
                 next: Some(0x1234)
             }]

@@ -546,7 +546,7 @@ mod testdata {
         assert_eq!(
             errors,
             [FrameError::BadEscape {
-                id: PacketId::new(99, 1),
+                id: Some(PacketId::new(99, 1)),
                 offset: 4 * (19 + 3),
                 next: Some(0x1234)
             }]

@@ -531,4 +531,42 @@ proptest! {
         let mut buf = BytesMut::from(bytes.as_slice());
         while !matches!(framer.decode_eof(&mut buf), Ok(None)) {}
     }
+
+    #[test]
+    fn corrupted_valid_streams_never_panic_and_recover(
+        ps in proptest::collection::vec(packet(), 1..16),
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>(), 0u8..3), 1..8),
+        chunk in 1usize..200,
+    ) {
+        let mut tps = vec![header_packet()];
+        tps.extend(ps.iter().map(test_packet));
+        let mut bytes = stream(true, &tps);
+        for (at, byte, kind) in &edits {
+            let i = at.index(bytes.len());
+            match kind {
+                0 => bytes[i] = *byte,
+                1 => bytes.insert(i, *byte),
+                _ => {
+                    bytes.remove(i);
+                }
+            }
+        }
+        // A clean tail after the damage must come out intact. Damage can misalign the rest of
+        // a variable-length packet (RXP has no length field), which then runs until the payload
+        // cap (4096 bytes in the driver) before the framer hunts again: so the clean part is
+        // longer than the cap.
+        let tail = TestPacket::long(PacketId::new(777, 3), vec![0x0102_0304, 0xFFFF_FFFF]);
+        let mut clean = vec![TestPacket::long(PacketId::LINE_STOP, vec![]); 1100];
+        clean.push(tail.clone());
+        bytes.extend(stream(false, &clean));
+        let o = common::run_split(&bytes, &(chunk..bytes.len()).step_by(chunk).collect::<Vec<_>>());
+        prop_assert_eq!(o.packets.last(), Some(&(tail.id, common::bytes_of(&tail.payload))));
+        let mut reader = onesite_rxp::RxpReader::new();
+        let mut buf = BytesMut::from(bytes.as_slice());
+        let mut guard = 0;
+        while !matches!(reader.decode_eof(&mut buf), Ok(None)) {
+            guard += 1;
+            prop_assert!(guard < 100_000);
+        }
+    }
 }
