@@ -6,7 +6,7 @@ use bytes::{BufMut, BytesMut};
 use crate::bits::BitWriter;
 use crate::framer::{ESCAPE_WORD, MARKER_CRC32, MARKER_LONG_ID, MARKER_VOID, PREAMBLE};
 use crate::id::PacketId;
-use crate::packet::packed::{pack_echoes, pack_shots};
+use crate::packet::packing::{pack_echoes, pack_shots};
 use crate::packet::{
     Body, EchoPacket, Header, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot,
     RawEcho, ShotValues,
@@ -102,7 +102,9 @@ impl RxpWriter {
 
     /// Writes `shots` as packed key + frame pairs (`_hr` forms 63/0 + 64/0 if `hr`, else 45/0 +
     /// 46/0), starting a new key wherever a difference does not fit its field. Line angles must
-    /// be in 0..2^24 and frame angles in 0..2^32 where a key carries them.
+    /// be in 0..2^24 and frame angles in 0..2^32 where a key carries them. The reader deals
+    /// echoes to the group they follow: when the shots may need more than one group, use
+    /// [`RxpWriter::packed_shots_with_echoes`].
     pub fn packed_shots(&mut self, hr: bool, shots: &[ShotValues]) -> &mut Self {
         let mut rest = shots;
         while let Some(first) = rest.first() {

@@ -3,6 +3,7 @@
 pub(crate) mod field;
 pub mod meta;
 pub mod packed;
+pub(crate) mod packing;
 pub mod shots;
 pub mod sync;
 
