@@ -6,8 +6,9 @@
 //!
 //! Plain shots (`laser_shot*`, 10/x, 20/0, 67/0) carry no echo count: their echoes (`echo` 42/0,
 //! `laser_echo*` 11/x) are the echo packets up to the next shot, so they are held until the shot
-//! is closed (next shot, line/frame/measurement stop, header, or [`MeasurementAssembler::finish`]);
-//! events that arrive meanwhile are emitted after those echoes.
+//! is closed (next shot, line/frame/measurement stop, header, [`MeasurementAssembler::finish`],
+//! or more than 32 other events arriving meanwhile); events that arrive meanwhile are emitted
+//! after those echoes. A plain shot keeps at most 255 echoes.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::f64::consts::TAU;
@@ -17,6 +18,9 @@ use crate::measurement::{Echo, EchoType, Measurement, Unwrap32};
 use crate::packet::{
     PackedEchoFrame, PackedShotFrame, Packet, RawEcho, ShotStep, ShotValues, Units,
 };
+
+/// Events held behind an open plain shot before it is closed anyway.
+const MAX_DEFERRED: usize = 32;
 
 /// What the assembler produced and what it could not place. All counters only grow.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -261,6 +265,10 @@ impl MeasurementAssembler {
     fn emit(&mut self, m: Measurement) {
         if matches!(self.group, Group::Plain) {
             self.deferred.push_back(m);
+            if self.deferred.len() > MAX_DEFERRED {
+                // A shot left open for long (no next shot): do not hold events back forever.
+                self.close_plain();
+            }
         } else {
             self.events.push_back(m);
         }
@@ -295,7 +303,10 @@ impl MeasurementAssembler {
 
     fn take_echo(&mut self, e: RawEcho) {
         match &mut self.group {
-            Group::Plain => self.plain_echoes.push(e),
+            Group::Plain if self.plain_echoes.len() < usize::from(u8::MAX) => {
+                self.plain_echoes.push(e)
+            }
+            Group::Plain => self.stats.echoes_without_shot += 1,
             Group::Packed(g) => {
                 g.dealing = true;
                 self.deal(e);

@@ -575,3 +575,51 @@ mod testdata {
         );
     }
 }
+
+/// An open plain shot holds later events back only for a bounded time, and keeps at most 255
+/// echoes: a daemon's memory and PPS latency stay bounded on odd streams.
+#[test]
+fn open_plain_shot_is_bounded() {
+    let mut w = RxpWriter::new();
+    w.write(&units());
+    let shot = ShotValues {
+        systime: 5,
+        num_echoes: 0,
+        line_angle: 0,
+        frame_angle: 0,
+    };
+    w.plain_shot(false, &shot, &[RawEcho::default(); 300]);
+    for k in 0..40 {
+        w.write(&PpsSync {
+            source: PpsSource::PpsSync,
+            systime: k,
+            pps: k,
+            utc: None,
+            stream_offset: 0,
+        });
+    }
+    let mut reader = RxpReader::new();
+    let mut buf = w.take();
+    let mut seen = Vec::new();
+    while let Some(m) = reader.decode(&mut buf).unwrap() {
+        seen.push(m);
+    }
+    let echoes = seen
+        .iter()
+        .filter(|m| matches!(m, Measurement::Echo(_)))
+        .count();
+    let pps = seen
+        .iter()
+        .filter(|m| matches!(m, Measurement::Pps(_)))
+        .count();
+    assert_eq!(echoes, 255, "echoes were released without a closing packet");
+    assert!(
+        pps >= 33,
+        "PPS events released before the stream ended: {pps}"
+    );
+    assert_eq!(reader.assembler().stats().echoes_without_shot, 45);
+    let Some(Measurement::Echo(e)) = seen.iter().find(|m| matches!(m, Measurement::Echo(_))) else {
+        unreachable!()
+    };
+    assert_eq!(e.num_returns, 255);
+}
