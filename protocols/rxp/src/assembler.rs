@@ -19,6 +19,20 @@ use crate::packet::{
     PackedEchoFrame, PackedShotFrame, Packet, RawEcho, ShotStep, ShotValues, Units,
 };
 
+/// Most distinct ids a per-id counter map holds (garbage can look like many ids).
+pub const MAX_COUNTED_IDS: usize = 4096;
+
+/// Counts `id` in `map`, or in `other` once the map is full.
+pub(crate) fn count_id(map: &mut BTreeMap<PacketId, u64>, other: &mut u64, id: PacketId) {
+    if let Some(n) = map.get_mut(&id) {
+        *n += 1;
+    } else if map.len() < MAX_COUNTED_IDS {
+        map.insert(id, 1);
+    } else {
+        *other += 1;
+    }
+}
+
 /// Events held behind an open plain shot before it is closed anyway.
 const MAX_DEFERRED: usize = 32;
 
@@ -41,8 +55,10 @@ pub struct AssemblerStats {
     pub orphan_echo_frames: u64,
     /// `void_data` fillers seen.
     pub voids: u64,
-    /// Packets of ids this crate does not decode, by id.
+    /// Packets of ids this crate does not decode, by id (at most [`MAX_COUNTED_IDS`] ids).
     pub unknown: BTreeMap<PacketId, u64>,
+    /// Unknown packets whose id did not fit in `unknown` any more.
+    pub unknown_other: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -248,7 +264,9 @@ impl MeasurementAssembler {
             Packet::CounterSync(p) => self.emit(Measurement::CounterSync(p)),
             Packet::UnsolicitedMessage(p) => self.emit(Measurement::Message(p)),
             Packet::Void => self.stats.voids += 1,
-            Packet::Unknown { id, .. } => *self.stats.unknown.entry(id).or_insert(0) += 1,
+            Packet::Unknown { id, .. } => {
+                count_id(&mut self.stats.unknown, &mut self.stats.unknown_other, id)
+            }
             Packet::Units(u) => {
                 self.units = Some(u.clone());
                 self.emit(Measurement::Metadata(Box::new(Packet::Units(u))));

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use bytes::BytesMut;
 
-use crate::assembler::MeasurementAssembler;
+use crate::assembler::{count_id, MeasurementAssembler};
 use crate::error::RxpError;
 use crate::framer::{RawPacket, RxpFramer};
 use crate::id::PacketId;
@@ -19,6 +19,7 @@ pub struct RxpReader {
     framer: RxpFramer,
     assembler: MeasurementAssembler,
     packet_counts: BTreeMap<PacketId, u64>,
+    other_packets: u64,
     decode_errors: u64,
     finished: bool,
 }
@@ -47,9 +48,15 @@ impl RxpReader {
         &self.assembler
     }
 
-    /// Packets framed, by id.
+    /// Packets framed, by id (at most [`crate::assembler::MAX_COUNTED_IDS`] ids; the rest in
+    /// [`RxpReader::other_packets`]).
     pub fn packet_counts(&self) -> &BTreeMap<PacketId, u64> {
         &self.packet_counts
+    }
+
+    /// Packets framed whose id did not fit in [`RxpReader::packet_counts`] any more.
+    pub fn other_packets(&self) -> u64 {
+        self.other_packets
     }
 
     /// Known packets that failed to decode (each also returned as an error).
@@ -90,7 +97,7 @@ impl RxpReader {
     }
 
     fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
-        *self.packet_counts.entry(raw.id).or_insert(0) += 1;
+        count_id(&mut self.packet_counts, &mut self.other_packets, raw.id);
         match Packet::decode(raw.id, &raw.payload) {
             Ok(packet) => {
                 self.assembler.push(packet, raw.offset);
