@@ -1,12 +1,473 @@
-//! `onesite decode rxp`: RXP stream to JSON lines (filled by issue 3).
+//! `onesite decode rxp FILE`: an RXP stream or file as JSON lines on stdout: time-tagged echoes
+//! (`--points`, the default) or framed packets (`--packets`); or a summary of packet types
+//! (`--summary`). A short report goes to stderr, including where damage was met (byte offsets).
+//!
+//! `--require-pps` emits only echoes with a locked GPS time (RiVLib's "sync to PPS"). Without
+//! `--week` GPS time is given as seconds of week only (`gps_sow_s`); with it also as integer
+//! nanoseconds since the GPS epoch (`gps_ns`).
 
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, ErrorKind, Read, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
+use bytes::BytesMut;
+use onesite_rxp::packet::PpsUtc;
+use onesite_rxp::{Packet, PacketId};
+
+use crate::scan::{echo_type_name, lock_name, EchoRecord, ScanConfig, ScanDecoder, ScanEvent};
+use crate::timetag::{gps_week_of_utc, unix_day_from_civil, ClockConfig, LockState, TimeLabel};
 
 /// Arguments of `onesite decode rxp`.
 #[derive(Debug, clap::Args)]
-pub struct DecodeRxpArgs {}
+pub struct DecodeRxpArgs {
+    /// The RXP file (or raw capture of the RXP stream) to decode.
+    pub file: PathBuf,
+    /// JSON lines of echoes (the default).
+    #[arg(long, conflicts_with_all = ["packets", "summary"])]
+    pub points: bool,
+    /// JSON lines of framed packets instead of echoes.
+    #[arg(long, conflicts_with = "summary")]
+    pub packets: bool,
+    /// Only a summary: packet counts by type (unknown ones by main/sub), echoes, PPS.
+    #[arg(long)]
+    pub summary: bool,
+    /// Emit only echoes with a locked GPS time (synchronised to PPS).
+    #[arg(long)]
+    pub require_pps: bool,
+    /// GPS week of the PPS labels (GPS time of week, the internal receiver), for absolute GPS
+    /// time (`gps_ns`).
+    #[arg(long, conflicts_with = "utc_date")]
+    pub week: Option<u32>,
+    /// The PPS labels are UTC time of day (external receiver sending GGA) of this UTC date
+    /// (YYYY-MM-DD); GPS time adds the leap seconds of that date.
+    #[arg(long, value_parser = parse_date)]
+    pub utc_date: Option<(i32, u32, u32)>,
+    /// How long after the last PPS time is extrapolated (flagged holdover), s.
+    #[arg(long, default_value_t = ClockConfig::default().holdover_s)]
+    pub holdover_s: f64,
+}
+
+/// Damage reports printed individually on stderr before only counting them.
+const MAX_REPORTED: u64 = 20;
+/// Read size, bytes.
+const CHUNK: usize = 1 << 20;
+
+/// What is written to stdout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Points,
+    Packets,
+    Summary,
+}
 
 /// Runs `onesite decode rxp`.
-pub fn run(_args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("decode rxp", 3)
+pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
+    let name = args.file.display().to_string();
+    let mut file = File::open(&args.file).with_context(|| format!("cannot open {name}"))?;
+    let mode = if args.summary {
+        Mode::Summary
+    } else if args.packets {
+        Mode::Packets
+    } else {
+        Mode::Points
+    };
+    anyhow::ensure!(
+        args.holdover_s.is_finite() && args.holdover_s >= 0.0,
+        "--holdover-s must be a non-negative number of seconds"
+    );
+    let clock = ClockConfig {
+        holdover_s: args.holdover_s,
+        ..ClockConfig::default()
+    };
+    let config = ScanConfig {
+        clock,
+        label: match args.utc_date {
+            Some((y, m, d)) => TimeLabel::UtcDay {
+                unix_day: unix_day_from_civil(y, m, d),
+                leap_s: None,
+            },
+            None => TimeLabel::GpsWeek {
+                week: args.week.unwrap_or(0),
+            },
+        },
+        emit_packets: mode == Mode::Packets,
+    };
+    let stdout = std::io::stdout();
+    let mut out = BufWriter::with_capacity(1 << 16, stdout.lock());
+    let mut run = Run {
+        decoder: ScanDecoder::new(config),
+        mode,
+        require_pps: args.require_pps,
+        week_given: args.week.is_some() || args.utc_date.is_some(),
+        tally: Tally::default(),
+        line: String::with_capacity(512),
+    };
+    let mut buf = BytesMut::with_capacity(CHUNK * 2);
+    let mut chunk = vec![0u8; CHUNK];
+    let mut read_total = 0u64;
+    let written = (|| -> std::io::Result<()> {
+        loop {
+            let n = match file.read(&mut chunk) {
+                Ok(n) => n,
+                Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            };
+            if n == 0 {
+                break;
+            }
+            read_total += n as u64;
+            buf.extend_from_slice(&chunk[..n]);
+            run.drain(&mut buf, false, &mut out)?;
+        }
+        run.drain(&mut buf, true, &mut out)?;
+        if mode == Mode::Summary {
+            run.write_summary(&mut out)?;
+        }
+        out.flush()
+    })();
+    match written {
+        Ok(()) => {}
+        Err(e) if e.kind() == ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
+        Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
+    }
+    eprintln!("{}", run.report(&name, read_total));
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    echoes: u64,
+    emitted: u64,
+    by_lock: [u64; 3],
+    pps_records: u64,
+    last_utc: Option<PpsUtc>,
+    errors: u64,
+    garbage_seen: u64,
+    inconsistent_seen: u64,
+    damage: Vec<String>,
+}
+
+struct Run {
+    decoder: ScanDecoder,
+    mode: Mode,
+    require_pps: bool,
+    week_given: bool,
+    tally: Tally,
+    line: String,
+}
+
+impl Run {
+    fn drain(
+        &mut self,
+        buf: &mut BytesMut,
+        eof: bool,
+        out: &mut impl Write,
+    ) -> std::io::Result<()> {
+        loop {
+            let r = if eof {
+                self.decoder.decode_eof(buf)
+            } else {
+                self.decoder.decode(buf)
+            };
+            self.note_garbage();
+            self.note_inconsistency();
+            match r {
+                Ok(Some(event)) => self.event(event, out)?,
+                Ok(None) => return Ok(()),
+                Err(e) => {
+                    self.tally.errors += 1;
+                    self.damage(format!(
+                        "damaged at byte offset {}: {e}",
+                        self.decoder.framer().stream_offset()
+                    ));
+                }
+            }
+        }
+    }
+
+    fn note_garbage(&mut self) {
+        let garbage = self.decoder.framer().stats().garbage_bytes;
+        if garbage > self.tally.garbage_seen {
+            let n = garbage - self.tally.garbage_seen;
+            self.tally.garbage_seen = garbage;
+            self.damage(format!(
+                "skipped {n} bytes that are not RXP packets, resynchronised before byte offset {}",
+                self.decoder.framer().stream_offset()
+            ));
+        }
+    }
+
+    /// Damage inside packet payloads is invisible to the framer (a packet runs to the next
+    /// marker); it shows as shots and echoes that do not add up.
+    fn note_inconsistency(&mut self) {
+        let a = self.decoder.assembler().stats();
+        let bad =
+            a.echoes_without_shot + a.missing_echoes + a.orphan_shot_frames + a.orphan_echo_frames;
+        if bad > self.tally.inconsistent_seen {
+            let n = bad - self.tally.inconsistent_seen;
+            self.tally.inconsistent_seen = bad;
+            self.damage(format!(
+                "{n} shots/echoes do not add up (damaged payload?) before byte offset {}",
+                self.decoder.framer().stream_offset()
+            ));
+        }
+    }
+
+    fn damage(&mut self, text: String) {
+        if (self.tally.damage.len() as u64) < MAX_REPORTED {
+            eprintln!("onesite: rxp: {text}");
+        }
+        self.tally.damage.push(text);
+    }
+
+    fn event(&mut self, event: ScanEvent, out: &mut impl Write) -> std::io::Result<()> {
+        match event {
+            ScanEvent::Echo(e) => {
+                self.tally.echoes += 1;
+                self.tally.by_lock[lock_index(e.lock)] += 1;
+                if self.require_pps && e.lock != LockState::Locked {
+                    return Ok(());
+                }
+                self.tally.emitted += 1;
+                if self.mode == Mode::Points {
+                    self.line.clear();
+                    echo_json(&mut self.line, &e, self.week_given);
+                    out.write_all(self.line.as_bytes())?;
+                }
+            }
+            ScanEvent::Pps { pps, .. } => {
+                self.tally.pps_records += 1;
+                if pps.utc.is_some() {
+                    self.tally.last_utc = pps.utc;
+                }
+            }
+            ScanEvent::Packet {
+                offset,
+                id,
+                payload_len,
+                packet,
+            } if self.mode == Mode::Packets => {
+                self.line.clear();
+                packet_json(&mut self.line, offset, id, payload_len, &packet);
+                out.write_all(self.line.as_bytes())?;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn write_summary(&self, out: &mut impl Write) -> std::io::Result<()> {
+        let counts = self.decoder.packet_counts();
+        let (known, unknown): (BTreeMap<PacketId, u64>, BTreeMap<PacketId, u64>) =
+            counts.iter().partition(|(id, _)| id.name().is_some());
+        writeln!(out, "packets by type (main/sub name count):")?;
+        for (id, n) in &known {
+            writeln!(
+                out,
+                "  {}/{} {} {n}",
+                id.main,
+                id.sub,
+                id.name().unwrap_or("?")
+            )?;
+        }
+        writeln!(out, "unknown packet types (main/sub count):")?;
+        for (id, n) in &unknown {
+            writeln!(out, "  {}/{} {n}", id.main, id.sub)?;
+        }
+        let total: u64 = counts.values().sum();
+        writeln!(out, "packets {total}")?;
+        let asm = self.decoder.assembler().stats();
+        let t = &self.tally;
+        writeln!(
+            out,
+            "shots {} echoes {} locked {} holdover {} unlocked {} emitted {}",
+            asm.shots, t.echoes, t.by_lock[0], t.by_lock[1], t.by_lock[2], t.emitted
+        )?;
+        let clock = self.decoder.tagger().clock();
+        let c = clock.stats();
+        let drift = clock
+            .drift_ppm()
+            .map_or("none".to_string(), |d| format!("{d:.3} ppm"));
+        writeln!(
+            out,
+            "pps records {} pulses accepted {} duplicates {} rejected {} reanchored {} drift {drift}",
+            t.pps_records, c.accepted, c.duplicates, c.rejected, c.reanchored
+        )?;
+        if let Some(u) = t.last_utc {
+            // GPS - UTC is not in pps_sync_ext; the table value is used (the UTC fields are
+            // only trustworthy with the "leap seconds known" flag, reference §4.1).
+            let sod = u32::from(u.hour) * 3600 + u32::from(u.minute) * 60 + u32::from(u.second);
+            let week = gps_week_of_utc(
+                i32::from(u.year),
+                u32::from(u.month),
+                u32::from(u.day),
+                sod,
+                None,
+            );
+            writeln!(
+                out,
+                "pps utc {:04}-{:02}-{:02}T{:02}:{:02}:{:02} flags {:#04x} gps week {}{}",
+                u.year,
+                u.month,
+                u.day,
+                u.hour,
+                u.minute,
+                u.second,
+                u.flags,
+                week.map_or("unknown".to_string(), |w| w.to_string()),
+                if u.flags & PpsUtc::LEAP_SECONDS_KNOWN == 0 {
+                    " (leap seconds not known to the receiver)"
+                } else {
+                    ""
+                }
+            )?;
+        }
+        Ok(())
+    }
+
+    fn report(&self, name: &str, read_total: u64) -> String {
+        let fs = self.decoder.framer().stats();
+        let t = &self.tally;
+        let mut s = format!(
+            "onesite: rxp: {name}: {read_total} bytes, {} packets, {} echoes ({} emitted), {} errors",
+            fs.packets, t.echoes, t.emitted, t.errors
+        );
+        if t.damage.len() as u64 > MAX_REPORTED {
+            s.push_str(&format!(
+                ", {} damage reports not shown",
+                t.damage.len() as u64 - MAX_REPORTED
+            ));
+        }
+        if fs.garbage_bytes > 0 {
+            s.push_str(&format!(", {} bytes skipped", fs.garbage_bytes));
+        }
+        if fs.truncated_tail_bytes > 0 || fs.bad_escape_bytes > 0 && t.errors > 0 {
+            let stop = read_total.saturating_sub(fs.truncated_tail_bytes);
+            s.push_str(&format!(
+                "; stream truncated: decoded up to byte offset {stop} ({} bytes of an unfinished packet dropped)",
+                fs.truncated_tail_bytes
+            ));
+        }
+        if self.decoder.tagger().clock().stats().rejected > 0 {
+            s.push_str(&format!(
+                ", {} PPS pulses rejected",
+                self.decoder.tagger().clock().stats().rejected
+            ));
+        }
+        s
+    }
+}
+
+fn packet_json(out: &mut String, offset: u64, id: PacketId, payload_len: usize, packet: &Packet) {
+    use std::fmt::Write as _;
+    let name = id.name().unwrap_or("unknown");
+    // Unknown payloads as hex (first 64 bytes), known packets as their fields.
+    let detail = match packet {
+        Packet::Unknown { payload, .. } => {
+            let hex: String = payload
+                .iter()
+                .take(64)
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            format!("null,\"payload_hex\":\"{hex}\"")
+        }
+        known => serde_json::to_string(&format!("{known:?}")).unwrap_or_else(|_| "null".into()),
+    };
+    let _ = writeln!(
+        out,
+        "{{\"offset\":{offset},\"main\":{},\"sub\":{},\"name\":\"{name}\",\"payload_bytes\":{payload_len},\"packet\":{detail}}}",
+        id.main, id.sub
+    );
+}
+
+fn lock_index(l: LockState) -> usize {
+    match l {
+        LockState::Locked => 0,
+        LockState::Holdover => 1,
+        LockState::Unlocked => 2,
+    }
+}
+
+fn parse_date(text: &str) -> Result<(i32, u32, u32), String> {
+    let parts: Vec<&str> = text.split('-').collect();
+    let bad = || format!("{text:?} is not a date YYYY-MM-DD");
+    let [y, m, d] = parts.as_slice() else {
+        return Err(bad());
+    };
+    let (y, m, d) = (
+        y.parse::<i32>().map_err(|_| bad())?,
+        m.parse::<u32>().map_err(|_| bad())?,
+        d.parse::<u32>().map_err(|_| bad())?,
+    );
+    if !(1980..=2200).contains(&y) || !(1..=12).contains(&m) || !(1..=31).contains(&d) {
+        return Err(bad());
+    }
+    Ok((y, m, d))
+}
+
+/// A number for JSON: shortest exact decimal, `null` when not finite.
+fn num(out: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    if x.is_finite() {
+        let _ = write!(out, "{x}");
+    } else {
+        out.push_str("null");
+    }
+}
+
+fn echo_json(out: &mut String, e: &EchoRecord, week_given: bool) {
+    use std::fmt::Write as _;
+    let _ = write!(out, "{{\"shot\":{},\"internal_s\":", e.shot_index);
+    num(out, e.internal_s);
+    out.push_str(",\"gps_sow_s\":");
+    match e.gps {
+        Some(g) => num(out, g.sow_s()),
+        None => out.push_str("null"),
+    }
+    if week_given {
+        out.push_str(",\"gps_ns\":");
+        match e.gps {
+            Some(g) => {
+                let _ = write!(out, "{}", g.ns());
+            }
+            None => out.push_str("null"),
+        }
+    }
+    let _ = write!(out, ",\"lock\":\"{}\",\"range_m\":", lock_name(e.lock));
+    num(out, e.range_m);
+    out.push_str(",\"amplitude_db\":");
+    num32(out, e.amplitude_db);
+    out.push_str(",\"reflectance_db\":");
+    num32(out, e.reflectance_db);
+    let _ = write!(
+        out,
+        ",\"deviation\":{},\"echo_type\":\"{}\",\"return_number\":{},\"num_returns\":{},\"line_angle_rad\":",
+        e.deviation,
+        echo_type_name(e.echo_type),
+        e.return_number,
+        e.num_returns
+    );
+    num(out, e.line_angle_rad);
+    out.push_str(",\"frame_angle_rad\":");
+    num(out, e.frame_angle_rad);
+    out.push_str(",\"x_m\":");
+    num(out, e.xyz_socs_m[0]);
+    out.push_str(",\"y_m\":");
+    num(out, e.xyz_socs_m[1]);
+    out.push_str(",\"z_m\":");
+    num(out, e.xyz_socs_m[2]);
+    out.push_str("}\n");
+}
+
+/// An f32 for JSON at its own precision (`19.87`, not `19.8700008392334`).
+fn num32(out: &mut String, x: f32) {
+    use std::fmt::Write as _;
+    if x.is_finite() {
+        let _ = write!(out, "{x}");
+    } else {
+        out.push_str("null");
+    }
 }

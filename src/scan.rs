@@ -1,1 +1,0 @@
-//! Scanner echo records from the RXP stream (filled by the RXP issue).

@@ -1,0 +1,14 @@
+//! Scanner echo records from the RXP stream: time-tagged (GPS time + lock state), in physical
+//! units, with an approximate SOCS position.
+//!
+//! - [`ScanDecoder`]: bytes to [`ScanEvent`]s (echo records, PPS verdicts, other events);
+//! - [`EchoRecord`]: one echo;
+//! - [`geometry`]: the beam models (polar, mirror from `device_geometry`).
+
+pub mod decoder;
+pub mod geometry;
+pub mod record;
+
+pub use decoder::{ScanConfig, ScanDecoder, ScanEvent, DEVICE_GEOMETRY};
+pub use geometry::{Beam, BeamModel, DeviceGeometry};
+pub use record::{echo_type_name, lock_name, EchoRecord};

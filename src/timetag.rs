@@ -1,1 +1,0 @@
-//! Scanner time-tagging: internal counter to GPS time through PPS sync (filled by the RXP issue).

@@ -1,0 +1,124 @@
+//! What the PPS labels count, and how a label becomes GPS time.
+//!
+//! `pps_sync.pps` is the edge's time "since begin of week or start of day"
+//! (`shared/reference/riegl-vz400-rxp.md` §3.3, §4.1): GPS seconds of week with the internal
+//! receiver (both sample files), UTC seconds of day with an external receiver sending GGA.
+
+use onesite_core::time::{leap_seconds_at_unix, GPS_EPOCH_UNIX_S, NS_PER_S, NS_PER_WEEK};
+use onesite_core::GpsTime;
+
+/// Nanoseconds in a day.
+pub const NS_PER_DAY: i64 = 86_400 * NS_PER_S;
+
+/// The meaning of the PPS labels, with the context the stream does not carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeLabel {
+    /// Labels are GPS time of week; `week` is the full GPS week of the first pulse (from POS
+    /// Group 3, NMEA ZDA or the caller). Week 0 yields times whose seconds of week are right
+    /// and whose week is unknown.
+    GpsWeek {
+        /// Full GPS week number.
+        week: u32,
+    },
+    /// Labels are UTC time of day (external GGA); `unix_day` is the UTC date of the first
+    /// pulse as days since 1970-01-01; `leap_s` is GPS - UTC if the receiver reported it,
+    /// else the table value at that date is used.
+    UtcDay {
+        /// Days since 1970-01-01 of the UTC date.
+        unix_day: i64,
+        /// GPS - UTC, s, when known from the receiver.
+        leap_s: Option<i32>,
+    },
+}
+
+impl TimeLabel {
+    /// Period of the labels, ns.
+    pub fn period_ns(&self) -> i64 {
+        match self {
+            Self::GpsWeek { .. } => NS_PER_WEEK,
+            Self::UtcDay { .. } => NS_PER_DAY,
+        }
+    }
+
+    /// GPS time of a label value (ns since the start of the first pulse's period, may exceed
+    /// one period after a rollover).
+    pub fn to_gps(&self, label_ns: i64) -> GpsTime {
+        match *self {
+            Self::GpsWeek { week } => GpsTime::from_ns(i64::from(week) * NS_PER_WEEK + label_ns),
+            Self::UtcDay { unix_day, leap_s } => {
+                let unix_s = unix_day * 86_400 + label_ns.div_euclid(NS_PER_S);
+                let leap = leap_s.unwrap_or_else(|| leap_seconds_at_unix(unix_s));
+                GpsTime::from_ns(
+                    (unix_day * 86_400 - GPS_EPOCH_UNIX_S + i64::from(leap)) * NS_PER_S + label_ns,
+                )
+            }
+        }
+    }
+}
+
+/// Days since 1970-01-01 of a proleptic Gregorian date (for [`TimeLabel::UtcDay`] and for
+/// the week of a `pps_sync_ext` date).
+pub fn unix_day_from_civil(year: i32, month: u32, day: u32) -> i64 {
+    let y = i64::from(year) - i64::from(month <= 2);
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let m = i64::from(month);
+    let doy = (153 * (if m > 2 { m - 3 } else { m + 9 }) + 2) / 5 + i64::from(day) - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// The GPS week of a UTC calendar instant (as carried by `pps_sync_ext`), with GPS - UTC from
+/// the receiver when it says it knows it, else from the table. `None` for a date before the
+/// GPS epoch or an impossible field.
+pub fn gps_week_of_utc(
+    year: i32,
+    month: u32,
+    day: u32,
+    seconds_of_day: u32,
+    leap_s: Option<i32>,
+) -> Option<u32> {
+    if !(1..=12).contains(&month) || !(1..=31).contains(&day) || seconds_of_day > 86_400 {
+        return None;
+    }
+    let unix_s = unix_day_from_civil(year, month, day) * 86_400 + i64::from(seconds_of_day);
+    let leap = leap_s.unwrap_or_else(|| leap_seconds_at_unix(unix_s));
+    let gps_s = unix_s - GPS_EPOCH_UNIX_S + i64::from(leap);
+    (gps_s >= 0).then_some((gps_s / 604_800) as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_days() {
+        assert_eq!(unix_day_from_civil(1970, 1, 1), 0);
+        assert_eq!(unix_day_from_civil(1980, 1, 6), GPS_EPOCH_UNIX_S / 86_400);
+        assert_eq!(unix_day_from_civil(2000, 3, 1), 11_017);
+    }
+
+    #[test]
+    fn week_of_the_real_file_date() {
+        // 2013-05-01 (sample file): GPS week 1738 (from 2013-04-28), Wednesday.
+        assert_eq!(gps_week_of_utc(2013, 5, 1, 23 * 3600, Some(16)), Some(1738));
+        assert_eq!(gps_week_of_utc(2013, 13, 1, 0, None), None);
+    }
+
+    #[test]
+    fn utc_day_labels_become_gps_with_leap_seconds() {
+        // 2017-06-30 12:00:00 UTC = GPS + 18 s.
+        let day = unix_day_from_civil(2017, 6, 30);
+        let label = TimeLabel::UtcDay {
+            unix_day: day,
+            leap_s: None,
+        };
+        let g = label.to_gps(12 * 3600 * NS_PER_S);
+        assert_eq!(g, GpsTime::from_unix_utc(day * 86_400 + 12 * 3600, 0));
+        let reported = TimeLabel::UtcDay {
+            unix_day: day,
+            leap_s: Some(17),
+        };
+        assert_eq!(reported.to_gps(0).ns() - label.to_gps(0).ns(), -NS_PER_S);
+    }
+}

@@ -1,0 +1,126 @@
+//! Scanner time-tagging: the internal counter (unwrapped) mapped to GPS time through the PPS
+//! sync records. Pure: time comes only from the stream and the caller.
+//!
+//! - [`counter`]: the 32-bit / high-resolution counter as one unwrapped [`Ticks`] count;
+//! - [`clock`]: the PPS clock model (causal, piecewise linear, drift from the edges, duplicate
+//!   and false-pulse handling, lock / holdover / unlocked);
+//! - [`label`]: what the PPS labels count (GPS week or UTC day) and how they become GPS time;
+//! - [`TimeTagger`]: the three together, fed in stream order.
+//!
+//! Internal seconds (`f64`) are for display and differences only; GPS time is integer ns
+//! ([`GpsTime`]).
+
+pub mod clock;
+pub mod counter;
+pub mod label;
+
+use onesite_core::GpsTime;
+
+pub use clock::{ClockConfig, ClockModel, ClockStats, LockState, PpsPulse, PpsVerdict, Rejection};
+pub use counter::{CounterUnwrapper, Ticks};
+pub use label::{gps_week_of_utc, unix_day_from_civil, TimeLabel};
+
+/// Nanoseconds per millisecond (`pps_sync.pps` unit).
+const NS_PER_MS: i64 = 1_000_000;
+/// Nanoseconds per microsecond (`pps_sync_hr.pps` unit).
+const NS_PER_US: i64 = 1_000;
+
+/// The time of one measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeTag {
+    /// Unwrapped internal counter.
+    pub ticks: Ticks,
+    /// Internal time, s since the counter epoch (RiVLib's unsynchronised time).
+    pub internal_s: f64,
+    /// GPS time, when the clock model can give one.
+    pub gps: Option<GpsTime>,
+    /// How trustworthy `gps` is.
+    pub lock: LockState,
+}
+
+/// Unwrapper + clock model + label meaning, fed in stream order.
+#[derive(Debug, Clone)]
+pub struct TimeTagger {
+    unwrapper: CounterUnwrapper,
+    clock: ClockModel,
+    label: TimeLabel,
+    time_unit_s: f64,
+}
+
+impl TimeTagger {
+    /// A tagger for a counter of nominal tick `time_unit_s` (s, `units.time_unit`) whose PPS
+    /// labels mean `label`.
+    pub fn new(config: ClockConfig, time_unit_s: f64, label: TimeLabel) -> Self {
+        Self {
+            unwrapper: CounterUnwrapper::new(),
+            clock: ClockModel::new(config, time_unit_s, label.period_ns()),
+            label,
+            time_unit_s,
+        }
+    }
+
+    /// Sets the nominal tick length when the stream's `units` packet is read, s.
+    pub fn set_time_unit(&mut self, time_unit_s: f64) {
+        self.time_unit_s = time_unit_s;
+        self.clock.set_time_unit(time_unit_s);
+    }
+
+    /// Nominal tick length, s.
+    pub fn time_unit_s(&self) -> f64 {
+        self.time_unit_s
+    }
+
+    /// The label meaning (to change the week once it is known, make a new tagger or use
+    /// [`TimeTagger::set_label`]).
+    pub fn label(&self) -> TimeLabel {
+        self.label
+    }
+
+    /// Replaces the label meaning (e.g. once the week is known); the clock model is kept.
+    pub fn set_label(&mut self, label: TimeLabel) {
+        self.label = label;
+    }
+
+    /// The clock model (stats, drift).
+    pub fn clock(&self) -> &ClockModel {
+        &self.clock
+    }
+
+    /// Unwraps a 32-bit counter value.
+    pub fn counter(&mut self, systime: u32) -> Ticks {
+        self.unwrapper.unwrap_coarse(systime)
+    }
+
+    /// Unwraps a high-resolution counter value.
+    pub fn counter_hr(&mut self, systime_hr: u64) -> Ticks {
+        self.unwrapper.unwrap_hr(systime_hr)
+    }
+
+    /// A `pps_sync` / `pps_sync_ext` record: counter at the edge (32-bit) and the edge's label
+    /// in ms.
+    pub fn on_pps_ms(&mut self, systime: u32, pps_ms: u32) -> PpsVerdict {
+        let counter = self.counter(systime);
+        self.clock.on_pps(PpsPulse {
+            counter,
+            label_ns: i64::from(pps_ms) * NS_PER_MS,
+        })
+    }
+
+    /// A `pps_sync_hr` / `pps_sync_hr_ext` record: high-resolution counter and label in µs.
+    pub fn on_pps_hr_us(&mut self, systime_hr: u64, pps_us: u64) -> PpsVerdict {
+        let counter = self.counter_hr(systime_hr);
+        let label_ns = i64::try_from(pps_us).unwrap_or(i64::MAX / NS_PER_US) * NS_PER_US;
+        self.clock.on_pps(PpsPulse { counter, label_ns })
+    }
+
+    /// The time of a measurement at `ticks` (already unwrapped, in stream order).
+    pub fn tag(&self, ticks: Ticks) -> TimeTag {
+        let (label_ns, lock) = self.clock.tag(ticks);
+        TimeTag {
+            ticks,
+            internal_s: ticks.internal_s(self.time_unit_s),
+            gps: label_ns.map(|ns| self.label.to_gps(ns)),
+            lock,
+        }
+    }
+}
