@@ -2,15 +2,41 @@
 //! the server (scanner simulator) decodes requests and encodes replies. Both are sans-IO:
 //! feed received bytes in a `BytesMut`, get typed values out; encoders append to a `BytesMut`.
 
+use std::collections::VecDeque;
+
 use bytes::BytesMut;
 
 use crate::error::{ReplyError, RequestError};
-use crate::reply::Reply;
+use crate::reply::{Answer, Reply};
 use crate::request::Request;
 use crate::wire::{self, LineFramer, LineStats, ReplyLine};
 
 /// Most lines (result + remarks) accepted in one reply before its prompt.
 pub const MAX_REPLY_LINES: usize = 256;
+/// Most requests sent with [`ClientCodec::send`] still waiting for their reply.
+pub const MAX_PENDING: usize = 64;
+
+/// A request and what its reply meant (from [`ClientCodec::decode_exchange`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exchange {
+    /// The request the reply answers (`None`: a reply nobody asked for, e.g. a greeting
+    /// prompt on connect).
+    pub request: Option<Request>,
+    /// The reply (`None` when it was spoiled by a bad line).
+    pub reply: Option<Reply>,
+    /// The typed meaning of the reply for the request, or why there is none.
+    pub answer: Result<Answer, ReplyError>,
+}
+
+/// [`ClientCodec::send`] refused a request: too many are waiting for replies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{pending} requests already wait for their reply (cap {max})")]
+pub struct PendingFull {
+    /// Requests waiting.
+    pub pending: usize,
+    /// The cap, [`MAX_PENDING`].
+    pub max: usize,
+}
 
 /// Client side: requests out, replies in.
 #[derive(Debug, Default, Clone)]
@@ -19,6 +45,7 @@ pub struct ClientCodec {
     partial: Option<Reply>,
     lines_in_partial: usize,
     poisoned: Option<ReplyError>,
+    pending: VecDeque<Request>,
     stats: ClientStats,
 }
 
@@ -53,6 +80,48 @@ impl ClientCodec {
     pub fn encode_request(&mut self, request: &Request, out: &mut BytesMut) {
         self.stats.requests += 1;
         wire::put_line(out, &sanitize(&wire::format_request(&request.to_raw())));
+    }
+
+    /// Encodes `request` and remembers it, so that [`ClientCodec::decode_exchange`] pairs it
+    /// with its reply (replies come in request order).
+    pub fn send(&mut self, request: Request, out: &mut BytesMut) -> Result<(), PendingFull> {
+        if self.pending.len() >= MAX_PENDING {
+            return Err(PendingFull {
+                pending: self.pending.len(),
+                max: MAX_PENDING,
+            });
+        }
+        self.encode_request(&request, out);
+        self.pending.push_back(request);
+        Ok(())
+    }
+
+    /// Requests sent with [`ClientCodec::send`] still waiting for their reply.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// The next reply paired with the oldest request sent with [`ClientCodec::send`], and its
+    /// typed answer. `None`: need more bytes. A spoiled reply still consumes its request.
+    pub fn decode_exchange(&mut self, buf: &mut BytesMut) -> Option<Exchange> {
+        let decoded = self.decode_reply(buf);
+        let (reply, answer_of) = match decoded {
+            Ok(None) => return None,
+            Ok(Some(reply)) => (Some(reply), None),
+            Err(e) => (None, Some(e)),
+        };
+        let request = self.pending.pop_front();
+        let answer = match (&request, &reply, answer_of) {
+            (_, _, Some(e)) => Err(e),
+            (Some(req), Some(r), None) => req.answer(r),
+            (None, Some(r), None) => Ok(Answer::Raw(r.result.clone())),
+            (_, None, None) => Ok(Answer::Done),
+        };
+        Some(Exchange {
+            request,
+            reply,
+            answer,
+        })
     }
 
     /// Takes the next whole reply out of `buf`. `Ok(None)`: need more bytes.

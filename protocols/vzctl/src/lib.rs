@@ -30,7 +30,10 @@ pub mod reply;
 pub mod request;
 pub mod wire;
 
-pub use codec::{ClientCodec, ClientStats, ServerCodec, ServerStats, MAX_REPLY_LINES};
+pub use codec::{
+    ClientCodec, ClientStats, Exchange, PendingFull, ServerCodec, ServerStats, MAX_PENDING,
+    MAX_REPLY_LINES,
+};
 pub use error::{LineError, ReplyError, RequestError};
 pub use reply::{Answer, Reply, OK_PROMPT};
 pub use request::{

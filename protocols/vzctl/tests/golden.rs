@@ -378,3 +378,47 @@ fn encoder_never_breaks_the_framing() {
     ServerCodec::new().encode_reply(&reply, &mut out);
     assert_eq!(&out[..], b"a??b\r\n#?\r\n<OK>\r\n");
 }
+
+#[test]
+fn exchanges_pair_replies_with_requests_in_order() {
+    let mut client = ClientCodec::new();
+    let mut out = BytesMut::new();
+    client
+        .send(Request::MeasBusy { wait: false }, &mut out)
+        .unwrap();
+    client
+        .send(Request::Get(Property::InstIdent), &mut out)
+        .unwrap();
+    client.send(Request::MeasStart, &mut out).unwrap();
+    assert_eq!(&out[..], b"MEAS_BUSY(0)\r\nINST_IDENT\r\nMEAS_START()\r\n");
+    assert_eq!(client.pending(), 3);
+    // The second reply is spoiled by a control byte; pairing survives it.
+    let mut input =
+        BytesMut::from(&b"0\r\n<OK>\r\n\"VZ\x01400\"\r\n<OK>\r\n<ERR busy>\r\n<OK>\r\n"[..]);
+    let first = client.decode_exchange(&mut input).unwrap();
+    assert_eq!(first.request, Some(Request::MeasBusy { wait: false }));
+    assert_eq!(first.answer, Ok(Answer::Busy(false)));
+    let second = client.decode_exchange(&mut input).unwrap();
+    assert_eq!(second.request, Some(Request::Get(Property::InstIdent)));
+    assert_eq!(second.reply, None);
+    assert!(matches!(second.answer, Err(ReplyError::Line(_))));
+    let third = client.decode_exchange(&mut input).unwrap();
+    assert_eq!(
+        third.answer,
+        Err(ReplyError::Failed {
+            prompt: "ERR busy".into()
+        })
+    );
+    // Nothing pending: an unsolicited prompt.
+    let extra = client.decode_exchange(&mut input).unwrap();
+    assert_eq!(extra.request, None);
+    assert_eq!(extra.answer, Ok(Answer::Raw(None)));
+    assert!(client.decode_exchange(&mut input).is_none());
+
+    let mut full = ClientCodec::new();
+    let mut sink = BytesMut::new();
+    for _ in 0..onesite_vzctl::MAX_PENDING {
+        full.send(Request::MeasStop, &mut sink).unwrap();
+    }
+    assert!(full.send(Request::MeasStop, &mut sink).is_err());
+}
