@@ -182,6 +182,51 @@ fn text_output_names_everything() {
 }
 
 #[test]
+fn estimated_variance_and_alpha_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, v) = files(dir.path(), Some(2));
+    let (l, v) = (l.to_str().unwrap(), v.to_str().unwrap());
+    // The jitter is about 0.4 mm: stated 0.05 mm it is far too optimistic for chi-square...
+    let tight = [
+        "fit",
+        "--from",
+        l,
+        "--to",
+        v,
+        "--json",
+        "--sigma-from-mm",
+        "0.05",
+        "--sigma-to-mm",
+        "0.05",
+    ];
+    let j = json_of(&onesite(&tight));
+    assert!(
+        j["outliers"].as_array().unwrap().len() > 1,
+        "{}",
+        j["outliers"]
+    );
+    // ... while the F test with the estimated variance factor removes only the blunder.
+    let mut est = tight.to_vec();
+    est.push("--estimated-variance");
+    let j = json_of(&onesite(&est));
+    let ids: Vec<_> = j["outliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["id"].clone())
+        .collect();
+    assert_eq!(ids, ["T2"]);
+    assert!(j["outliers"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("F(3,"));
+    // A bad alpha is refused with its value.
+    let out = onesite(&["fit", "--from", l, "--to", v, "--alpha", "2"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("alpha = 2"));
+}
+
+#[test]
 fn automatic_matching_ignores_the_ids() {
     let dir = tempfile::tempdir().unwrap();
     let t = targets();

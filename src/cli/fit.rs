@@ -11,7 +11,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use nalgebra::Vector3;
 use onesite_core::solver::{
-    match_points, solve, Correspondence, Fit, MatchOptions, PointPair, SolverOptions, SolverWarning,
+    match_points, solve, Correspondence, Fit, MatchOptions, PointPair, SolverOptions,
+    SolverWarning, TestVariance,
 };
 use serde_json::json;
 
@@ -51,6 +52,10 @@ pub struct FitArgs {
     /// Do not remove outliers.
     #[arg(long)]
     pub no_snooping: bool,
+    /// Test outliers against the variance factor estimated from the other points (F test)
+    /// instead of the a-priori sigmas (chi-square): for when the sigmas are only a guess.
+    #[arg(long)]
+    pub estimated_variance: bool,
     /// Remove at most this many outliers.
     #[arg(long)]
     pub max_outliers: Option<usize>,
@@ -92,6 +97,11 @@ pub fn run(args: FitArgs) -> anyhow::Result<ExitCode> {
     let options = SolverOptions {
         alpha: args.alpha,
         snooping: !args.no_snooping,
+        test_variance: if args.estimated_variance {
+            TestVariance::Estimated
+        } else {
+            TestVariance::APriori
+        },
         max_outliers: args.max_outliers,
         ..SolverOptions::default()
     };

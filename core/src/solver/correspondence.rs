@@ -49,8 +49,9 @@ pub struct Correspondence {
     pub rms_m: f64,
     /// Pairs explained by the best hypothesis that is a different motion (0 if none).
     pub second_best_matches: usize,
-    /// `1 - second_best_matches / pairs.len()`: 1 when no other motion explains anything,
-    /// 0 when another explains as much.
+    /// `1 - (second_best_matches - 3) / (pairs.len() - 3)` (support beyond the 3 seed points
+    /// that any congruent triangle has): 1 when no other motion explains more than its own
+    /// triangle, 0 when another explains as much.
     pub confidence: f64,
     /// Rigid hypotheses verified.
     pub hypotheses_tested: usize,
@@ -155,7 +156,13 @@ pub fn match_points(
             });
         }
     }
-    let confidence = 1.0 - second_best_matches as f64 / best.pairs.len() as f64;
+    // Any congruent triangle explains its own 3 points: only support beyond that counts.
+    let support = |m: usize| m.saturating_sub(3) as f64;
+    let confidence = if support(best.pairs.len()) > 0.0 {
+        1.0 - support(second_best_matches) / support(best.pairs.len())
+    } else {
+        0.0
+    };
     Ok(Correspondence {
         pairs: best.pairs,
         transform: best.transform,
