@@ -205,3 +205,33 @@ fn angles_of_the_fit_are_the_conventions_angles() {
     assert!((a - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-14);
     assert!((wrap_pi(-std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-15);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// Any rotation (uniform over the sphere of unit quaternions, so half turns and gimbal
+    /// lock neighbourhoods included) and lever arm is recovered exactly without noise.
+    #[test]
+    fn any_rotation_is_recovered(
+        q in proptest::array::uniform4(-1.0f64..1.0),
+        lever in proptest::array::uniform3(-3.0f64..3.0),
+        seed in 0u64..1000,
+    ) {
+        let quat = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
+        proptest::prop_assume!(quat.norm() > 0.1);
+        let r = nalgebra::UnitQuaternion::from_quaternion(quat).to_rotation_matrix();
+        let t = onesite_core::solver::RigidTransform {
+            r_v_from_l: r,
+            translation_m: Vector3::from(lever),
+        };
+        let mut g = rng(seed);
+        let x_l = layout(&mut g, 5);
+        let p = pairs(&t, &x_l, 0.0, 0.0, &mut g);
+        let fit = solve(&p, &SolverOptions::default()).unwrap();
+        proptest::prop_assert!(rot_diff(&fit.r_v_from_l, &r) < 1e-9);
+        proptest::prop_assert!((fit.lever_arm_m - t.translation_m).norm() < 1e-9);
+        let back = angles_from_rotation(&fit.r_v_from_l);
+        let rr = Rotation3::from_euler_angles(back[0], back[1], back[2]);
+        proptest::prop_assert!(rot_diff(&rr, &r) < 1e-9);
+    }
+}
