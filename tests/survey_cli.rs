@@ -207,10 +207,7 @@ fn csv_structure_errors() {
         "{e}"
     );
     let e = error_of(ST, &format!("{OBS}T1,1,90\n"));
-    assert_eq!(
-        e,
-        "DIR/obs.csv:2: field ``, value ``: 3 fields where the header has 4"
-    );
+    assert_eq!(e, "DIR/obs.csv:2: 3 fields where the header has 4");
 }
 
 #[test]
@@ -276,7 +273,6 @@ fn toml_errors_name_the_line() {
 fn setups_and_rows_must_match() {
     let two = format!("{ST}{}", ST.replace("name = \"A\"", "name = \"B\""));
     let e = error_of(&two, &format!("{OBS}T1,10,90,5\n"));
-    assert!(e.contains("field `setup`"), "{e}");
     assert!(
         e.contains("no `setup` column but the station file has 2 setups"),
         "{e}"
@@ -325,5 +321,32 @@ fn cli_error_is_one_sentence_and_keeps_the_old_output() {
     assert!(
         stderr.starts_with("onesite: cannot read /nonexistent/st.toml: "),
         "{stderr}"
+    );
+}
+
+#[test]
+fn targets_file_reads_back_and_rejects_bad_rows() {
+    let g = Geodetic::from_deg(34.78, 113.65, 110.0);
+    let t = SurveyedTarget {
+        id: "T1".into(),
+        setup: "A".into(),
+        ecef: g.to_ecef(),
+        geodetic: g,
+    };
+    let text = survey_io::format_targets_csv(&["a note".into()], std::slice::from_ref(&t));
+    assert!(text.starts_with("# a note\nid,x_m,y_m,z_m,lat_deg,lon_deg,h_m,setup\nT1,"));
+    let back = parse_targets_csv(&text, Path::new("t.csv")).unwrap();
+    assert_eq!(back.len(), 1);
+    assert_eq!((back[0].id.as_str(), back[0].setup.as_str()), ("T1", "A"));
+    assert!((back[0].ecef.0 - t.ecef.0).norm() < 1e-4);
+    let e = parse_targets_csv("id,x_m,y_m\nT1,1,2\n", Path::new("t.csv")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "t.csv:1: header, column `z_m`: missing column"
+    );
+    let e = parse_targets_csv("id,x_m,y_m,z_m\nT1,1,2,zz\n", Path::new("t.csv")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "t.csv:2: field `z_m`, value `zz`: not a finite number"
     );
 }

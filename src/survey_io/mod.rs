@@ -96,6 +96,16 @@ pub enum SurveyFileError {
         /// What is wrong.
         message: String,
     },
+    /// A CSV row or file that is wrong as a whole (field count, encoding, no setup to assign).
+    #[error("{}:{line}: {message}", path.display())]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// Line, 1-based (0 if unknown).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// An observation that cannot be reduced (the core's check).
     #[error("{}:{line}: target `{id}`", path.display())]
     Reduction {
@@ -203,11 +213,15 @@ pub fn load(station: &Path, extra_obs: &[PathBuf]) -> Result<SurveyInput, Survey
                 }
                 None if setups.len() == 1 => row.setup = Some(setups[0].setup.name().to_string()),
                 None => {
-                    let msg = format!(
-                        "the file has no `setup` column but the station file has {} setups",
-                        setups.len()
-                    );
-                    return Err(row_error(&row, "setup", "", &msg));
+                    return Err(SurveyFileError::Malformed {
+                        path: row.path.clone(),
+                        line: row.line,
+                        message: format!(
+                            "the file has no `setup` column but the station file has {} \
+                             setups, so each row must name its setup",
+                            setups.len()
+                        ),
+                    })
                 }
             }
             rows.push(row);

@@ -122,11 +122,9 @@ pub fn parse_observations_csv(
             } => format!("{len} fields where the header has {expected_len}"),
             _ => e.to_string(),
         };
-        SurveyFileError::Row {
+        SurveyFileError::Malformed {
             path: path.to_path_buf(),
             line,
-            field: String::new(),
-            value: String::new(),
             message,
         }
     };

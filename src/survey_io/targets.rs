@@ -69,10 +69,12 @@ pub fn parse_targets_csv(text: &str, path: &Path) -> Result<Vec<SurveyedTarget>,
         message,
     };
     let pos_line = |p: Option<&csv::Position>| p.map_or(0, |p| p.line() as usize);
-    let header = reader
-        .headers()
-        .map_err(|e| row_err(pos_line(e.position()), "", "", e.to_string()))?
-        .clone();
+    let malformed = |e: csv::Error| SurveyFileError::Malformed {
+        path: path.to_path_buf(),
+        line: pos_line(e.position()),
+        message: e.to_string(),
+    };
+    let header = reader.headers().map_err(malformed)?.clone();
     let find = |name: &str| {
         header
             .iter()
@@ -88,7 +90,7 @@ pub fn parse_targets_csv(text: &str, path: &Path) -> Result<Vec<SurveyedTarget>,
     let setup = header.iter().position(|n| n == "setup");
     let mut out = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|e| row_err(pos_line(e.position()), "", "", e.to_string()))?;
+        let record = record.map_err(malformed)?;
         let line = pos_line(record.position());
         let num = |col: usize| {
             let s = record.get(col).unwrap_or("");
