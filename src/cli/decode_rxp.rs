@@ -277,7 +277,10 @@ impl Run {
         for (id, n) in &unknown {
             writeln!(out, "  {}/{} {n}", id.main, id.sub)?;
         }
-        let total: u64 = counts.values().sum();
+        if self.decoder.other_packets() > 0 {
+            writeln!(out, "  (more ids) {}", self.decoder.other_packets())?;
+        }
+        let total: u64 = counts.values().sum::<u64>() + self.decoder.other_packets();
         writeln!(out, "packets {total}")?;
         let asm = self.decoder.assembler().stats();
         let t = &self.tally;

@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 
 use bytes::BytesMut;
+use onesite_rxp::assembler::MAX_COUNTED_IDS;
 use onesite_rxp::packet::PpsSync;
 use onesite_rxp::{
     Echo, Measurement, MeasurementAssembler, Packet, PacketId, RawPacket, RxpError, RxpFramer,
@@ -90,6 +91,7 @@ pub struct ScanDecoder {
     beam: BeamModel,
     geometry: Option<DeviceGeometry>,
     packet_counts: BTreeMap<PacketId, u64>,
+    other_packets: u64,
     pending_packet: Option<ScanEvent>,
     decode_errors: u64,
     finished: bool,
@@ -107,6 +109,7 @@ impl ScanDecoder {
             beam: BeamModel::Polar,
             geometry: None,
             packet_counts: BTreeMap::new(),
+            other_packets: 0,
             pending_packet: None,
             decode_errors: 0,
             finished: false,
@@ -133,9 +136,15 @@ impl ScanDecoder {
         &self.beam
     }
 
-    /// Packets framed so far, by id (unknown ids included).
+    /// Packets framed so far, by id (unknown ids included; at most [`MAX_COUNTED_IDS`] ids,
+    /// the rest in [`ScanDecoder::other_packets`]).
     pub fn packet_counts(&self) -> &BTreeMap<PacketId, u64> {
         &self.packet_counts
+    }
+
+    /// Packets framed whose id did not fit in [`ScanDecoder::packet_counts`] any more.
+    pub fn other_packets(&self) -> u64 {
+        self.other_packets
     }
 
     /// Known packets that failed to decode.
@@ -181,7 +190,13 @@ impl ScanDecoder {
     }
 
     fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
-        *self.packet_counts.entry(raw.id).or_insert(0) += 1;
+        if let Some(n) = self.packet_counts.get_mut(&raw.id) {
+            *n += 1;
+        } else if self.packet_counts.len() < MAX_COUNTED_IDS {
+            self.packet_counts.insert(raw.id, 1);
+        } else {
+            self.other_packets += 1;
+        }
         let packet = match Packet::decode(raw.id, &raw.payload) {
             Ok(p) => p,
             Err(e) => {
