@@ -322,3 +322,38 @@ fn cli_reports_where_a_truncated_file_stopped() {
     assert!(stderr.contains("byte offset 18"), "{stderr}");
     assert!(stdout.contains("echoes "), "{stdout}");
 }
+
+#[test]
+fn packets_pushed_one_by_one_give_the_same_echoes() {
+    let Some(path) = data_file() else { return };
+    let bytes = std::fs::read(path).unwrap();
+    let whole = decode(&bytes, 1 << 16, TimeLabel::GpsWeek { week: 1738 });
+    // The daemon's way: framed packets from the tokio codec, pushed into the scan decoder.
+    use tokio_util::codec::Decoder as _;
+    let mut codec = onesite::codec::rxp::RxpCodec::new();
+    let mut scan = ScanDecoder::new(ScanConfig {
+        label: TimeLabel::GpsWeek { week: 0 },
+        ..ScanConfig::default()
+    });
+    let mut buf = BytesMut::from(&bytes[..]);
+    let mut echoes = Vec::new();
+    while let Some(raw) = codec.decode_eof(&mut buf).unwrap() {
+        scan.push(raw).unwrap();
+        while let Some(ev) = scan.next_event() {
+            match ev {
+                // The week becomes known (e.g. from the POS) at the first pulse.
+                ScanEvent::Pps { .. } => scan.set_label(TimeLabel::GpsWeek { week: 1738 }),
+                ScanEvent::Echo(e) => echoes.push(e),
+                _ => {}
+            }
+        }
+    }
+    scan.finish();
+    while let Some(ev) = scan.next_event() {
+        if let ScanEvent::Echo(e) = ev {
+            echoes.push(e);
+        }
+    }
+    assert_eq!(echoes.len(), whole.echoes.len());
+    assert!(echoes == whole.echoes, "same records, byte for byte");
+}

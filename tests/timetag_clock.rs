@@ -359,3 +359,43 @@ fn week_rollover_carries_into_the_next_week() {
     let last = out.points.last().unwrap().1.gps.unwrap();
     assert_eq!(last.week(), WEEK + 1);
 }
+
+#[test]
+fn random_scenarios_stay_within_a_microsecond() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    for round in 0..24 {
+        let scenario = Scenario {
+            drift_ppm: rng.gen_range(-40.0..40.0),
+            drift_rate_ppm_per_s: rng.gen_range(-0.05..0.05),
+            jitter_ns: rng.gen_range(0.0..100.0),
+            start_coarse: rng.gen_range(0..(1u64 << 32)),
+            start_sow: rng.gen_range(0.0..604_799.0),
+            duration_s: 8.0,
+            shot_period_s: 0.005,
+            missing: if rng.gen_bool(0.5) {
+                vec![rng.gen_range(2..6)]
+            } else {
+                Vec::new()
+            },
+            false_pulses: if rng.gen_bool(0.5) {
+                vec![(rng.gen_range(1..6), rng.gen_range(0.1..0.9))]
+            } else {
+                Vec::new()
+            },
+            seed: round,
+            ..Scenario::default()
+        };
+        let out = scenario.run();
+        let (w, n) = worst(&out, LockState::Locked);
+        assert!(n > 500, "round {round}: {n} locked points");
+        assert!(w < 1_000, "round {round}: worst locked error {w} ns");
+        let (w, _) = worst(&out, LockState::Holdover);
+        assert!(w < 1_000, "round {round}: worst holdover error {w} ns");
+        let stats = out.tagger.clock().stats();
+        assert_eq!(
+            stats.rejected as usize,
+            scenario.false_pulses.len(),
+            "round {round}"
+        );
+    }
+}

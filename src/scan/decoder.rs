@@ -152,6 +152,44 @@ impl ScanDecoder {
         self.decode_errors
     }
 
+    /// Changes the meaning of the PPS labels (e.g. once the GPS week is known from POS Group 3
+    /// or NMEA ZDA); later echoes are tagged with it.
+    pub fn set_label(&mut self, label: TimeLabel) {
+        self.config.label = label;
+        self.tagger.set_label(label);
+        if let Some((_, before)) = &mut self.before_pps {
+            before.set_label(label);
+        }
+    }
+
+    /// Feeds one framed packet (from [`crate::codec::rxp::RxpCodec`] or any
+    /// [`RxpFramer`]); drain the results with [`ScanDecoder::next_event`]. A packet that fails
+    /// to decode is dropped and reported.
+    pub fn push(&mut self, raw: RawPacket) -> Result<(), RxpError> {
+        self.feed(raw)
+    }
+
+    /// The next event made from the packets pushed so far, if any.
+    pub fn next_event(&mut self) -> Option<ScanEvent> {
+        loop {
+            if let Some(p) = self.pending_packet.take() {
+                return Some(p);
+            }
+            let m = self.assembler.next_event()?;
+            if let Some(e) = self.handle(m) {
+                return Some(e);
+            }
+        }
+    }
+
+    /// End of stream for a decoder fed with [`ScanDecoder::push`]: closes an open shot.
+    pub fn finish(&mut self) {
+        if !self.finished {
+            self.finished = true;
+            self.assembler.finish();
+        }
+    }
+
     /// The next event. `Ok(None)`: need more bytes.
     pub fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<ScanEvent>, RxpError> {
         self.next(buf, false)
@@ -164,14 +202,8 @@ impl ScanDecoder {
 
     fn next(&mut self, buf: &mut BytesMut, eof: bool) -> Result<Option<ScanEvent>, RxpError> {
         loop {
-            if let Some(p) = self.pending_packet.take() {
-                return Ok(Some(p));
-            }
-            if let Some(m) = self.assembler.next_event() {
-                if let Some(e) = self.handle(m) {
-                    return Ok(Some(e));
-                }
-                continue;
+            if let Some(e) = self.next_event() {
+                return Ok(Some(e));
             }
             let raw = if eof {
                 self.framer.decode_eof(buf)?
