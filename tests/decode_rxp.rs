@@ -357,3 +357,28 @@ fn packets_pushed_one_by_one_give_the_same_echoes() {
     assert_eq!(echoes.len(), whole.echoes.len());
     assert!(echoes == whole.echoes, "same records, byte for byte");
 }
+
+#[test]
+fn cli_packets_are_json_lines_one_per_packet() {
+    let Some(path) = data_file() else { return };
+    let p = path.to_str().unwrap();
+    let (stdout, stderr, ok) = onesite(&["decode", "rxp", "--packets", p]);
+    assert!(ok, "{stderr}");
+    let lines: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 12_689);
+    assert_eq!(lines[0]["name"], "header");
+    assert_eq!(lines[0]["offset"], 16);
+    let geometry = lines.iter().find(|l| l["main"] == 4).unwrap();
+    assert!(geometry["payload_hex"]
+        .as_str()
+        .unwrap()
+        .starts_with("8c4a6a3c"));
+
+    // UTC-day labels (external GGA) need a date; a bad one is refused with a sentence.
+    let (_, stderr, ok) = onesite(&["decode", "rxp", "--utc-date", "2013-13-01", p]);
+    assert!(!ok);
+    assert!(stderr.contains("YYYY-MM-DD"), "{stderr}");
+}
