@@ -17,6 +17,7 @@ pub mod raycast;
 pub mod rng;
 pub mod scanner;
 pub mod scenario;
+pub mod servers;
 pub mod survey_out;
 pub mod trajectory;
 pub mod truth;

@@ -9,8 +9,10 @@
 //! per endpoint (`pos.control 127.0.0.1:40123`, `gnss.tty /dev/pts/5`), then run until stopped.
 #![forbid(unsafe_code)]
 
+use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use onesite_sim::capture::capture;
+use onesite_sim::servers::{start, Which};
 use onesite_sim::Scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -35,8 +37,34 @@ struct Common {
     seed: Option<u64>,
 }
 
+#[derive(Debug, clap::Args)]
+struct Live {
+    #[command(flatten)]
+    common: Common,
+    /// Simulated seconds per wall second.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Fault: probability per byte that a data-stream byte is corrupted.
+    #[arg(long)]
+    corrupt_byte_rate: Option<f64>,
+    /// Fault: split socket writes at random offsets.
+    #[arg(long)]
+    split_writes: bool,
+    /// Fault: drop the scanner data connection at this fraction of a frame scan.
+    #[arg(long)]
+    disconnect_scan_at: Option<f64>,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The POS LV simulator (control, real-time, logging, display ports).
+    Pos(Live),
+    /// The VZ-400 simulator (control and data ports).
+    Scanner(Live),
+    /// The GNSS time source (NMEA on a pseudo-terminal, PPS events).
+    Gnss(Live),
+    /// All three, on one simulated clock.
+    All(Live),
     /// Writes the raw streams of the calibration stop to files, without sockets.
     Capture {
         #[command(flatten)]
@@ -53,9 +81,41 @@ fn load(c: &Common) -> anyhow::Result<(Scenario, u64)> {
     Ok((sc, seed))
 }
 
+fn live(which: Which, args: Live) -> anyhow::Result<ExitCode> {
+    let (mut sc, seed) = load(&args.common)?;
+    if let Some(r) = args.corrupt_byte_rate {
+        sc.faults.corrupt_byte_rate = r;
+    }
+    sc.faults.split_writes |= args.split_writes;
+    if args.disconnect_scan_at.is_some() {
+        sc.faults.disconnect_scan_at_fraction = args.disconnect_scan_at;
+    }
+    sc.validate()?;
+    if args.speed.is_nan() || args.speed <= 0.0 {
+        anyhow::bail!("--speed must be > 0");
+    }
+    let rt = tokio::runtime::Runtime::new().context("tokio runtime")?;
+    rt.block_on(async move {
+        let handles = start(which, sc, seed, args.speed).await?;
+        for (name, addr) in handles.endpoints() {
+            println!("{name} {addr}");
+        }
+        tokio::signal::ctrl_c()
+            .await
+            .context("waiting for ctrl-c")?;
+        handles.shutdown().await;
+        anyhow::Ok(())
+    })?;
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Pos(a) => live(Which::Pos, a),
+        Command::Scanner(a) => live(Which::Scanner, a),
+        Command::Gnss(a) => live(Which::Gnss, a),
+        Command::All(a) => live(Which::All, a),
         Command::Capture { common, out } => {
             let (sc, seed) = load(&common)?;
             let c = capture(&sc, seed)?;

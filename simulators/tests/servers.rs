@@ -1,0 +1,283 @@
+//! The live servers on loopback: POS data and control (acknowledge, 30 s keep-alive), scanner
+//! control + data (frame scan, mid-scan disconnect and reconnection), GNSS pty + PPS events,
+//! byte corruption counted by the decoder.
+
+use bytes::BytesMut;
+use onesite_poslv::messages::ProgramControl;
+use onesite_poslv::{encode_message, Frame, Framer, Message};
+use onesite_rxp::{Measurement, RxpReader};
+use onesite_sim::servers::{start, Which};
+use onesite_sim::Scenario;
+use onesite_vzctl::{ClientCodec, RectFov, Request};
+use std::time::Duration;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpStream;
+
+fn small() -> Scenario {
+    let path = format!("{}/../config/sim/small.toml", env!("CARGO_MANIFEST_DIR"));
+    Scenario::from_file(std::path::Path::new(&path)).unwrap()
+}
+
+async fn read_some(sock: &mut TcpStream, buf: &mut BytesMut) -> usize {
+    match tokio::time::timeout(Duration::from_secs(20), sock.read_buf(buf)).await {
+        Ok(Ok(n)) => n,
+        _ => 0,
+    }
+}
+
+#[tokio::test]
+async fn pos_realtime_stream_decodes_with_zero_rejects() {
+    let h = start(Which::Pos, small(), 1, 50.0).await.unwrap();
+    let mut sock = TcpStream::connect(h.pos_realtime.unwrap()).await.unwrap();
+    let mut f = Framer::new();
+    let mut buf = BytesMut::new();
+    let mut groups = 0;
+    while groups < 500 {
+        assert!(read_some(&mut sock, &mut buf).await > 0, "stream ended");
+        while let Some(fr) = f.decode(&mut buf).unwrap() {
+            if matches!(fr, Frame::Group(_)) {
+                groups += 1;
+            }
+        }
+    }
+    assert_eq!(f.stats().rejected.total(), 0);
+    assert_eq!(f.stats().bytes_discarded, 0);
+    h.shutdown().await;
+}
+
+#[tokio::test]
+async fn pos_control_acknowledges_with_the_client_transaction() {
+    let h = start(Which::Pos, small(), 1, 10.0).await.unwrap();
+    let mut sock = TcpStream::connect(h.pos_control.unwrap()).await.unwrap();
+    let msg = encode_message(&Message::ProgramControl(ProgramControl::alive()), 4242).unwrap();
+    sock.write_all(&msg).await.unwrap();
+    let mut f = Framer::new();
+    let mut buf = BytesMut::new();
+    let ack = loop {
+        assert!(read_some(&mut sock, &mut buf).await > 0);
+        if let Some(Frame::Message(m)) = f.decode(&mut buf).unwrap() {
+            break m;
+        }
+    };
+    assert_eq!(ack.transaction, 4242);
+    match ack.message {
+        Message::Acknowledge(a) => {
+            assert_eq!(a.message_id.0, 90);
+            assert_eq!(a.response_code.0, 1);
+        }
+        other => panic!("not an acknowledge: {other:?}"),
+    }
+    h.shutdown().await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_silent_control_client_is_dropped_after_30_simulated_seconds() {
+    let h = start(Which::Pos, small(), 1, 1.0).await.unwrap();
+    let mut sock = TcpStream::connect(h.pos_control.unwrap()).await.unwrap();
+    let mut time = h.sim_time();
+    let t0 = *time.borrow();
+    let mut b = [0u8; 16];
+    // keep alive at 20 s: still connected at 40 s
+    while *time.borrow() < t0 + 20.0 {
+        time.changed().await.unwrap();
+    }
+    let msg = encode_message(&Message::ProgramControl(ProgramControl::alive()), 1).unwrap();
+    sock.write_all(&msg).await.unwrap();
+    let mut ack = vec![0u8; 52];
+    sock.read_exact(&mut ack).await.unwrap();
+    let t_alive = *time.borrow();
+    let n = sock.read(&mut b).await.unwrap();
+    assert_eq!(n, 0, "closed");
+    let t_closed = *time.borrow();
+    assert!(
+        t_closed - t_alive >= 30.0 && t_closed - t_alive < 31.0,
+        "dropped after {} s",
+        t_closed - t_alive
+    );
+    h.shutdown().await;
+}
+
+async fn scanner_request(ctl: &mut TcpStream, codec: &mut ClientCodec, req: Request) {
+    let mut out = BytesMut::new();
+    codec.encode_request(&req, &mut out);
+    ctl.write_all(&out).await.unwrap();
+    let mut buf = BytesMut::new();
+    loop {
+        assert!(read_some(ctl, &mut buf).await > 0);
+        if let Some(reply) = codec.decode_reply(&mut buf).unwrap() {
+            assert!(!reply.is_error(), "{reply:?}");
+            return;
+        }
+    }
+}
+
+fn fov() -> RectFov {
+    RectFov {
+        theta_min_deg: 60.0,
+        theta_max_deg: 100.0,
+        theta_incr_deg: 1.0,
+        phi_min_deg: 0.0,
+        phi_max_deg: 90.0,
+        phi_incr_deg: 0.5,
+    }
+}
+
+/// Reads the data port until `frame_stop` (true) or EOF (false); panics after 60 s.
+async fn read_scan(data: &mut TcpStream, reader: &mut RxpReader) -> bool {
+    let mut buf = BytesMut::new();
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    loop {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no frame_stop and no EOF"
+        );
+        let n = read_some(data, &mut buf).await;
+        while let Some(m) = reader.decode(&mut buf).unwrap() {
+            if matches!(m, Measurement::FrameStop) {
+                return true;
+            }
+        }
+        if n == 0 {
+            return false;
+        }
+    }
+}
+
+#[tokio::test]
+async fn commanded_frame_scan_streams_and_decodes() {
+    let h = start(Which::Scanner, small(), 1, 20.0).await.unwrap();
+    let mut data = TcpStream::connect(h.scanner_data.unwrap()).await.unwrap();
+    let mut ctl = TcpStream::connect(h.scanner_control.unwrap())
+        .await
+        .unwrap();
+    let mut codec = ClientCodec::new();
+    scanner_request(&mut ctl, &mut codec, Request::ScnSetRectFov(fov())).await;
+    scanner_request(&mut ctl, &mut codec, Request::MeasStart).await;
+    let mut reader = RxpReader::new();
+    assert!(read_scan(&mut data, &mut reader).await);
+    assert_eq!(reader.assembler().stats().shots, 41 * 181);
+    assert_eq!(reader.framer().stats().garbage_bytes, 0);
+    assert_eq!(reader.decode_errors(), 0);
+    scanner_request(&mut ctl, &mut codec, Request::MeasBusy { wait: true }).await;
+    h.shutdown().await;
+}
+
+#[tokio::test]
+async fn mid_scan_disconnect_then_reconnection_continues_the_frame() {
+    let mut sc = small();
+    sc.faults.disconnect_scan_at_fraction = Some(0.5);
+    let h = start(Which::Scanner, sc, 1, 2.0).await.unwrap();
+    let mut data = TcpStream::connect(h.scanner_data.unwrap()).await.unwrap();
+    let mut ctl = TcpStream::connect(h.scanner_control.unwrap())
+        .await
+        .unwrap();
+    let mut codec = ClientCodec::new();
+    // about 1.5 s of simulated scanning: time to reconnect before the frame ends
+    let long = RectFov {
+        theta_incr_deg: 0.2,
+        phi_incr_deg: 0.1,
+        ..fov()
+    };
+    scanner_request(&mut ctl, &mut codec, Request::ScnSetRectFov(long)).await;
+    scanner_request(&mut ctl, &mut codec, Request::MeasStart).await;
+    let mut first = RxpReader::new();
+    assert!(
+        !read_scan(&mut data, &mut first).await,
+        "the connection drops before the frame ends"
+    );
+    let shots_first = first.assembler().stats().shots;
+    assert!(
+        shots_first > 1000 && shots_first < 201 * 901,
+        "{shots_first}"
+    );
+    let mut data = TcpStream::connect(h.scanner_data.unwrap()).await.unwrap();
+    let mut second = RxpReader::new();
+    assert!(
+        read_scan(&mut data, &mut second).await,
+        "the reconnection sees the frame end"
+    );
+    assert_eq!(second.decode_errors(), 0);
+    assert_eq!(second.framer().stats().garbage_bytes, 0);
+    h.shutdown().await;
+}
+
+#[tokio::test]
+async fn corrupted_bytes_are_counted_as_rejected_frames() {
+    let mut sc = small();
+    sc.faults.corrupt_byte_rate = 2e-3;
+    sc.faults.split_writes = true;
+    let h = start(Which::Pos, sc, 1, 50.0).await.unwrap();
+    let mut sock = TcpStream::connect(h.pos_realtime.unwrap()).await.unwrap();
+    let mut f = Framer::new();
+    let mut buf = BytesMut::new();
+    let mut frames = 0;
+    while frames < 1000 {
+        assert!(read_some(&mut sock, &mut buf).await > 0);
+        loop {
+            match f.decode(&mut buf) {
+                Ok(Some(_)) => frames += 1,
+                Ok(None) => break,
+                Err(_) => {}
+            }
+        }
+    }
+    // 140-byte frames at 0.2 % per byte: about a quarter of the frames are hit
+    let rejected = f.stats().rejected.total();
+    assert!(rejected > 50, "rejected {rejected} of {frames}");
+    h.shutdown().await;
+}
+
+#[tokio::test]
+async fn gnss_pty_carries_nmea_and_pps_events_arrive() {
+    let h = match start(Which::Gnss, small(), 1, 10.0).await {
+        Ok(h) => h,
+        Err(e) => {
+            eprintln!("skipping: no pseudo-terminal here ({e})");
+            return;
+        }
+    };
+    let mut pps = h.pps_events();
+    let path = h.gnss_tty.clone().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::Read as _;
+        let mut f = std::fs::File::open(path).unwrap();
+        let mut got = Vec::new();
+        let mut b = [0u8; 256];
+        while got.len() < 600 {
+            match f.read(&mut b) {
+                Ok(n) if n > 0 => got.extend_from_slice(&b[..n]),
+                Ok(_) => std::thread::sleep(Duration::from_millis(10)),
+                Err(_) => std::thread::sleep(Duration::from_millis(10)),
+            }
+        }
+        let _ = tx.send(got);
+    });
+    let a = tokio::time::timeout(Duration::from_secs(10), pps.recv())
+        .await
+        .unwrap()
+        .unwrap();
+    let b = tokio::time::timeout(Duration::from_secs(10), pps.recv())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(b.gps.ns() - a.gps.ns(), 1_000_000_000);
+    assert_eq!(a.gps.ns() % 1_000_000_000, 0);
+    let got =
+        tokio::task::spawn_blocking(move || rx.recv_timeout(Duration::from_secs(20)).unwrap())
+            .await
+            .unwrap();
+    let mut framer = onesite_nmea::NmeaFramer::new();
+    let mut buf = BytesMut::from(&got[..]);
+    let mut n = 0;
+    while let Some(line) = framer.decode(&mut buf).unwrap() {
+        if onesite_nmea::parse_time_sentence(line.as_str())
+            .unwrap()
+            .is_some()
+        {
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "{n} sentences");
+    h.shutdown().await;
+}
