@@ -40,6 +40,7 @@ fn paper_example(created: &str) -> CalibrationFile {
             targets_rejected: 0,
             pos_alignment: 0,
             pps_locked: true,
+            unlocked_echo_fraction: 0.0,
         },
         exports: ExportsSection::new(&r, &t),
         targets: vec![

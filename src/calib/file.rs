@@ -93,6 +93,10 @@ pub struct QualitySection {
     pub pos_alignment: u8,
     /// Whether every scanner echo was PPS-locked.
     pub pps_locked: bool,
+    /// Largest fraction of a stop's echoes that were not PPS-locked (accepted up to the
+    /// configured limit: a replay has no GPS time before its second PPS pulse).
+    #[serde(default)]
+    pub unlocked_echo_fraction: f64,
 }
 
 /// `[[targets]]`: one row per surveyed or extracted target and stop.

@@ -3,8 +3,10 @@
 
 pub mod file;
 pub mod pipeline;
+pub mod pos_input;
 mod report;
 pub mod scene;
+pub mod scene_rxp;
 pub mod site;
 pub mod stop;
 

@@ -33,8 +33,10 @@ pub struct CalibrationConfig {
     pub min_matches: usize,
     /// Significance level of the outlier test (data snooping).
     pub outlier_alpha: f64,
-    /// Refuse scenes whose echoes were not all PPS-locked.
-    pub require_pps_lock: bool,
+    /// Refuse scenes in which more than this fraction of the timed echoes were not
+    /// PPS-locked (holdover). Echoes without any GPS time (a replay before its second PPS
+    /// pulse) are not in the scene; a scene with none timed is refused.
+    pub max_unlocked_fraction: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -45,7 +47,7 @@ impl Default for CalibrationConfig {
             match_tolerance_m: 0.02,
             min_matches: 4,
             outlier_alpha: 0.001,
-            require_pps_lock: true,
+            max_unlocked_fraction: 0.0,
         }
     }
 }
@@ -221,9 +223,18 @@ impl Calibration {
         sigmas(&self.precision_covariance)
     }
 
-    /// Whether every echo of every stop was PPS-locked.
+    /// Whether every timed echo of every stop was PPS-locked (stops with a small unlocked
+    /// fraction within the configured limit are accepted, but make this false).
     pub fn pps_locked(&self) -> bool {
         self.stops.iter().all(|s| s.scene_stats.pps_locked())
+    }
+
+    /// The largest fraction of echoes not PPS-locked over the stops.
+    pub fn unlocked_fraction(&self) -> f64 {
+        self.stops
+            .iter()
+            .map(|s| s.scene_stats.unlocked_fraction())
+            .fold(0.0, f64::max)
     }
 }
 
@@ -275,15 +286,6 @@ impl Calibrator {
                 cap: stats.echoes_kept,
             });
         }
-        if self.config.require_pps_lock && !stats.pps_locked() {
-            return Err(CalibrateError::Stop {
-                stop,
-                source: StopError::ScannerNotPpsLocked {
-                    unlocked: stats.echoes_not_pps_locked,
-                    total: stats.echoes_seen,
-                },
-            });
-        }
         let solution = solve_stop(pos, (start, end), &self.config.stop)
             .map_err(|source| CalibrateError::Stop { stop, source })?;
         let extraction = extract_targets(&scene.points, &self.config.extract);
@@ -298,6 +300,15 @@ impl Calibrator {
         scene_stats: SceneStats,
     ) -> Result<&PreparedStop, CalibrateError> {
         let stop = self.stops.len();
+        if scene_stats.unlocked_fraction() > self.config.max_unlocked_fraction {
+            return Err(CalibrateError::Stop {
+                stop,
+                source: StopError::ScannerNotPpsLocked {
+                    unlocked: scene_stats.echoes_not_pps_locked,
+                    total: scene_stats.echoes_timed(),
+                },
+            });
+        }
         let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
             .to_ecef()
             .0;

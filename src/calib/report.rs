@@ -54,6 +54,7 @@ impl Calibration {
                 targets_rejected: rejected as u32,
                 pos_alignment: alignment,
                 pps_locked: self.pps_locked(),
+                unlocked_echo_fraction: self.unlocked_fraction(),
             },
             exports: ExportsSection::new(&self.r_v_from_l, &self.lever_arm_m),
             targets: self

@@ -47,8 +47,11 @@ pub struct SceneStats {
     pub echoes_kept: u64,
     /// Echoes that passed the threshold but were dropped because the buffer was full.
     pub echoes_over_cap: u64,
-    /// Echoes whose time was not locked to the PPS.
+    /// Echoes with a GPS time that was not locked to the PPS (holdover).
     pub echoes_not_pps_locked: u64,
+    /// Echoes without GPS time (before the scanner clock locked to the PPS, or long after it
+    /// lost it): counted, not kept.
+    pub echoes_untimed: u64,
     /// Raw bytes recorded to disk.
     pub raw_bytes: u64,
     /// GPS time of the earliest echo.
@@ -68,6 +71,7 @@ impl Default for SceneStats {
             echoes_kept: 0,
             echoes_over_cap: 0,
             echoes_not_pps_locked: 0,
+            echoes_untimed: 0,
             raw_bytes: 0,
             first_time: None,
             last_time: None,
@@ -78,9 +82,22 @@ impl Default for SceneStats {
 }
 
 impl SceneStats {
-    /// Whether every echo was PPS-locked (and there was at least one).
+    /// Echoes that carry a GPS time.
+    pub fn echoes_timed(&self) -> u64 {
+        self.echoes_seen - self.echoes_untimed
+    }
+
+    /// Whether every timed echo was PPS-locked (and there was at least one).
     pub fn pps_locked(&self) -> bool {
-        self.echoes_seen > 0 && self.echoes_not_pps_locked == 0
+        self.echoes_timed() > 0 && self.echoes_not_pps_locked == 0
+    }
+
+    /// Fraction of the timed echoes that were not PPS-locked (1 when none is timed).
+    pub fn unlocked_fraction(&self) -> f64 {
+        match self.echoes_timed() {
+            0 => 1.0,
+            n => self.echoes_not_pps_locked as f64 / n as f64,
+        }
     }
 
     /// Whether the cap dropped echoes that passed the threshold.
@@ -176,6 +193,13 @@ impl SceneBuffer {
         s.echoes_kept += 1;
         self.points.push(point);
         Pushed::Kept
+    }
+
+    /// Counts an echo that has no GPS time (the scanner clock not yet, or no longer, locked to
+    /// the PPS): it cannot be placed in time, so it is only counted.
+    pub fn push_untimed(&mut self) {
+        self.stats.echoes_seen += 1;
+        self.stats.echoes_untimed += 1;
     }
 
     /// Counts raw bytes recorded elsewhere (by a [`RawSceneRecorder`]).
@@ -315,6 +339,17 @@ mod tests {
         assert_eq!(buf.push(point(0, 1.0), true), Pushed::Below);
         assert_eq!(buf.push(point(1, 2.5), true), Pushed::Kept);
         assert!(buf.stats().pps_locked());
+        buf.push_untimed();
+        assert!(buf.stats().pps_locked());
+        assert_eq!(buf.stats().echoes_seen, 3);
+        assert_eq!(buf.stats().echoes_timed(), 2);
+        assert_eq!(buf.stats().unlocked_fraction(), 0.0);
+        buf.push(point(2, 3.0), false);
+        assert!(!buf.stats().pps_locked());
+        assert!((buf.stats().unlocked_fraction() - 1.0 / 3.0).abs() < 1e-12);
+        let mut none = SceneBuffer::new(SceneBufferConfig::default());
+        none.push_untimed();
+        assert_eq!(none.stats().unlocked_fraction(), 1.0);
     }
 
     #[test]

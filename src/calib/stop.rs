@@ -210,11 +210,13 @@ pub enum StopError {
         status: u8,
     },
     /// The scanner's echo times were not locked to the PPS.
-    #[error("scanner time not PPS-locked: {unlocked} of {total} echoes")]
+    #[error(
+        "scanner time not PPS-locked: {unlocked} of {total} timed echoes (none timed if 0 of 0)"
+    )]
     ScannerNotPpsLocked {
-        /// Echoes not locked.
+        /// Timed echoes not locked.
         unlocked: u64,
-        /// Echoes in the scene.
+        /// Timed echoes in the scene.
         total: u64,
     },
 }

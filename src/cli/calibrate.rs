@@ -1,12 +1,201 @@
-//! `onesite calibrate`: offline one-site calibration (filled by issue 6).
+//! `onesite calibrate`: the one-site calibration from recorded captures, through the same
+//! library path as the daemon ([`crate::calib::Calibrator`]).
 
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::{bail, Context};
+
+use crate::calib::pos_input::pos_records_from_bytes;
+use crate::calib::scene_rxp::read_scene;
+use crate::calib::{
+    read_survey_csv, CalibrationConfig, Calibrator, SceneBufferConfig, SiteFile, SurveyedTarget,
+};
+use crate::extract::Threshold;
+use crate::scan::ScanConfig;
+use crate::timetag::TimeLabel;
+
+/// Exit status of a refused calibration (moving, unaligned, unlocked, too few targets...).
+pub const EXIT_REFUSED: u8 = 2;
 
 /// Arguments of `onesite calibrate`.
 #[derive(Debug, clap::Args)]
-pub struct CalibrateArgs {}
+#[command(group(clap::ArgGroup::new("control").required(true).args(["targets", "site"])))]
+pub struct CalibrateArgs {
+    /// A recorded 3D scan of one stop (`.rxp`); repeat for several stops.
+    #[arg(long = "scene", required = true, value_name = "STOP.rxp")]
+    pub scenes: Vec<PathBuf>,
+    /// The POS LV recording covering the scans (raw `$GRP` stream).
+    #[arg(long, value_name = "POS.bin")]
+    pub pos: PathBuf,
+    /// Surveyed targets as written by `onesite survey` (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`).
+    #[arg(long, value_name = "TARGETS.csv")]
+    pub targets: Option<PathBuf>,
+    /// A site file (targets, target radius, limits).
+    #[arg(long, value_name = "SITE.toml")]
+    pub site: Option<PathBuf>,
+    /// Where to write the calibration file (a previous one goes to `history/` beside it).
+    #[arg(short, long, default_value = "calibration.toml")]
+    pub output: PathBuf,
+    /// Echo threshold, dB (overrides the site file).
+    #[arg(long, value_name = "X")]
+    pub threshold_db: Option<f32>,
+    /// Apply the threshold to the amplitude instead of the reflectance.
+    #[arg(long)]
+    pub amplitude: bool,
+    /// Target radius, m, when no site file gives it.
+    #[arg(long, default_value_t = 0.05)]
+    pub target_radius_m: f64,
+    /// GPS week of the scenes (default: from POS Group 3 in the POS recording).
+    #[arg(long)]
+    pub week: Option<u32>,
+    /// Most echoes above the threshold kept per scene.
+    #[arg(long, default_value_t = 2_000_000)]
+    pub max_points: usize,
+    /// Creation time written into the file (RFC 3339; default: now).
+    #[arg(long)]
+    pub created: Option<String>,
+}
 
 /// Runs `onesite calibrate`.
-pub fn run(_args: CalibrateArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("calibrate", 6)
+pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let (site_name, survey, mut config) = load_control(&args)?;
+    if let Some(db) = args.threshold_db {
+        config.extract.threshold = if args.amplitude {
+            Threshold::Amplitude { min_db: db }
+        } else {
+            Threshold::Reflectance { min_db: db }
+        };
+    } else if args.amplitude {
+        config.extract.threshold = Threshold::Amplitude {
+            min_db: config.extract.threshold.min_db(),
+        };
+    }
+
+    let pos_bytes =
+        std::fs::read(&args.pos).with_context(|| format!("reading {}", args.pos.display()))?;
+    let (pos, pos_stats) = pos_records_from_bytes(&pos_bytes, args.week)
+        .with_context(|| format!("{}", args.pos.display()))?;
+    let week = pos_stats.week.unwrap_or_default();
+    eprintln!(
+        "POS: {} navigation, {} performance, {} time-sync records (GPS week {week}; {} bad frames)",
+        pos.nav.len(),
+        pos.performance.len(),
+        pos.time_sync.len(),
+        pos_stats.bad_frames
+    );
+
+    let scan = ScanConfig {
+        label: TimeLabel::GpsWeek { week },
+        ..ScanConfig::default()
+    };
+    let buffer = SceneBufferConfig {
+        threshold: config.extract.threshold,
+        max_kept_points: args.max_points,
+    };
+    let mut calibrator = Calibrator::new(config, survey);
+    for (i, path) in args.scenes.iter().enumerate() {
+        let scene = read_one_scene(path, scan, buffer)?;
+        eprintln!(
+            "stop {i}: {}: {} echoes, {} above the threshold, {:.2} % not PPS-locked",
+            path.display(),
+            scene.stats.echoes_seen,
+            scene.stats.echoes_kept,
+            100.0 * scene.stats.unlocked_fraction()
+        );
+        if let Err(e) = calibrator.add_stop(&scene, &pos) {
+            eprintln!("onesite calibrate: refused: {e}");
+            return Ok(ExitCode::from(EXIT_REFUSED));
+        }
+    }
+    let calibration = match calibrator.solve() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("onesite calibrate: refused: {e}");
+            return Ok(ExitCode::from(EXIT_REFUSED));
+        }
+    };
+    let created = match &args.created {
+        Some(c) => c.clone(),
+        None => time::OffsetDateTime::now_utc()
+            .format(&time::format_description::well_known::Rfc3339)
+            .context("formatting the creation time")?,
+    };
+    let file = calibration.to_file(&created, &site_name);
+    let previous = file
+        .write_atomic(&args.output)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    print!("{}", calibration.summary());
+    println!("written: {}", args.output.display());
+    if let Some(p) = previous {
+        println!("previous calibration kept as {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The site name, surveyed targets and settings from `--site` or `--targets`.
+fn load_control(
+    args: &CalibrateArgs,
+) -> anyhow::Result<(String, Vec<SurveyedTarget>, CalibrationConfig)> {
+    match (&args.site, &args.targets) {
+        (Some(site_path), _) => {
+            let site = SiteFile::read(site_path)?;
+            let mut survey = site.surveyed_targets(site_path)?;
+            if let Some(csv) = &args.targets {
+                survey = read_survey_csv(csv, site.survey_sigma_m)?;
+            }
+            let config = CalibrationConfig {
+                extract: site.extract_config(),
+                stop: site.stop,
+                ..CalibrationConfig::default()
+            };
+            Ok((site.name.clone(), survey, config))
+        }
+        (None, Some(csv)) => {
+            let survey = read_survey_csv(csv, crate::calib::site::DEFAULT_SURVEY_SIGMA_M)?;
+            let mut config = CalibrationConfig::default();
+            config.extract.target_radius_m = args.target_radius_m;
+            let name = csv
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            Ok((name, survey, config))
+        }
+        (None, None) => bail!("give --targets TARGETS.csv or --site SITE.toml"),
+    }
+}
+
+/// Reads one scene with a progress bar on stderr when it is a terminal.
+fn read_one_scene(
+    path: &Path,
+    scan: ScanConfig,
+    buffer: SceneBufferConfig,
+) -> anyhow::Result<crate::calib::Scene> {
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(len);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:40}] {bytes}/{total_bytes} ({eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar.set_message(path.display().to_string());
+        bar
+    });
+    let (scene, errors) = read_scene(file, scan, buffer, |n| {
+        if let Some(b) = &bar {
+            b.set_position(n);
+        }
+    })
+    .with_context(|| format!("reading {}", path.display()))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if errors > 0 {
+        eprintln!("{}: {errors} packets could not be decoded", path.display());
+    }
+    Ok(scene)
 }

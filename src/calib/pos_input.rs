@@ -1,0 +1,273 @@
+//! POS LV recordings (`pos.bin`, the raw `$GRP` byte stream) to the plain records of the stop
+//! solution: Group 1 (navigation), Group 2 (RMS errors) and Group 7 (time sync), in GPS time,
+//! with the GPS week from Group 3 (or given).
+
+use bytes::BytesMut;
+use nalgebra::Vector3;
+use onesite_core::GpsTime;
+use onesite_poslv::{Frame, Framer, Group, TimeBase, TimeDistance};
+
+use super::stop::{NavRecord, PerformanceRecord, PosRecords, TimeSyncRecord};
+
+/// Counts of what the conversion kept and dropped.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PosInputStats {
+    /// Frames decoded.
+    pub frames: u64,
+    /// Frames the framer rejected (bad checksum, garbage...).
+    pub bad_frames: u64,
+    /// Groups 1/2/7 dropped: no GPS or UTC time tag, or a field invalid.
+    pub dropped: u64,
+    /// The GPS week used.
+    pub week: Option<u32>,
+}
+
+/// Errors converting a POS recording.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PosInputError {
+    /// No week was given and no Group 3 carried one.
+    #[error("no GPS week: no Group 3 with a week number in the recording; give the week")]
+    NoWeek,
+}
+
+/// The GPS time of a frame's time tags: Time 1 or Time 2 in GPS seconds of week, or in UTC
+/// seconds of week plus the GPS-UTC offset.
+fn frame_time(td: &TimeDistance, week: u32, gps_minus_utc_s: Option<f64>) -> Option<GpsTime> {
+    for tag in [td.time1, td.time2] {
+        let Some(s) = tag.seconds.filter(|s| s.is_finite()) else {
+            continue;
+        };
+        match tag.base {
+            TimeBase::GpsSecondsOfWeek => return Some(GpsTime::from_week_sow(week, s)),
+            TimeBase::UtcSecondsOfWeek => {
+                if let Some(off) = gps_minus_utc_s {
+                    return Some(GpsTime::from_week_sow(week, s + off));
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// Decodes a whole POS recording. `week` overrides the week of Group 3.
+pub fn pos_records_from_bytes(
+    bytes: &[u8],
+    week: Option<u32>,
+) -> Result<(PosRecords, PosInputStats), PosInputError> {
+    let mut framer = Framer::new();
+    let mut buf = BytesMut::from(bytes);
+    let mut frames = Vec::new();
+    let mut stats = PosInputStats::default();
+    loop {
+        match framer.decode_eof(&mut buf) {
+            Ok(Some(Frame::Group(g))) => {
+                stats.frames += 1;
+                frames.push(g);
+            }
+            Ok(Some(Frame::Message(_))) => stats.frames += 1,
+            Ok(None) => break,
+            Err(_) => stats.bad_frames += 1,
+        }
+    }
+    // Week and leap seconds from the first Group 3 that has them.
+    let mut gps_minus_utc = None;
+    let mut g3_week = None;
+    for f in &frames {
+        if let Group::PrimaryGnssStatus(g) = &f.group {
+            if g3_week.is_none() {
+                g3_week = g.gps_utc_week.filter(|&w| w > 0);
+            }
+            if gps_minus_utc.is_none() {
+                gps_minus_utc = g.gps_utc_time_offset_s;
+            }
+        }
+    }
+    let week = week.or(g3_week).ok_or(PosInputError::NoWeek)?;
+    stats.week = Some(week);
+
+    let mut out = PosRecords::default();
+    let mut last: Option<GpsTime> = None;
+    for f in &frames {
+        let Some(mut t) = frame_time(&f.time, week, gps_minus_utc) else {
+            if matches!(
+                f.group,
+                Group::NavSolution(_) | Group::NavPerformance(_) | Group::PpsTimeRecovery(_)
+            ) {
+                stats.dropped += 1;
+            }
+            continue;
+        };
+        // Week rollover inside the recording: keep times near the previous one.
+        if let Some(prev) = last {
+            t = GpsTime::nearest_with_sow(prev, t.sow_s());
+        }
+        last = Some(t);
+        match &f.group {
+            Group::NavSolution(n) => {
+                let rec = (|| {
+                    Some(NavRecord {
+                        time: t,
+                        lat_rad: n.latitude_deg?.to_radians(),
+                        lon_rad: n.longitude_deg?.to_radians(),
+                        alt_m: n.altitude_m?,
+                        roll_rad: n.roll_deg?.to_radians(),
+                        pitch_rad: n.pitch_deg?.to_radians(),
+                        heading_rad: n.heading_deg?.to_radians(),
+                        speed_m_s: f64::from(n.speed_m_s.unwrap_or(0.0)),
+                        alignment: n.alignment_status.unwrap_or(u8::MAX),
+                    })
+                })();
+                match rec {
+                    Some(r) => out.nav.push(r),
+                    None => stats.dropped += 1,
+                }
+            }
+            Group::NavPerformance(p) => {
+                let rec = (|| {
+                    Some(PerformanceRecord {
+                        time: t,
+                        position_rms_ned_m: Vector3::new(
+                            f64::from(p.north_position_rms_m?),
+                            f64::from(p.east_position_rms_m?),
+                            f64::from(p.down_position_rms_m?),
+                        ),
+                        attitude_rms_rad: Vector3::new(
+                            f64::from(p.roll_rms_deg?).to_radians(),
+                            f64::from(p.pitch_rms_deg?).to_radians(),
+                            f64::from(p.heading_rms_deg?).to_radians(),
+                        ),
+                    })
+                })();
+                match rec {
+                    Some(r) => out.performance.push(r),
+                    None => stats.dropped += 1,
+                }
+            }
+            Group::PpsTimeRecovery(p) => out.time_sync.push(TimeSyncRecord {
+                time: t,
+                status: p.time_sync_status.unwrap_or(u8::MAX),
+            }),
+            _ => {}
+        }
+    }
+    out.nav.sort_by_key(|r| r.time);
+    out.performance.sort_by_key(|r| r.time);
+    out.time_sync.sort_by_key(|r| r.time);
+    stats.bad_frames = stats.bad_frames.max(framer.stats().rejected.total());
+    Ok((out, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use onesite_poslv::groups::{NavPerformance, NavSolution, PpsTimeRecovery, PrimaryGnssStatus};
+    use onesite_poslv::{encode_group, DistanceKind, DistanceTag, TimeTag};
+
+    fn td(sow: f64, base: TimeBase) -> TimeDistance {
+        TimeDistance {
+            time1: TimeTag {
+                base,
+                seconds: Some(sow),
+            },
+            time2: TimeTag::pos(1000.0),
+            distance: DistanceTag {
+                kind: DistanceKind::NotApplicable,
+                metres: Some(0.0),
+            },
+        }
+    }
+
+    #[test]
+    fn groups_become_records_in_gps_time() {
+        let mut bytes = Vec::new();
+        let g3 = PrimaryGnssStatus {
+            gps_utc_week: Some(2400),
+            gps_utc_time_offset_s: Some(18.0),
+            ..PrimaryGnssStatus::default()
+        };
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::PrimaryGnssStatus(g3),
+                &td(100.0, TimeBase::GpsSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        let nav = NavSolution {
+            latitude_deg: Some(30.0),
+            longitude_deg: Some(114.0),
+            altitude_m: Some(20.0),
+            roll_deg: Some(1.0),
+            pitch_deg: Some(-2.0),
+            heading_deg: Some(359.5),
+            speed_m_s: Some(0.01),
+            alignment_status: Some(0),
+            ..NavSolution::default()
+        };
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::NavSolution(nav),
+                &td(100.5, TimeBase::GpsSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        bytes.extend_from_slice(b"garbage$GRP");
+        // UTC-tagged: 18 s added.
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::NavSolution(nav),
+                &td(83.0, TimeBase::UtcSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        let perf = NavPerformance {
+            north_position_rms_m: Some(0.02),
+            east_position_rms_m: Some(0.03),
+            down_position_rms_m: Some(0.05),
+            roll_rms_deg: Some(0.005),
+            pitch_rms_deg: Some(0.006),
+            heading_rms_deg: Some(0.02),
+            ..NavPerformance::default()
+        };
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::NavPerformance(perf),
+                &td(101.0, TimeBase::GpsSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        let pps = PpsTimeRecovery {
+            pps_count: Some(5),
+            time_sync_status: Some(2),
+        };
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::PpsTimeRecovery(pps),
+                &td(101.0, TimeBase::GpsSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        // A navigation record with POS time only is dropped.
+        let mut pos_only = td(0.0, TimeBase::PosTime);
+        pos_only.time1 = TimeTag::pos(1.0);
+        bytes.extend_from_slice(&encode_group(&Group::NavSolution(nav), &pos_only).unwrap());
+
+        let (rec, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        assert_eq!(stats.week, Some(2400));
+        assert_eq!(stats.dropped, 1);
+        assert_eq!(rec.nav.len(), 2);
+        assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 100.5));
+        assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2400, 101.0));
+        assert!((rec.nav[0].heading_rad - 359.5f64.to_radians()).abs() < 1e-12);
+        assert_eq!(rec.performance.len(), 1);
+        assert!((rec.performance[0].position_rms_ned_m.y - 0.03).abs() < 1e-7);
+        assert_eq!(rec.time_sync[0].status, 2);
+        let (rec, _) = pos_records_from_bytes(&bytes, Some(2401)).unwrap();
+        assert_eq!(rec.nav[0].time.week(), 2401);
+        assert_eq!(
+            pos_records_from_bytes(&bytes[..0], None).unwrap_err(),
+            PosInputError::NoWeek
+        );
+    }
+}
