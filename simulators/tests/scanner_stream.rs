@@ -167,3 +167,44 @@ fn pps_pairs_show_the_configured_drift() {
         );
     }
 }
+
+#[test]
+fn line_scans_while_driving_lie_on_surfaces_at_each_shot_pose() {
+    let sc = scenario(ShotEncoding::Packed);
+    let tr = Trajectory::from_scenario(&sc);
+    // the first drive segment
+    let drive = tr.segments.iter().find(|s| !s.stopped).unwrap();
+    let mut sim = ScannerSim::new(&sc, 2);
+    let mut out = sim.stream_header();
+    sim.advance_to(drive.t0_s + 0.5);
+    sim.start_line_scanning();
+    let mut t = drive.t0_s + 0.5;
+    while t < drive.t0_s + 2.5 {
+        t += 0.1;
+        out.extend_from_slice(&sim.advance_to(t));
+    }
+    let (ms, reader) = decode_all(&out);
+    assert_eq!(reader.decode_errors(), 0);
+    let world = World::from_scenario(&sc);
+    let m = MountingTruth::from_scenario(&sc);
+    let rate = 1.0 + sc.scanner.clock_drift_ppm * 1e-6;
+    let mut n = 0;
+    for e in ms.iter().filter_map(|m| match m {
+        Measurement::Echo(e) => Some(e),
+        _ => None,
+    }) {
+        // invert the clock model to the shot's true time
+        let t_s = (e.internal_time_s - sc.scanner.clock_offset_s) / rate;
+        let (o, r_s_from_l) = m.scanner_pose(&tr.state_at(t_s));
+        let (st, ct) = e.line_angle_rad.sin_cos();
+        let (sp, cp) = e.frame_angle_rad.sin_cos();
+        let p = o + r_s_from_l * (Vector3::new(st * cp, st * sp, ct) * e.range_m);
+        let (d, _) = world.distance_to_scene(&p, 0.02).expect("over a surface");
+        assert!(
+            d < 10.0 * sc.scanner.range_noise_m,
+            "{p}: {d} m off at t {t_s}"
+        );
+        n += 1;
+    }
+    assert!(n > 50_000, "{n} echoes in 2 s of line scanning");
+}

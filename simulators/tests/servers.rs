@@ -281,3 +281,61 @@ async fn gnss_pty_carries_nmea_and_pps_events_arrive() {
     assert!(n >= 3, "{n} sentences");
     h.shutdown().await;
 }
+
+#[tokio::test]
+async fn display_port_sends_whole_frames_to_subscribers() {
+    let h = start(Which::Pos, small(), 1, 20.0).await.unwrap();
+    let udp = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    udp.send_to(b"hello", h.pos_display.unwrap()).await.unwrap();
+    let mut b = vec![0u8; 65536];
+    let n = tokio::time::timeout(Duration::from_secs(20), udp.recv(&mut b))
+        .await
+        .unwrap()
+        .unwrap();
+    let frames = onesite_poslv::decode_datagram(&b[..n]);
+    assert!(frames.len() >= 6, "groups 1, 2, 3, 10 and two echoes");
+    assert!(frames.iter().all(|f| f.is_ok()));
+    h.shutdown().await;
+}
+
+#[tokio::test]
+async fn a_stall_holds_the_data_back_and_then_delivers_it() {
+    let mut sc = small();
+    sc.faults.stall = Some(onesite_sim::scenario::Window {
+        from_s: 1.0,
+        duration_s: 2.0,
+    });
+    let h = start(Which::Pos, sc, 1, 10.0).await.unwrap();
+    let time = h.sim_time();
+    let mut sock = TcpStream::connect(h.pos_realtime.unwrap()).await.unwrap();
+    let mut f = Framer::new();
+    let mut buf = BytesMut::new();
+    let mut late = 0;
+    loop {
+        assert!(read_some(&mut sock, &mut buf).await > 0);
+        let now = *time.borrow();
+        let mut done = false;
+        while let Some(fr) = f.decode(&mut buf).unwrap() {
+            if let Frame::Group(g) = fr {
+                let t = g.time.time2.seconds.unwrap() - onesite_sim::pos_sim::POS_TIME_AT_START_S;
+                if (1.0..2.9).contains(&t) {
+                    assert!(
+                        now >= 3.0 - 1e-9,
+                        "frame of {t} s arrived at {now} s, inside the stall"
+                    );
+                    late += 1;
+                }
+                done |= t > 3.5;
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    assert!(
+        late > 100,
+        "the held frames are delivered after the stall ({late})"
+    );
+    assert_eq!(f.stats().rejected.total(), 0);
+    h.shutdown().await;
+}

@@ -258,6 +258,8 @@ async fn run_world(
         }
         k += 1;
         let t = k as f64 * TICK_S;
+        // Published first: whatever this step sends is seen at (or after) its simulated time.
+        let _ = time_tx.send(t);
         let (rt, lg, display, data) = {
             let mut s = lock(&state);
             let (rt, lg, display) = match s.pos.as_mut() {
@@ -326,6 +328,5 @@ async fn run_world(
                 }
             }
         }
-        let _ = time_tx.send(t);
     }
 }
