@@ -168,20 +168,20 @@ pub struct CalibrationFile {
 #[non_exhaustive]
 pub enum CalibFileError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Not valid TOML or not this schema.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Parse {
         /// The file.
         path: PathBuf,
         /// The parser's error (with line and column).
-        source: toml::de::Error,
+        error: toml::de::Error,
     },
     /// Serialisation failed.
     #[error("cannot serialise the calibration: {0}")]
@@ -197,9 +197,9 @@ pub enum CalibFileError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CalibFileError + '_ {
-    move |source| CalibFileError::Io {
+    move |error| CalibFileError::Io {
         path: path.to_owned(),
-        source,
+        error,
     }
 }
 
@@ -380,9 +380,9 @@ impl CalibrationFile {
 
     /// Parses a calibration file's text (`path` names it in errors).
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, CalibFileError> {
-        toml::from_str(text).map_err(|source| CalibFileError::Parse {
+        toml::from_str(text).map_err(|error| CalibFileError::Parse {
             path: path.to_owned(),
-            source,
+            error,
         })
     }
 
@@ -405,6 +405,7 @@ impl CalibrationFile {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "calibration.toml".into());
+        fs::create_dir_all(&dir).map_err(io_err(&dir))?;
         let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
         {
             let mut f = File::create(&tmp).map_err(io_err(&tmp))?;

@@ -84,28 +84,28 @@ fn default_sigma() -> f64 {
 #[non_exhaustive]
 pub enum SiteError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Not valid TOML or not the schema.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Toml {
         /// The file.
         path: PathBuf,
         /// The parser's error (line, column).
-        source: toml::de::Error,
+        error: toml::de::Error,
     },
     /// A CSV record could not be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Csv {
         /// The file.
         path: PathBuf,
         /// The error (with the record's line).
-        source: csv::Error,
+        error: csv::Error,
     },
     /// A target has neither ECEF nor complete geodetic coordinates, or a non-finite one.
     #[error("{path}: target {id:?} has no complete finite coordinates")]
@@ -176,15 +176,15 @@ pub fn read_survey_csv(
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_path(path)
-        .map_err(|source| SiteError::Csv {
+        .map_err(|error| SiteError::Csv {
             path: path.to_owned(),
-            source,
+            error,
         })?;
     let mut out: Vec<SurveyedTarget> = Vec::new();
     for row in reader.deserialize::<CsvRow>() {
-        let row = row.map_err(|source| SiteError::Csv {
+        let row = row.map_err(|error| SiteError::Csv {
             path: path.to_owned(),
-            source,
+            error,
         })?;
         let ecef = match (row.x_m, row.y_m, row.z_m) {
             (Some(x), Some(y), Some(z)) => Some([x, y, z]),
@@ -227,17 +227,17 @@ fn push_unique(
 impl SiteFile {
     /// Parses a site file's text (`path` names it in errors).
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, SiteError> {
-        toml::from_str(text).map_err(|source| SiteError::Toml {
+        toml::from_str(text).map_err(|error| SiteError::Toml {
             path: path.to_owned(),
-            source,
+            error,
         })
     }
 
     /// Reads a site file.
     pub fn read(path: &Path) -> Result<Self, SiteError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SiteError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| SiteError::Io {
             path: path.to_owned(),
-            source,
+            error,
         })?;
         Self::from_toml_str(&text, path)
     }

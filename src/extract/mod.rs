@@ -100,7 +100,7 @@ pub struct ExtractConfig {
     /// Most points in an accepted cluster (larger clusters are not analysed further).
     pub max_points: usize,
     /// Largest departure from roundness (harmonic amplitude over radius, see
-    /// [`fit::roundness`]).
+    /// [`fit::roundness`]); raised to three times the sampling noise on coarse scans.
     pub max_roundness: f64,
     /// Largest ratio of the in-plane standard deviations (major / minor).
     pub max_elongation: f64,
@@ -118,7 +118,7 @@ impl Default for ExtractConfig {
             target_radius_m: 0.05,
             radius_tolerance_m: 0.012,
             max_plane_rms_m: 0.008,
-            min_points: 12,
+            min_points: 8,
             max_points: 200_000,
             max_roundness: 0.06,
             max_elongation: 1.3,

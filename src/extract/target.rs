@@ -69,17 +69,25 @@ pub fn analyse_cluster(points: &[ScenePoint], config: &ExtractConfig) -> Cluster
         });
     }
     let elongation = (plane.variances[0] / plane.variances[1].max(f64::MIN_POSITIVE)).sqrt();
-    if elongation.is_nan() || elongation > config.max_elongation {
+    // The sample variances of n points scatter by about sqrt(2 / n) each: on coarse scans
+    // the limit widens to two such standard deviations (a licence plate is near 5).
+    let max_elongation = config
+        .max_elongation
+        .max(1.0 + 2.0 * (2.0 / n as f64).sqrt());
+    if elongation.is_nan() || elongation > max_elongation {
         return reject(RejectReason::Elongated {
             elongation,
-            max: config.max_elongation,
+            max: max_elongation,
         });
     }
     let round = roundness(&ring, &circle);
-    if round.is_nan() || round > config.max_roundness {
+    let max_round = config
+        .max_roundness
+        .max(roundness_noise_limit(n, ring.len()));
+    if round.is_nan() || round > max_round {
         return reject(RejectReason::NotRound {
             roundness: round,
-            max: config.max_roundness,
+            max: max_round,
         });
     }
 
@@ -138,6 +146,16 @@ pub fn analyse_cluster(points: &[ScenePoint], config: &ExtractConfig) -> Cluster
         covariance_l_m2: covariance,
         time: mean_time,
     }))
+}
+
+/// Three times the roundness a sampled disc shows from its sampling alone: an outline of `m`
+/// points, each off the circle by a uniform error of one sample spacing `h = R sqrt(pi / n)`
+/// (standard deviation `h / sqrt(12)`), gives harmonic amplitudes of about
+/// `sqrt(2 / m) h / sqrt(12)`. On coarse scans (a few tens of points per target) this, not
+/// the configured limit, decides; a square cannot be told from a disc at that sampling anyway.
+fn roundness_noise_limit(n: usize, m: usize) -> f64 {
+    let rel_h = (std::f64::consts::PI / n.max(1) as f64).sqrt();
+    3.0 * (2.0 / m.max(1) as f64).sqrt() * rel_h / 12f64.sqrt()
 }
 
 /// The attribute that weights the centroid: reflectance, or amplitude when the scanner gave
