@@ -135,11 +135,17 @@ pub enum SiteError {
 #[derive(Debug, Deserialize)]
 struct CsvRow {
     id: String,
+    #[serde(default)]
     x_m: Option<f64>,
+    #[serde(default)]
     y_m: Option<f64>,
+    #[serde(default)]
     z_m: Option<f64>,
+    #[serde(default)]
     lat_deg: Option<f64>,
+    #[serde(default)]
     lon_deg: Option<f64>,
+    #[serde(default)]
     h_m: Option<f64>,
     #[serde(default)]
     sigma_m: Option<f64>,
