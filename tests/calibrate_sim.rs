@@ -1,8 +1,8 @@
 //! The whole calibration on `onesite-sim` captures (in memory): RXP scene through the scan
 //! decoder and the scene buffer, POS recording through the Group decoder, the site's exact
 //! target coordinates, against the simulator's truth. The coarse `small` scenario (0.1 deg
-//! steps, clutter, occluded targets) keeps this fast; the 0.04 deg `default` scenario is the
-//! `#[ignore]`d accuracy run (`cargo test --release --test calibrate_sim -- --ignored`).
+//! steps, clutter, occluded targets) keeps most of this fast; the 0.04 deg `default` scenario
+//! (13.5 M shots, a 437 MB stream held in memory) is the accuracy run, about 10 s.
 
 use std::path::Path;
 
@@ -139,7 +139,6 @@ fn occluded_target_is_reported_and_the_rest_calibrate() {
 }
 
 #[test]
-#[ignore = "0.04 deg panorama: about a minute in release"]
 fn fine_site_without_pos_errors_meets_the_accuracy_figures() {
     let mut sc = scenario("default.toml");
     sc.pos.stop_position_sigma_m = [0.0; 3];

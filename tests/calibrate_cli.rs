@@ -1,0 +1,76 @@
+//! `onesite calibrate` as a program on files written by `onesite-sim capture`: a calibration
+//! file and a summary on success, exit status 2 with the reason on a refusal, the previous
+//! file kept in `history/`.
+
+use std::path::Path;
+use std::process::Command;
+
+use onesite::calib::file::CalibrationFile;
+use onesite_sim::capture::capture;
+use onesite_sim::Scenario;
+
+fn small() -> Scenario {
+    Scenario::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/small.toml"))
+        .unwrap()
+}
+
+fn calibrate(dir: &Path, out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_onesite"))
+        .arg("calibrate")
+        .arg("--scene")
+        .arg(dir.join("scan.rxp"))
+        .arg("--pos")
+        .arg(dir.join("pos.bin"))
+        .arg("--targets")
+        .arg(dir.join("targets_ecef.csv"))
+        .arg("-o")
+        .arg(out)
+        .args(["--created", "2026-12-12T23:59:00Z"])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn calibrates_a_capture_and_keeps_the_previous_file() {
+    let dir = tempfile::tempdir().unwrap();
+    capture(&small(), 1).unwrap().write_to(dir.path()).unwrap();
+    let out = dir.path().join("cal/calibration.toml");
+    let run = calibrate(dir.path(), &out);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(stdout.contains("lever arm") && stdout.contains("written"));
+    let file = CalibrationFile::read(&out).unwrap();
+    file.check_consistency(1e-9).unwrap();
+    assert_eq!(file.calibration.created, "2026-12-12T23:59:00Z");
+    assert!(file.quality.targets_used >= 6);
+    // Again: the first file moves into history/.
+    let run = calibrate(dir.path(), &out);
+    assert!(run.status.success());
+    assert!(String::from_utf8_lossy(&run.stdout).contains("previous calibration kept"));
+    let history: Vec<_> = std::fs::read_dir(dir.path().join("cal/history"))
+        .unwrap()
+        .collect();
+    assert_eq!(history.len(), 1);
+}
+
+#[test]
+fn refuses_an_unaligned_pos_with_exit_status_2() {
+    let mut sc = small();
+    // The POS never reaches full navigation during the capture.
+    sc.pos.alignment_time_s = 1.0e6;
+    let dir = tempfile::tempdir().unwrap();
+    capture(&sc, 1).unwrap().write_to(dir.path()).unwrap();
+    let out = dir.path().join("calibration.toml");
+    let run = calibrate(dir.path(), &out);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("refused") && stderr.contains("not aligned"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}
