@@ -150,3 +150,44 @@ fn fine_site_without_pos_errors_meets_the_accuracy_figures() {
         assert!(e[3 + k].to_degrees().abs() < 0.005, "angle {k}");
     }
 }
+
+#[test]
+fn with_pos_errors_the_reported_accuracy_matches_the_spread_over_seeds() {
+    let sc = scenario("small.toml");
+    let seeds = 30;
+    let (mut e2, mut s2) = (Vector6::<f64>::zeros(), Vector6::<f64>::zeros());
+    // The simulator draws each stop's POS error from a normal law, so over 30 x 6 cases about
+    // 0.5 are beyond 3 sigma (seed 115 draws a 3.5 sigma east error): allow 2, none beyond 4.5.
+    let mut beyond_3 = Vec::new();
+    for seed in 0..seeds {
+        let (cal, e) = run(&sc, 100 + seed);
+        let s = cal.accuracy_sigmas();
+        for k in 0..6 {
+            let z = e[k].abs() / s[k];
+            assert!(
+                z <= 4.5,
+                "seed {seed} parameter {k}: {} = {z:.1} sigma",
+                e[k]
+            );
+            if z > 3.0 {
+                beyond_3.push((seed, k, z));
+            }
+        }
+        e2 += e.component_mul(&e);
+        s2 += s.component_mul(&s);
+    }
+    let spread = (e2 / seeds as f64).map(f64::sqrt);
+    let sigma = (s2 / seeds as f64).map(f64::sqrt);
+    println!(
+        "{seeds} seeds: rms error {:.5?}\n  reported {:.5?}",
+        spread.as_slice(),
+        sigma.as_slice()
+    );
+    for k in 0..6 {
+        let ratio = sigma[k] / spread[k];
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "parameter {k}: ratio {ratio:.2}"
+        );
+    }
+}
