@@ -43,6 +43,8 @@ fn calibrates_a_capture_and_keeps_the_previous_file() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(stdout.contains("lever arm") && stdout.contains("written"));
+    // The site's clutter (road sign, licence plate, small reflector) is listed with its test.
+    assert!(stdout.contains("radius"), "{stdout}");
     let file = CalibrationFile::read(&out).unwrap();
     file.check_consistency(1e-9).unwrap();
     assert_eq!(file.calibration.created, "2026-12-12T23:59:00Z");

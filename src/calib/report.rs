@@ -129,6 +129,17 @@ impl Calibration {
                 stop.match_confidence
             );
         }
+        for (i, stop) in self.stops.iter().enumerate() {
+            // Clusters of a few points are speckle; the rest are shown with the failed test.
+            for r in stop.extraction.rejected.iter().filter(|r| r.points >= 4) {
+                let c = r.centroid_l_m;
+                let _ = writeln!(
+                    s,
+                    "  stop {i} cluster at ({:.2}, {:.2}, {:.2}) m in l, {} points: {}",
+                    c.x, c.y, c.z, r.points, r.reason
+                );
+            }
+        }
         for t in self.targets.iter().filter(|t| !t.used) {
             let id = if t.id.is_empty() {
                 "(unmatched)"
