@@ -339,3 +339,47 @@ async fn a_stall_holds_the_data_back_and_then_delivers_it() {
     assert_eq!(f.stats().rejected.total(), 0);
     h.shutdown().await;
 }
+
+#[tokio::test]
+async fn corrupted_rxp_is_counted_and_decoding_goes_on() {
+    let mut sc = small();
+    sc.faults.corrupt_byte_rate = 1e-4;
+    let h = start(Which::Scanner, sc, 1, 20.0).await.unwrap();
+    let mut data = TcpStream::connect(h.scanner_data.unwrap()).await.unwrap();
+    let mut ctl = TcpStream::connect(h.scanner_control.unwrap())
+        .await
+        .unwrap();
+    let mut codec = ClientCodec::new();
+    let long = RectFov {
+        theta_incr_deg: 0.2,
+        phi_incr_deg: 0.2,
+        ..fov()
+    };
+    scanner_request(&mut ctl, &mut codec, Request::ScnSetRectFov(long)).await;
+    scanner_request(&mut ctl, &mut codec, Request::MeasStart).await;
+    let mut reader = RxpReader::new();
+    let mut buf = BytesMut::new();
+    let mut total = 0;
+    while total < 1_000_000 {
+        let n = read_some(&mut data, &mut buf).await;
+        assert!(n > 0);
+        total += n;
+        // a corrupted packet costs that packet: errors are returned and decoding continues
+        loop {
+            match reader.decode(&mut buf) {
+                Ok(Some(_)) => {}
+                Ok(None) => break,
+                Err(_) => {}
+            }
+        }
+    }
+    let fs = reader.framer().stats();
+    let hurt =
+        fs.garbage_bytes + fs.bad_escapes + fs.bad_long_ids + fs.oversized + reader.decode_errors();
+    assert!(
+        hurt > 0,
+        "corruption at 1e-4 per byte over {total} bytes went unnoticed"
+    );
+    assert!(reader.assembler().stats().shots > 20_000);
+    h.shutdown().await;
+}

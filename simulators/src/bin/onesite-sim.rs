@@ -12,6 +12,7 @@
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use onesite_sim::capture::capture;
+use onesite_sim::scenario::Window;
 use onesite_sim::servers::{start, Which};
 use onesite_sim::Scenario;
 use std::path::PathBuf;
@@ -53,6 +54,24 @@ struct Live {
     /// Fault: drop the scanner data connection at this fraction of a frame scan.
     #[arg(long)]
     disconnect_scan_at: Option<f64>,
+    /// Fault: stall the data streams from this simulated second ...
+    #[arg(long, requires = "stall_for")]
+    stall_at: Option<f64>,
+    /// ... for this many seconds.
+    #[arg(long, requires = "stall_at")]
+    stall_for: Option<f64>,
+    /// Fault: no PPS edges from this simulated second ...
+    #[arg(long, requires = "pps_lost_for")]
+    pps_lost_at: Option<f64>,
+    /// ... for this many seconds.
+    #[arg(long, requires = "pps_lost_at")]
+    pps_lost_for: Option<f64>,
+    /// Fault: the vehicle creeps during stops at this speed, m/s.
+    #[arg(long)]
+    creep_mps: Option<f64>,
+    /// Fault: hide this target from the scanner (repeatable).
+    #[arg(long = "occlude", value_name = "TARGET_ID")]
+    occlude: Vec<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -90,6 +109,16 @@ fn live(which: Which, args: Live) -> anyhow::Result<ExitCode> {
     if args.disconnect_scan_at.is_some() {
         sc.faults.disconnect_scan_at_fraction = args.disconnect_scan_at;
     }
+    if let (Some(from_s), Some(duration_s)) = (args.stall_at, args.stall_for) {
+        sc.faults.stall = Some(Window { from_s, duration_s });
+    }
+    if let (Some(from_s), Some(duration_s)) = (args.pps_lost_at, args.pps_lost_for) {
+        sc.faults.pps_lost = Some(Window { from_s, duration_s });
+    }
+    if let Some(v) = args.creep_mps {
+        sc.faults.creep_mps = v;
+    }
+    sc.faults.occluded_targets.extend(args.occlude);
     sc.validate()?;
     if args.speed.is_nan() || args.speed <= 0.0 {
         anyhow::bail!("--speed must be > 0");

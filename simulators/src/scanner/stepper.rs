@@ -266,6 +266,12 @@ impl ScannerSim {
         }
     }
 
+    /// Sets the 2D line pattern used by the next [`ScannerSim::start_line_scanning`] (phi_min is
+    /// the fixed head angle).
+    pub fn set_line_pattern(&mut self, fov: FieldOfView) {
+        self.line_fov = fov;
+    }
+
     /// The current pattern (the line pattern or the commanded frame).
     pub fn current_fov(&self) -> &FieldOfView {
         &self.fov
