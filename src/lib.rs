@@ -8,6 +8,7 @@ pub mod calib;
 pub mod cli;
 pub mod codec;
 pub mod daemon;
+pub mod demo;
 pub mod extract;
 pub mod scan;
 pub mod survey_io;

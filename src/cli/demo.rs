@@ -1,12 +1,151 @@
-//! `onesite demo`: the whole pipeline against the simulators (filled by issue 7).
+//! `onesite demo`: the README's main command. Starts the three simulators on loopback
+//! ephemeral ports and the GNSS pseudo-terminal, runs the daemon against them exactly as
+//! against hardware, and ends with `onesite-demo/calibration.toml` and a summary against the
+//! simulator's truth.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use onesite_sim::scenario::Scenario;
+use tokio::sync::watch;
+use tokio_util::sync::CancellationToken;
+
+use crate::daemon::clock::SystemClock;
+use crate::daemon::run::{self as hub, RunOptions};
+use crate::demo::{apply_faults, daemon_config, prepare_site, summarise, Truth};
+
+/// The default scenario, built in so that the demo runs from anywhere.
+const DEFAULT_SCENARIO: &str = include_str!("../../config/sim/default.toml");
 
 /// Arguments of `onesite demo`.
 #[derive(Debug, clap::Args)]
-pub struct DemoArgs {}
+pub struct DemoArgs {
+    /// Scenario file (default: `config/sim/default.toml`, built in).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Seed of every random stream (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the true lever arm, m: `X,Y,Z`.
+    #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+    pub lever_arm: Option<[f64; 3]>,
+    /// Override the true boresight angles, deg: `WX,WY,WZ`.
+    #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+    pub boresight: Option<[f64; 3]>,
+    /// Faults, e.g. `corrupt=1e-6,split,disconnect=0.4,pps-lost=60+20,creep=0.02,occlude=T03`.
+    #[arg(long, default_value = "")]
+    pub faults: String,
+    /// Simulated seconds per wall-clock second.
+    #[arg(long, default_value_t = 8.0)]
+    pub speed: f64,
+    /// Output folder.
+    #[arg(long, default_value = "onesite-demo")]
+    pub out: PathBuf,
+    /// Give up after this many wall-clock seconds.
+    #[arg(long, default_value_t = 300.0)]
+    pub timeout_s: f64,
+}
+
+fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{p}` is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    <[f64; 3]>::try_from(v).map_err(|v| format!("expected three numbers X,Y,Z, got {}", v.len()))
+}
 
 /// Runs `onesite demo`.
-pub fn run(_args: DemoArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("demo", 7)
+pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
+    super::run_daemon::init_tracing_quiet();
+    let mut scenario = match &args.scenario {
+        Some(p) => Scenario::from_file(p)?,
+        None => Scenario::from_toml_str(DEFAULT_SCENARIO)?,
+    };
+    let seed = args.seed.unwrap_or(scenario.seed);
+    if let Some(l) = args.lever_arm {
+        scenario.mounting.lever_arm_m = l;
+    }
+    if let Some(b) = args.boresight {
+        scenario.mounting.boresight_deg = b;
+    }
+    apply_faults(&mut scenario.faults, &args.faults)?;
+    scenario.validate()?;
+    let truth = Truth {
+        lever_arm_m: scenario.mounting.lever_arm_m,
+        boresight_deg: scenario.mounting.boresight_deg,
+    };
+    let out = args.out.clone();
+    let started = Instant::now();
+    let site = prepare_site(&scenario, seed, &out)?;
+    eprintln!(
+        "demo: scenario \"{}\", seed {seed}, speed x{}; {} surveyed targets reduced to {}",
+        scenario.name,
+        args.speed,
+        site.targets,
+        site.targets_csv.display()
+    );
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let outcome = runtime.block_on(async {
+        let sims = onesite_sim::servers::start_all(scenario.clone(), seed, args.speed).await?;
+        for (name, addr) in sims.endpoints() {
+            eprintln!("demo: simulator {name} {addr}");
+        }
+        let config = daemon_config(&sims, &scenario, &site, &out, args.speed)?;
+        let (phase_tx, mut phase_rx) = watch::channel(String::new());
+        let progress = tokio::spawn(async move {
+            while phase_rx.changed().await.is_ok() {
+                let phase = phase_rx.borrow_and_update().clone();
+                eprintln!("demo: [{:6.1} s] {phase}", started.elapsed().as_secs_f64());
+            }
+        });
+        let options = RunOptions {
+            session_name: "session".into(),
+            stop_after_calibration: true,
+            phase: Some(phase_tx),
+            ..RunOptions::default()
+        };
+        let cancel = CancellationToken::new();
+        let timeout = cancel.clone();
+        let limit = Duration::from_secs_f64(args.timeout_s.max(1.0));
+        let watchdog = tokio::spawn(async move {
+            tokio::time::sleep(limit).await;
+            timeout.cancel();
+        });
+        let outcome = hub::run(config, Arc::new(SystemClock), options, cancel).await;
+        watchdog.abort();
+        sims.shutdown().await;
+        let _ = progress.await;
+        anyhow::Ok(outcome?)
+    })?;
+    match &outcome.calibration {
+        Some((cal, path)) => {
+            println!("{}", summarise(cal, &truth, &outcome.phases));
+            println!(
+                "calibration written to {} in {:.1} s (session folder {})",
+                path.display(),
+                started.elapsed().as_secs_f64(),
+                outcome.session.display()
+            );
+            for r in &outcome.refusals {
+                println!("refused before: {r}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        None => {
+            let why = outcome.refusals.last().cloned().unwrap_or_else(|| {
+                format!(
+                    "no calibration within {} s; last status: {}",
+                    args.timeout_s, outcome.status
+                )
+            });
+            anyhow::bail!("the demo did not calibrate: {why}")
+        }
+    }
 }

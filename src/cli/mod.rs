@@ -73,8 +73,3 @@ pub fn run() -> ExitCode {
         }
     }
 }
-
-/// The error of a subcommand whose issue has not landed yet: says so instead of faking it.
-pub(crate) fn not_built_yet(what: &str, issue: u32) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`onesite {what}` is not built yet (issue {issue}); nothing was done")
-}

@@ -1,12 +1,77 @@
-//! `onesite run`: the acquisition daemon (filled by issue 7).
+//! `onesite run`: the acquisition daemon on the vehicle.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Context;
+use tokio_util::sync::CancellationToken;
+
+use crate::daemon::clock::{Clock, SystemClock};
+use crate::daemon::config::Config;
+use crate::daemon::run::{self as hub, rfc3339, RunOptions};
 
 /// Arguments of `onesite run`.
 #[derive(Debug, clap::Args)]
-pub struct RunArgs {}
+pub struct RunArgs {
+    /// The configuration file (see `config/onesite.toml`).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Stop after the first calibration file is written.
+    #[arg(long)]
+    pub once: bool,
+}
+
+/// Runs `onesite run` until interrupted (Ctrl-C / SIGINT).
+pub fn run_daemon(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let config = Config::load(&args.config)?;
+    init_tracing();
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    runtime.block_on(async move {
+        let clock = Arc::new(SystemClock);
+        let options = RunOptions {
+            session_name: rfc3339(clock.now_ns()).replace(':', "-"),
+            stop_after_calibration: args.once,
+            ..RunOptions::default()
+        };
+        let cancel = CancellationToken::new();
+        let stop = cancel.clone();
+        tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                stop.cancel();
+            }
+        });
+        let outcome = hub::run(config, clock, options, cancel).await?;
+        println!("session: {}", outcome.session.display());
+        println!("{}", outcome.status);
+        if let Some((_, path)) = &outcome.calibration {
+            println!("calibration written to {}", path.display());
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
 
 /// Runs `onesite run`.
-pub fn run(_args: RunArgs) -> anyhow::Result<ExitCode> {
-    super::not_built_yet("run", 7)
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    run_daemon(args)
+}
+
+/// Logs to stderr, filtered by `RUST_LOG` (default `info`).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Logs warnings and errors only (the demo prints its own progress).
+pub fn init_tracing_quiet() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
 }

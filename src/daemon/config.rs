@@ -63,9 +63,9 @@ pub struct Config {
     pub stop: StopConfig,
     /// The calibration site.
     pub site: SiteConfig,
-    /// Acceptance limits of a calibration stop.
+    /// Overrides of the site file's calibration settings.
     #[serde(default)]
-    pub calibration: CalibrationLimits,
+    pub calibration: CalibrationSettings,
     /// Where sessions and calibration files go.
     pub output: OutputConfig,
 }
@@ -262,26 +262,17 @@ fn default_geofence() -> f64 {
     150.0
 }
 
-/// Acceptance limits of a calibration stop.
-#[derive(Debug, Clone, Copy, Deserialize)]
+/// Calibration settings that override the site file's.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
-pub struct CalibrationLimits {
-    /// Reflectance threshold of target points, dB.
-    pub threshold_db: f64,
-    /// Largest allowed spread (max distance from the mean) of POS positions during the scan, m.
-    pub max_position_spread_m: f64,
-    /// Largest allowed spread of POS attitude during the scan, deg.
-    pub max_attitude_spread_deg: f64,
-}
-
-impl Default for CalibrationLimits {
-    fn default() -> Self {
-        Self {
-            threshold_db: 0.0,
-            max_position_spread_m: 0.01,
-            max_attitude_spread_deg: 0.01,
-        }
-    }
+pub struct CalibrationSettings {
+    /// Reflectance threshold of target points, dB (the site file's value when absent).
+    pub threshold_db: Option<f32>,
+    /// Most echoes above the threshold kept in memory per scene.
+    pub max_kept_points: Option<usize>,
+    /// Largest fraction of a scene's echoes allowed without a locked GPS time (holdover after
+    /// a corrupted PPS record); default 1e-4.
+    pub max_unlocked_fraction: Option<f64>,
 }
 
 /// Output folders.
@@ -342,11 +333,11 @@ impl Config {
                 "the POS accepts 1, 2, 10, 20, 25, 50, 100 or 200 Hz",
             ));
         }
-        if !(1.0..=25.0).contains(&self.pos.keepalive_s) {
+        if !(0.1..=25.0).contains(&self.pos.keepalive_s) {
             return Err(invalid(
                 "pos.keepalive-s",
                 self.pos.keepalive_s.to_string(),
-                "must be 1 to 25 s to stay inside the POS's 30 s timeout",
+                "must be 0.1 to 25 s to stay inside the POS's 30 s timeout",
             ));
         }
         if self.stop.resume_speed_m_s <= self.stop.speed_max_m_s {

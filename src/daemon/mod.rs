@@ -6,5 +6,6 @@ pub mod config;
 pub mod drivers;
 pub mod orchestrator;
 pub mod pps;
+pub mod run;
 pub mod session;
 pub mod status;

@@ -28,7 +28,7 @@ pub struct Status {
     pub host_offset_ns: Option<i64>,
     /// Frames rejected so far on the POS stream.
     pub pos_rejected: u64,
-    /// Packets/bytes rejected so far on the RXP stream.
+    /// RXP packets rejected plus bytes skipped as garbage, so far.
     pub rxp_rejected: u64,
     /// Lines rejected so far on the NMEA stream.
     pub nmea_rejected: u64,

@@ -279,7 +279,7 @@ async fn run_world(
                         let _ = offer(&out.data, Bytes::from(std::mem::take(&mut data)));
                         *out.data.lock().unwrap_or_else(|e| e.into_inner()) = None;
                     }
-                    (None, _) => sc.disconnected = false,
+                    // Once per run: the scan after the reconnection goes through.
                     _ => {}
                 }
             }

@@ -47,7 +47,9 @@ pub fn spawn_serial_reader(
     thread::spawn(move || {
         let name = path.display().to_string();
         loop {
-            let port = serialport::new(&name, baud).timeout(Duration::from_millis(200)).open();
+            let port = serialport::new(&name, baud)
+                .timeout(Duration::from_millis(200))
+                .open();
             let mut port = match port {
                 Ok(p) => {
                     let link = LinkChange {
@@ -76,7 +78,12 @@ pub fn spawn_serial_reader(
                 }
             };
             let why = read_port(&mut *port, &clock, &tx);
-            let link = LinkChange { link: "gnss", up: false, what: why, host_ns: clock.now_ns() };
+            let link = LinkChange {
+                link: "gnss",
+                up: false,
+                what: why,
+                host_ns: clock.now_ns(),
+            };
             if tx.blocking_send(GnssEvent::Link(link)).is_err() || tx.is_closed() {
                 return;
             }
@@ -104,7 +111,13 @@ fn read_port(port: &mut dyn Read, clock: &SharedClock, tx: &mpsc::Sender<GnssEve
         };
         let host_ns = clock.now_ns();
         let raw = Bytes::copy_from_slice(&chunk[..n]);
-        if tx.blocking_send(GnssEvent::Raw { bytes: raw, host_ns }).is_err() {
+        if tx
+            .blocking_send(GnssEvent::Raw {
+                bytes: raw,
+                host_ns,
+            })
+            .is_err()
+        {
             return "stopped".into();
         }
         buf.extend_from_slice(&chunk[..n]);

@@ -4,6 +4,7 @@
 
 pub mod gnss;
 pub mod pos;
+pub mod scanner;
 pub mod scanner_control;
 
 /// A link came up or went down (for the event log and the status line).

@@ -69,7 +69,14 @@ pub async fn run_data(
             match TcpStream::connect(config.data).await {
                 Ok(stream) => {
                     backoff.reset();
-                    link(&tx, &clock, "pos.data", true, format!("connected to {}", config.data)).await;
+                    link(
+                        &tx,
+                        &clock,
+                        "pos.data",
+                        true,
+                        format!("connected to {}", config.data),
+                    )
+                    .await;
                     let why = read_data(stream, &clock, &tx, &cancel).await;
                     link(&tx, &clock, "pos.data", false, why).await;
                 }
@@ -107,7 +114,14 @@ async fn read_data(
             Ok(0) => return "the POS closed the data connection".into(),
             Ok(n) => {
                 let raw = Bytes::copy_from_slice(&buf[buf.len() - n..]);
-                if tx.send(PosEvent::Raw { bytes: raw, host_ns }).await.is_err() {
+                if tx
+                    .send(PosEvent::Raw {
+                        bytes: raw,
+                        host_ns,
+                    })
+                    .await
+                    .is_err()
+                {
                     return "hub gone".into();
                 }
             }
@@ -116,7 +130,10 @@ async fn read_data(
         loop {
             match framer.decode(&mut buf) {
                 Ok(Some(frame)) => {
-                    let event = PosEvent::Frame { frame: Box::new(frame), host_ns };
+                    let event = PosEvent::Frame {
+                        frame: Box::new(frame),
+                        host_ns,
+                    };
                     if tx.send(event).await.is_err() {
                         return "hub gone".into();
                     }
@@ -148,8 +165,14 @@ pub async fn run_control(
             match TcpStream::connect(config.control).await {
                 Ok(stream) => {
                     backoff.reset();
-                    link(&tx, &clock, "pos.control", true, format!("connected to {}", config.control))
-                        .await;
+                    link(
+                        &tx,
+                        &clock,
+                        "pos.control",
+                        true,
+                        format!("connected to {}", config.control),
+                    )
+                    .await;
                     let why = hold_control(stream, &config, &tx, &cancel).await;
                     link(&tx, &clock, "pos.control", false, why).await;
                 }
@@ -186,7 +209,10 @@ async fn hold_control(
 ) -> String {
     let mut framed = Framed::new(stream, PoslvCodec::new());
     let mut transaction: u16 = 1;
-    let selection = Frame::Message(MessageFrame { transaction, message: group_selection(config) });
+    let selection = Frame::Message(MessageFrame {
+        transaction,
+        message: group_selection(config),
+    });
     if let Err(e) = framed.send(&selection).await {
         return format!("sending the group selection failed: {e}");
     }
@@ -232,7 +258,14 @@ pub async fn run_display(
         let socket = match UdpSocket::bind(listen).await {
             Ok(s) => s,
             Err(e) => {
-                link(&tx, &clock, "pos.display", false, format!("cannot bind {listen}: {e}")).await;
+                link(
+                    &tx,
+                    &clock,
+                    "pos.display",
+                    false,
+                    format!("cannot bind {listen}: {e}"),
+                )
+                .await;
                 return;
             }
         };
@@ -245,7 +278,14 @@ pub async fn run_display(
             };
             let host_ns = clock.now_ns();
             for frame in decoder.decode(&buf[..n]).into_iter().flatten() {
-                if tx.send(PosEvent::Frame { frame: Box::new(frame), host_ns }).await.is_err() {
+                if tx
+                    .send(PosEvent::Frame {
+                        frame: Box::new(frame),
+                        host_ns,
+                    })
+                    .await
+                    .is_err()
+                {
                     return;
                 }
             }
@@ -255,7 +295,20 @@ pub async fn run_display(
     .await;
 }
 
-async fn link(tx: &mpsc::Sender<PosEvent>, clock: &SharedClock, name: &'static str, up: bool, what: String) {
+async fn link(
+    tx: &mpsc::Sender<PosEvent>,
+    clock: &SharedClock,
+    name: &'static str,
+    up: bool,
+    what: String,
+) {
     tracing::info!(up, %what, "{name}");
-    let _ = tx.send(PosEvent::Link(LinkChange { link: name, up, what, host_ns: clock.now_ns() })).await;
+    let _ = tx
+        .send(PosEvent::Link(LinkChange {
+            link: name,
+            up,
+            what,
+            host_ns: clock.now_ns(),
+        }))
+        .await;
 }

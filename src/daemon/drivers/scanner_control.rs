@@ -78,7 +78,13 @@ impl ScannerControl {
                 timeout_s: timeout.as_secs_f64(),
             })?
             .map_err(|source| ControlError::Io { addr, source })?;
-        Ok(Self { addr, stream, codec: ClientCodec::new(), buf: BytesMut::new(), timeout })
+        Ok(Self {
+            addr,
+            stream,
+            codec: ClientCodec::new(),
+            buf: BytesMut::new(),
+            timeout,
+        })
     }
 
     /// Sends one request and waits for its answer.
@@ -87,7 +93,10 @@ impl ScannerControl {
         let mut out = BytesMut::new();
         self.codec.encode_request(&request, &mut out);
         let addr = self.addr;
-        self.stream.write_all(&out).await.map_err(|source| ControlError::Io { addr, source })?;
+        self.stream
+            .write_all(&out)
+            .await
+            .map_err(|source| ControlError::Io { addr, source })?;
         let reply = tokio::time::timeout(self.timeout, async {
             loop {
                 match self.codec.decode_reply(&mut self.buf) {
@@ -106,7 +115,10 @@ impl ScannerControl {
                     .await
                     .map_err(|source| ControlError::Io { addr, source })?;
                 if n == 0 {
-                    return Err(ControlError::Closed { addr, request: name.clone() });
+                    return Err(ControlError::Closed {
+                        addr,
+                        request: name.clone(),
+                    });
                 }
             }
         })
@@ -116,9 +128,10 @@ impl ScannerControl {
             request: name.clone(),
             timeout_s: self.timeout.as_secs_f64(),
         })??;
-        request
-            .answer(&reply)
-            .map_err(|e| ControlError::Refused { request: name, message: e.to_string() })
+        request.answer(&reply).map_err(|e| ControlError::Refused {
+            request: name,
+            message: e.to_string(),
+        })
     }
 
     /// The RIEGL sequence for a remote 3D scan up to `MEAS_START`: abort anything running, wait
@@ -138,7 +151,10 @@ impl ScannerControl {
         if !ident.starts_with("VZ-400") {
             return Err(ControlError::WrongInstrument { ident });
         }
-        self.call(Request::MeasSetProg { program: u32::from(program) }).await?;
+        self.call(Request::MeasSetProg {
+            program: u32::from(program),
+        })
+        .await?;
         self.call(Request::ScnSetRectFov(RectFov {
             theta_min_deg: panorama.theta_min_deg,
             theta_max_deg: panorama.theta_max_deg,
@@ -159,7 +175,10 @@ impl ScannerControl {
             Answer::Percent(p) => p,
             _ => 0.0,
         };
-        let busy = matches!(self.call(Request::MeasBusy { wait: false }).await?, Answer::Busy(true));
+        let busy = matches!(
+            self.call(Request::MeasBusy { wait: false }).await?,
+            Answer::Busy(true)
+        );
         Ok((percent, busy))
     }
 

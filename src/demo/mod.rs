@@ -1,0 +1,10 @@
+//! `onesite demo`: the simulators on loopback, the daemon against them exactly as against
+//! hardware (same drivers, real sockets), and a summary against the simulator's truth.
+
+pub mod faults;
+pub mod setup;
+pub mod summary;
+
+pub use faults::apply_faults;
+pub use setup::{daemon_config, prepare_site, DemoSite};
+pub use summary::{summarise, Truth};
