@@ -63,36 +63,43 @@ pub async fn run_data(
     cancel: CancellationToken,
 ) {
     let span = tracing::info_span!("pos.data", addr = %config.data);
-    async move {
-        let mut backoff = Backoff::default();
-        while !cancel.is_cancelled() {
-            match TcpStream::connect(config.data).await {
-                Ok(stream) => {
-                    backoff.reset();
-                    link(
-                        &tx,
-                        &clock,
-                        "pos.data",
-                        true,
-                        format!("connected to {}", config.data),
-                    )
-                    .await;
-                    let why = read_data(stream, &clock, &tx, &cancel).await;
-                    link(&tx, &clock, "pos.data", false, why).await;
-                }
-                Err(e) => {
-                    tracing::debug!(error = %e, "connect failed");
-                }
-            }
-            let delay = backoff.next_delay();
-            tokio::select! {
-                () = cancel.cancelled() => break,
-                () = tokio::time::sleep(delay) => {}
-            }
-        }
-    }
+    supervise("pos.data", config.data, &clock, &tx, &cancel, |stream| {
+        read_data(stream, &clock, &tx, &cancel)
+    })
     .instrument(span)
     .await;
+}
+
+/// Connects to `addr`, holds the connection with `hold` until it returns why it ended, and
+/// reconnects with back-off, until cancelled. Link changes go to the hub.
+async fn supervise<F, Fut>(
+    name: &'static str,
+    addr: SocketAddr,
+    clock: &SharedClock,
+    tx: &mpsc::Sender<PosEvent>,
+    cancel: &CancellationToken,
+    mut hold: F,
+) where
+    F: FnMut(TcpStream) -> Fut,
+    Fut: std::future::Future<Output = String>,
+{
+    let mut backoff = Backoff::default();
+    while !cancel.is_cancelled() {
+        match TcpStream::connect(addr).await {
+            Ok(stream) => {
+                backoff.reset();
+                link(tx, clock, name, true, format!("connected to {addr}")).await;
+                let why = hold(stream).await;
+                link(tx, clock, name, false, why).await;
+            }
+            Err(e) => tracing::debug!(error = %e, "connect failed"),
+        }
+        let delay = backoff.next_delay();
+        tokio::select! {
+            () = cancel.cancelled() => break,
+            () = tokio::time::sleep(delay) => {}
+        }
+    }
 }
 
 async fn read_data(
@@ -159,32 +166,14 @@ pub async fn run_control(
     cancel: CancellationToken,
 ) {
     let span = tracing::info_span!("pos.control", addr = %config.control);
-    async move {
-        let mut backoff = Backoff::default();
-        while !cancel.is_cancelled() {
-            match TcpStream::connect(config.control).await {
-                Ok(stream) => {
-                    backoff.reset();
-                    link(
-                        &tx,
-                        &clock,
-                        "pos.control",
-                        true,
-                        format!("connected to {}", config.control),
-                    )
-                    .await;
-                    let why = hold_control(stream, &config, &tx, &cancel).await;
-                    link(&tx, &clock, "pos.control", false, why).await;
-                }
-                Err(e) => tracing::debug!(error = %e, "connect failed"),
-            }
-            let delay = backoff.next_delay();
-            tokio::select! {
-                () = cancel.cancelled() => break,
-                () = tokio::time::sleep(delay) => {}
-            }
-        }
-    }
+    supervise(
+        "pos.control",
+        config.control,
+        &clock,
+        &tx,
+        &cancel,
+        |stream| hold_control(stream, &config, &tx, &cancel),
+    )
     .instrument(span)
     .await;
 }
