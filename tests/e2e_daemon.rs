@@ -190,11 +190,20 @@ async fn lost_pps_gives_no_calibration_from_unlocked_data() {
 async fn creeping_during_the_stop_is_refused() {
     let mut sc = small_scenario();
     sc.faults.creep_mps = 0.02;
-    let options = RunOptions { stop_after_refusals: Some(1), ..until_calibrated() };
+    let options = RunOptions {
+        stop_after_refusals: Some(1),
+        ..until_calibrated()
+    };
     let (outcome, _truth, _dir) = run_scenario(sc, 8, 10.0, options, 150.0).await;
-    assert!(outcome.calibration.is_none(), "calibrated while the vehicle crept");
+    assert!(
+        outcome.calibration.is_none(),
+        "calibrated while the vehicle crept"
+    );
     let first = outcome.refusals.first().expect("no refusal");
-    assert!(first.contains("moved") || first.contains("moving"), "{first}");
+    assert!(
+        first.contains("moved") || first.contains("moving"),
+        "{first}"
+    );
 }
 
 /// Also the keep-alive: 12 s of wall time at x10 is 120 s of simulated time, four times the
@@ -209,9 +218,19 @@ async fn an_unaligned_pos_keeps_the_daemon_waiting_and_the_control_link_alive() 
     assert_eq!(names, vec!["waiting-for-pos"]);
     assert_ne!(outcome.status.pos_alignment, Some(0), "{}", outcome.status);
     let session = dir.path().join("sessions/s");
-    assert!(!session.join("scan-001.rxp").exists(), "a scan was commanded");
+    assert!(
+        !session.join("scan-001.rxp").exists(),
+        "a scan was commanded"
+    );
     let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
-    let control: Vec<&str> = events.lines().filter(|l| l.contains("\"link\":\"pos.control\"")).collect();
-    assert_eq!(control.len(), 1, "the control link did not stay up: {control:?}");
+    let control: Vec<&str> = events
+        .lines()
+        .filter(|l| l.contains("\"link\":\"pos.control\""))
+        .collect();
+    assert_eq!(
+        control.len(),
+        1,
+        "the control link did not stay up: {control:?}"
+    );
     assert!(control[0].contains("connected to"), "{control:?}");
 }
