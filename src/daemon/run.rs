@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use nalgebra::Vector3;
-use onesite_core::geodesy::{Ecef, Geodetic};
+use onesite_core::geodesy::Geodetic;
 use onesite_core::GpsTime;
 use onesite_poslv::{Frame, Group, GroupFrame, TimeBase};
 use tokio::sync::{mpsc, watch};
@@ -475,10 +475,7 @@ impl Hub {
     fn act(&mut self, action: Action) {
         match action {
             Action::StartScan => {
-                let raw_path = self
-                    .session
-                    .folder()
-                    .join(format!("scan-{}.rxp", self.next_scan_number()));
+                let raw_path = self.session.next_scan_path();
                 let buffer = SceneBufferConfig {
                     threshold: self.calib_config.extract.threshold,
                     max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
@@ -529,17 +526,6 @@ impl Hub {
                 }));
             }
         }
-    }
-
-    fn next_scan_number(&self) -> String {
-        let n = std::fs::read_dir(self.session.folder())
-            .map(|d| {
-                d.flatten()
-                    .filter(|e| e.file_name().to_string_lossy().starts_with("scan-"))
-                    .count()
-            })
-            .unwrap_or(0);
-        format!("{:03}", n + 1)
     }
 
     fn refused(&mut self, reason: String) {
@@ -752,9 +738,4 @@ pub fn rfc3339(unix_ns: i64) -> String {
                 .ok()
         })
         .unwrap_or_else(|| "1970-01-01T00:00:00Z".into())
-}
-
-/// The geodetic position helper the hub uses, for tests.
-pub fn distance_to(origin: &Ecef, lat_deg: f64, lon_deg: f64, h_m: f64) -> f64 {
-    (Geodetic::from_deg(lat_deg, lon_deg, h_m).to_ecef().0 - origin.0).norm()
 }

@@ -223,10 +223,11 @@ impl Session {
         Capture::create(self.folder.join(file_name))
     }
 
-    /// Opens the capture of the next scan: `scan-001.rxp`, `scan-002.rxp` ...
-    pub fn next_scan(&mut self) -> Result<Capture, SessionError> {
+    /// The path of the next scan's raw capture: `scan-001.rxp`, `scan-002.rxp` ... (the
+    /// scanner driver's recorder creates it).
+    pub fn next_scan_path(&mut self) -> PathBuf {
         self.scans += 1;
-        Capture::create(self.folder.join(format!("scan-{:03}.rxp", self.scans)))
+        self.folder.join(format!("scan-{:03}.rxp", self.scans))
     }
 
     /// Appends an event as one JSON line, flushed at once.
@@ -282,8 +283,10 @@ mod tests {
         let mut pos = s.capture("pos.bin").unwrap();
         pos.write(b"$GRP").unwrap();
         pos.sync().unwrap();
-        let mut scan = s.next_scan().unwrap();
-        scan.write(&[1, 2, 3, 4]).unwrap();
+        let scan = s.next_scan_path();
+        assert_eq!(scan, s.folder().join("scan-001.rxp"));
+        assert_eq!(s.next_scan_path(), s.folder().join("scan-002.rxp"));
+        fs::write(&scan, [1, 2, 3, 4]).unwrap();
         s.log(&Event::Refusal {
             gps_time_ns: 5,
             reason: "moved".into(),

@@ -17,12 +17,7 @@ pub struct Truth {
 
 /// Smallest difference of two angles, deg, in (-180, 180].
 fn angle_diff_deg(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    if d > 180.0 {
-        d - 360.0
-    } else {
-        d
-    }
+    onesite_core::rotation::wrap_pi((a - b).to_radians()).to_degrees()
 }
 
 /// A table of the solution, its sigmas and its error against the truth, plus the targets and
