@@ -1,0 +1,595 @@
+//! The state machine: events in with their host time, commands out.
+
+use std::collections::VecDeque;
+
+use onesite_core::GpsTime;
+
+use crate::config::{seconds_to_ns, AcquisitionConfig};
+use crate::event::{Event, ExternalError, Link, NavSample, ScannerClock, SceneReport};
+use crate::reason::{Abandonment, Refusal};
+use crate::state::{ScanId, ScanRun, State, StopId, StopOutcome, StopRecord};
+
+/// Stop records kept (the newest); older ones are only counted.
+const MAX_STOP_RECORDS: usize = 1024;
+
+/// What the daemon's tasks must do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Record the next frame of the scanner's data stream as `scan` (raw file and scene).
+    ArmRecording {
+        /// The scan.
+        scan: ScanId,
+    },
+    /// Program the scan on the scanner and start it; report its progress.
+    StartScan {
+        /// The scan.
+        scan: ScanId,
+    },
+    /// Stop the scanner's measurement.
+    AbortScan {
+        /// The scan.
+        scan: ScanId,
+    },
+    /// Stop recording `scan` (the file keeps what it has).
+    DisarmRecording {
+        /// The scan.
+        scan: ScanId,
+    },
+    /// Calibrate `stop` from the scene of `scan` and the POS records of the window.
+    Calibrate {
+        /// The stop.
+        stop: StopId,
+        /// The scan whose scene is used.
+        scan: ScanId,
+        /// The scan window, GPS time.
+        window: (GpsTime, GpsTime),
+    },
+    /// Write the calibration of `stop` to the calibration file.
+    WriteCalibration {
+        /// The stop.
+        stop: StopId,
+    },
+    /// Log a notice (event log, console).
+    Log(Notice),
+    /// The session's plan is fulfilled (or exhausted): a daemon run for one session may end.
+    SessionOver {
+        /// Calibrations written.
+        calibrations: u32,
+        /// Stops ended, whatever their outcome.
+        stops: u32,
+    },
+}
+
+/// Something worth logging.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Notice {
+    /// The state changed.
+    State {
+        /// GPS time of the last navigation solution, if any.
+        gps_time: Option<GpsTime>,
+        /// The previous state's name.
+        from: &'static str,
+        /// The new state.
+        to: State,
+    },
+    /// A stop ended.
+    StopEnded(StopRecord),
+}
+
+/// Which links are up.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct Links {
+    pos_data: bool,
+    pos_control: bool,
+    scanner_data: bool,
+    scanner_control: bool,
+    gnss: bool,
+}
+
+impl Links {
+    fn set(&mut self, link: Link, up: bool) {
+        match link {
+            Link::PosData => self.pos_data = up,
+            Link::PosControl => self.pos_control = up,
+            Link::ScannerData => self.scanner_data = up,
+            Link::ScannerControl => self.scanner_control = up,
+            Link::Gnss => self.gnss = up,
+        }
+    }
+}
+
+/// The acquisition core. See the crate documentation.
+#[derive(Debug)]
+pub struct Acquisition {
+    config: AcquisitionConfig,
+    state: State,
+    commands: VecDeque<Command>,
+    now_ns: i64,
+    last_nav: Option<NavSample>,
+    last_nav_ns: i64,
+    links: Links,
+    scanner_clock: Option<ScannerClock>,
+    armed: Option<ScanId>,
+    stops_declared: u32,
+    scans_commanded: u32,
+    calibrated_this_visit: bool,
+    stops: VecDeque<StopRecord>,
+    stops_ended: u32,
+    calibrations: u32,
+    session_over: bool,
+    ignored_events: u64,
+}
+
+impl Acquisition {
+    /// A core waiting for the POS.
+    pub fn new(config: AcquisitionConfig) -> Self {
+        Self {
+            config,
+            state: State::WaitingForPos { alignment: None },
+            commands: VecDeque::new(),
+            now_ns: i64::MIN,
+            last_nav: None,
+            last_nav_ns: i64::MIN,
+            links: Links::default(),
+            scanner_clock: None,
+            armed: None,
+            stops_declared: 0,
+            scans_commanded: 0,
+            calibrated_this_visit: false,
+            stops: VecDeque::new(),
+            stops_ended: 0,
+            calibrations: 0,
+            session_over: false,
+            ignored_events: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AcquisitionConfig {
+        &self.config
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The scan being recorded, if any (never more than one).
+    pub fn armed(&self) -> Option<ScanId> {
+        self.armed
+    }
+
+    /// The scanner clock's last reported state.
+    pub fn scanner_clock(&self) -> Option<ScannerClock> {
+        self.scanner_clock
+    }
+
+    /// The last navigation solution.
+    pub fn last_nav(&self) -> Option<&NavSample> {
+        self.last_nav.as_ref()
+    }
+
+    /// The newest stop records, oldest first (at most 1024).
+    pub fn stops(&self) -> impl Iterator<Item = &StopRecord> {
+        self.stops.iter()
+    }
+
+    /// Stops ended so far, and calibrations written.
+    pub fn counts(&self) -> (u32, u32) {
+        (self.stops_ended, self.calibrations)
+    }
+
+    /// Whether the session plan is fulfilled.
+    pub fn is_session_over(&self) -> bool {
+        self.session_over
+    }
+
+    /// Events that referred to a scan or stop no longer current (late replies), ignored.
+    pub fn ignored_events(&self) -> u64 {
+        self.ignored_events
+    }
+
+    /// The next command to carry out.
+    pub fn poll_command(&mut self) -> Option<Command> {
+        self.commands.pop_front()
+    }
+
+    /// Host time, ns, at which the core must be handed [`Event::Timer`] at the latest (`None`:
+    /// no deadline is running).
+    pub fn poll_timeout(&self) -> Option<i64> {
+        match &self.state {
+            State::Scanning(run) => {
+                let mut t = run.deadline_ns;
+                if let Some(m) = run.measured_ns {
+                    t = t.min(m.saturating_add(self.drain_ns()));
+                }
+                Some(t.min(self.last_nav_ns.saturating_add(self.nav_silence_ns())))
+            }
+            State::Calibrating { deadline_ns, .. } | State::Writing { deadline_ns, .. } => {
+                Some(*deadline_ns)
+            }
+            _ => None,
+        }
+    }
+
+    /// Feeds one event received at host time `now_ns` (ns; a time earlier than one already
+    /// seen is taken as the later one, so a stepped host clock cannot move deadlines back).
+    pub fn handle(&mut self, event: Event, now_ns: i64) {
+        self.now_ns = self.now_ns.max(now_ns);
+        self.check_deadlines();
+        match event {
+            Event::Nav(nav) => self.on_nav(nav),
+            Event::Link { link, up } => self.on_link(link, up),
+            Event::ScannerClock(c) => self.scanner_clock = Some(c),
+            Event::RecordingArmed { scan } => {
+                if let Some(run) = self.current_scan(scan) {
+                    run.armed = true;
+                }
+            }
+            Event::RecordingFailed { scan, error } => {
+                if self.current_scan(scan).is_some() {
+                    // The recorder is gone: nothing to disarm.
+                    self.armed = None;
+                    self.abandon(Abandonment::Recording(error));
+                } else if self.armed == Some(scan) {
+                    self.armed = None;
+                }
+            }
+            Event::ScanStarted { scan } => {
+                if let Some(run) = self.current_scan(scan) {
+                    run.started = true;
+                }
+            }
+            Event::ScanProgress { scan, percent } => {
+                if let Some(run) = self.current_scan(scan) {
+                    if percent.is_finite() {
+                        run.progress_percent = Some(percent.clamp(0.0, 100.0));
+                    }
+                }
+            }
+            Event::ScanMeasured { scan } => {
+                let now = self.now_ns;
+                if let Some(run) = self.current_scan(scan) {
+                    run.measured_ns.get_or_insert(now);
+                }
+            }
+            Event::ScanControlFailed { scan, error } => {
+                if self.current_scan(scan).is_some() {
+                    self.abandon(Abandonment::ScanControl(error));
+                }
+            }
+            Event::FrameStarted { scan } => {
+                if let Some(run) = self.current_scan(scan) {
+                    run.frame_started = true;
+                }
+            }
+            Event::SceneComplete { scan, report } => self.on_scene_complete(scan, report),
+            Event::Calibrated { stop, result } => self.on_calibrated(stop, result),
+            Event::CalibrationWritten { stop, result } => self.on_written(stop, result),
+            Event::Timer => {}
+        }
+    }
+
+    fn drain_ns(&self) -> i64 {
+        seconds_to_ns(self.config.deadlines.scene_drain_s)
+    }
+
+    fn nav_silence_ns(&self) -> i64 {
+        seconds_to_ns(self.config.deadlines.nav_silence_s)
+    }
+
+    /// The running scan if it is `scan`; a late event of an earlier scan is counted.
+    fn current_scan(&mut self, scan: ScanId) -> Option<&mut ScanRun> {
+        match &mut self.state {
+            State::Scanning(run) if run.scan == scan => Some(run),
+            _ => {
+                self.ignored_events += 1;
+                None
+            }
+        }
+    }
+
+    fn check_deadlines(&mut self) {
+        let now = self.now_ns;
+        let reason = match &self.state {
+            State::Scanning(run) => {
+                if now >= run.deadline_ns {
+                    Some(Abandonment::ScanDeadline {
+                        deadline_s: (run.deadline_ns - run.commanded_ns) as f64 / 1e9,
+                        progress_percent: run.progress_percent,
+                        frame_started: run.frame_started,
+                    })
+                } else if run
+                    .measured_ns
+                    .is_some_and(|m| now >= m.saturating_add(self.drain_ns()))
+                {
+                    Some(Abandonment::SceneNeverCompleted {
+                        waited_s: self.config.deadlines.scene_drain_s,
+                    })
+                } else if now >= self.last_nav_ns.saturating_add(self.nav_silence_ns()) {
+                    Some(Abandonment::NavSilent {
+                        limit_s: self.config.deadlines.nav_silence_s,
+                    })
+                } else {
+                    None
+                }
+            }
+            State::Calibrating { deadline_ns, .. } if now >= *deadline_ns => {
+                Some(Abandonment::CalibrationDeadline {
+                    deadline_s: self.config.deadlines.calibration_s,
+                })
+            }
+            State::Writing { deadline_ns, .. } if now >= *deadline_ns => {
+                Some(Abandonment::WriteDeadline {
+                    deadline_s: self.config.deadlines.write_s,
+                })
+            }
+            _ => None,
+        };
+        if let Some(r) = reason {
+            self.abandon(r);
+        }
+    }
+
+    fn go(&mut self, next: State) {
+        if next == self.state {
+            return;
+        }
+        let from = self.state.name();
+        self.state = next;
+        self.commands.push_back(Command::Log(Notice::State {
+            gps_time: self.last_nav.map(|n| n.time),
+            from,
+            to: self.state.clone(),
+        }));
+    }
+
+    fn is_still(&self, nav: &NavSample) -> bool {
+        nav.speed_m_s <= self.config.stop.speed_max_m_s
+            && nav.max_rate_rad_s <= self.config.stop.rate_max_rad_s
+    }
+
+    fn on_nav(&mut self, nav: NavSample) {
+        self.last_nav = Some(nav);
+        self.last_nav_ns = self.now_ns;
+        // NaN distances count as outside, NaN speeds as moving.
+        let inside = nav.distance_to_site_m <= self.config.stop.geofence_m;
+        let moving = nav.speed_m_s.is_nan() || nav.speed_m_s >= self.config.stop.resume_speed_m_s;
+        if !inside {
+            // Leaving the site ends the visit: the next visit may calibrate again.
+            self.calibrated_this_visit = false;
+        }
+        if nav.alignment != 0 {
+            match &self.state {
+                State::Scanning(_) => self.refuse(Refusal::PosLeftNavigation {
+                    alignment: nav.alignment,
+                }),
+                State::Calibrating { .. } | State::Writing { .. } => {}
+                _ => self.go(State::WaitingForPos {
+                    alignment: Some(nav.alignment),
+                }),
+            }
+            return;
+        }
+        match self.state.clone() {
+            State::WaitingForPos { .. } => self.go(State::Driving),
+            State::Driving => {
+                if inside
+                    && !self.calibrated_this_visit
+                    && !self.session_over
+                    && self.is_still(&nav)
+                {
+                    self.go(State::Settling { since: nav.time });
+                }
+            }
+            State::Settling { since } => {
+                if !inside || !self.is_still(&nav) || self.session_over {
+                    self.go(State::Driving);
+                } else if nav.time.seconds_since(since) >= self.config.stop.settle_s {
+                    self.start_scan(nav);
+                }
+            }
+            State::Scanning(_) => {
+                if moving {
+                    self.refuse(Refusal::MovedDuringScan {
+                        speed_m_s: nav.speed_m_s,
+                        limit_m_s: self.config.stop.resume_speed_m_s,
+                    });
+                }
+            }
+            State::Calibrating { .. } | State::Writing { .. } => {}
+            State::Done { .. } | State::Refused { .. } | State::Abandoned { .. } => {
+                // A stop's end holds until the vehicle drives on: the next stop retries.
+                if moving || !inside {
+                    self.go(State::Driving);
+                }
+            }
+        }
+    }
+
+    fn on_link(&mut self, link: Link, up: bool) {
+        self.links.set(link, up);
+        if !up && matches!(self.state, State::Scanning(_)) {
+            match link {
+                Link::ScannerData => {
+                    // The data task ends the recording with its connection.
+                    self.armed = None;
+                    self.abandon(Abandonment::LinkLost { link });
+                }
+                Link::PosData => self.abandon(Abandonment::LinkLost { link }),
+                _ => {}
+            }
+        }
+    }
+
+    fn start_scan(&mut self, nav: NavSample) {
+        self.stops_declared += 1;
+        let stop = StopId(self.stops_declared);
+        if !self.links.scanner_data {
+            self.end_stop(
+                stop,
+                None,
+                StopOutcome::Refused(Refusal::ScannerNotConnected),
+            );
+            return;
+        }
+        self.scans_commanded += 1;
+        let scan = ScanId(self.scans_commanded);
+        let now = self.now_ns;
+        let run = ScanRun {
+            stop,
+            scan,
+            commanded_ns: now,
+            window_start: nav.time,
+            deadline_ns: now.saturating_add(self.config.scan_deadline_ns()),
+            armed: false,
+            started: false,
+            frame_started: false,
+            progress_percent: None,
+            measured_ns: None,
+        };
+        self.armed = Some(scan);
+        self.go(State::Scanning(run));
+        self.commands.push_back(Command::ArmRecording { scan });
+        self.commands.push_back(Command::StartScan { scan });
+    }
+
+    fn on_scene_complete(&mut self, scan: ScanId, report: SceneReport) {
+        let Some(run) = self.current_scan(scan).cloned() else {
+            if self.armed == Some(scan) {
+                self.armed = None;
+            }
+            return;
+        };
+        // The data task ended the recording with the frame.
+        self.armed = None;
+        let fraction = report.unlocked_fraction();
+        let limit = self.config.max_unlocked_fraction;
+        if fraction.is_nan() || limit.is_nan() || fraction > limit {
+            self.refuse(Refusal::SceneNotLocked {
+                unlocked_fraction: fraction,
+                limit,
+                untimed_echoes: report.echoes_untimed,
+            });
+            return;
+        }
+        let end = self.last_nav.map_or(run.window_start, |n| n.time);
+        let window = (run.window_start, end.max(run.window_start));
+        let deadline_ns = self
+            .now_ns
+            .saturating_add(seconds_to_ns(self.config.deadlines.calibration_s));
+        self.go(State::Calibrating {
+            stop: run.stop,
+            scan,
+            window,
+            deadline_ns,
+        });
+        self.commands.push_back(Command::Calibrate {
+            stop: run.stop,
+            scan,
+            window,
+        });
+    }
+
+    fn on_calibrated(
+        &mut self,
+        stop: StopId,
+        result: Result<crate::event::CalibrationSummary, ExternalError>,
+    ) {
+        let State::Calibrating { stop: current, .. } = self.state else {
+            self.ignored_events += 1;
+            return;
+        };
+        if current != stop {
+            self.ignored_events += 1;
+            return;
+        }
+        match result {
+            Ok(_) => {
+                let deadline_ns = self
+                    .now_ns
+                    .saturating_add(seconds_to_ns(self.config.deadlines.write_s));
+                self.go(State::Writing { stop, deadline_ns });
+                self.commands.push_back(Command::WriteCalibration { stop });
+            }
+            Err(e) => self.refuse(Refusal::Calibration(e)),
+        }
+    }
+
+    fn on_written(&mut self, stop: StopId, result: Result<(), ExternalError>) {
+        match self.state {
+            State::Writing { stop: current, .. } if current == stop => {}
+            _ => {
+                self.ignored_events += 1;
+                return;
+            }
+        }
+        match result {
+            Ok(()) => {
+                self.calibrated_this_visit = true;
+                self.calibrations += 1;
+                self.end_stop(stop, None, StopOutcome::Done);
+            }
+            Err(e) => self.abandon(Abandonment::Write(e)),
+        }
+    }
+
+    fn refuse(&mut self, reason: Refusal) {
+        self.end_current(StopOutcome::Refused(reason));
+    }
+
+    fn abandon(&mut self, reason: Abandonment) {
+        self.end_current(StopOutcome::Abandoned(reason));
+    }
+
+    /// Ends the stop in progress (scanning, calibrating or writing).
+    fn end_current(&mut self, outcome: StopOutcome) {
+        let (stop, scan) = match &self.state {
+            State::Scanning(run) => (run.stop, Some(run.scan)),
+            State::Calibrating { stop, scan, .. } => (*stop, Some(*scan)),
+            State::Writing { stop, .. } => (*stop, None),
+            _ => return,
+        };
+        if let State::Scanning(run) = &self.state {
+            let scan = run.scan;
+            if self.armed == Some(scan) {
+                self.armed = None;
+                self.commands.push_back(Command::DisarmRecording { scan });
+            }
+            self.commands.push_back(Command::AbortScan { scan });
+        }
+        self.end_stop(stop, scan, outcome);
+    }
+
+    fn end_stop(&mut self, stop: StopId, scan: Option<ScanId>, outcome: StopOutcome) {
+        let record = StopRecord {
+            stop,
+            scan,
+            outcome: outcome.clone(),
+            ended_ns: self.now_ns,
+        };
+        self.stops_ended += 1;
+        let next = match outcome {
+            StopOutcome::Done => State::Done { stop },
+            StopOutcome::Refused(reason) => State::Refused { stop, reason },
+            StopOutcome::Abandoned(reason) => State::Abandoned { stop, reason },
+        };
+        self.go(next);
+        if self.stops.len() == MAX_STOP_RECORDS {
+            self.stops.pop_front();
+        }
+        self.stops.push_back(record.clone());
+        self.commands
+            .push_back(Command::Log(Notice::StopEnded(record)));
+        let plan = self.config.session;
+        let over = plan.calibrations.is_some_and(|n| self.calibrations >= n)
+            || plan.stops.is_some_and(|n| self.stops_ended >= n);
+        if over && !self.session_over {
+            self.session_over = true;
+            self.commands.push_back(Command::SessionOver {
+                calibrations: self.calibrations,
+                stops: self.stops_ended,
+            });
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! Why a stop ended without a calibration: refused (the vehicle or the data did not meet the
+//! method's conditions) or abandoned (something failed or took too long). Each carries the
+//! numbers that caused it; `Display` is the sentence the edge shows.
+
+use std::fmt;
+
+use crate::event::{ExternalError, Link};
+
+/// A stop whose data did not meet the method's conditions.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Refusal {
+    /// The vehicle moved while the scanner scanned.
+    MovedDuringScan {
+        /// Speed seen, m/s.
+        speed_m_s: f64,
+        /// The resume-speed threshold, m/s.
+        limit_m_s: f64,
+    },
+    /// The POS left full navigation during the scan.
+    PosLeftNavigation {
+        /// The alignment status seen (0 = full navigation).
+        alignment: u8,
+    },
+    /// The scanner data link was down when the scan was due.
+    ScannerNotConnected,
+    /// Too many of the scene's echoes have no PPS-locked GPS time.
+    SceneNotLocked {
+        /// Fraction of the scene's echoes without a locked time.
+        unlocked_fraction: f64,
+        /// The configured limit.
+        limit: f64,
+        /// Echoes without any GPS time.
+        untimed_echoes: u64,
+    },
+    /// The calibration's own tests refused the stop (geometry, targets, POS quality).
+    Calibration(ExternalError),
+}
+
+impl fmt::Display for Refusal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Refusal::MovedDuringScan {
+                speed_m_s,
+                limit_m_s,
+            } => write!(
+                f,
+                "the vehicle moved during the scan ({speed_m_s:.2} m/s, limit {limit_m_s:.2} m/s)"
+            ),
+            Refusal::PosLeftNavigation { alignment } => write!(
+                f,
+                "the POS left full navigation during the scan (alignment status {alignment})"
+            ),
+            Refusal::ScannerNotConnected => {
+                f.write_str("the scanner data link was down when the scan was due")
+            }
+            Refusal::SceneNotLocked {
+                unlocked_fraction,
+                limit,
+                untimed_echoes,
+            } => write!(
+                f,
+                "{:.4} % of the scene's echoes have no PPS-locked time (limit {:.4} %, {untimed_echoes} without any time)",
+                unlocked_fraction * 100.0,
+                limit * 100.0
+            ),
+            Refusal::Calibration(e) => write!(f, "calibration refused: {e}"),
+        }
+    }
+}
+
+/// A stop given up because something failed or a phase overran its deadline.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Abandonment {
+    /// The scan did not complete within its deadline.
+    ScanDeadline {
+        /// The deadline after the scan command, s of host time.
+        deadline_s: f64,
+        /// The scanner's last reported progress, percent (None: never reported).
+        progress_percent: Option<f64>,
+        /// Whether the frame had started arriving on the data stream.
+        frame_started: bool,
+    },
+    /// The scanner said the measurement finished but the frame's end never arrived.
+    SceneNeverCompleted {
+        /// How long the core waited after the scanner's word, s.
+        waited_s: f64,
+    },
+    /// The recording could not be armed or was lost.
+    Recording(ExternalError),
+    /// The scanner's control exchange failed.
+    ScanControl(ExternalError),
+    /// A link the scan needs went down during it.
+    LinkLost {
+        /// Which.
+        link: Link,
+    },
+    /// No navigation solution for too long during the scan.
+    NavSilent {
+        /// Silence allowed, s of host time.
+        limit_s: f64,
+    },
+    /// The calibration did not finish in time.
+    CalibrationDeadline {
+        /// The deadline, s.
+        deadline_s: f64,
+    },
+    /// The calibration file could not be written.
+    Write(ExternalError),
+    /// Writing the calibration file did not finish in time.
+    WriteDeadline {
+        /// The deadline, s.
+        deadline_s: f64,
+    },
+}
+
+impl fmt::Display for Abandonment {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Abandonment::ScanDeadline {
+                deadline_s,
+                progress_percent,
+                frame_started,
+            } => {
+                write!(f, "the scan did not complete within its {deadline_s:.1} s deadline")?;
+                match progress_percent {
+                    Some(p) => write!(f, " (scanner at {p:.0} %")?,
+                    None => write!(f, " (no progress reported")?,
+                }
+                if *frame_started {
+                    f.write_str(", frame data arriving)")
+                } else {
+                    f.write_str(", no frame data)")
+                }
+            }
+            Abandonment::SceneNeverCompleted { waited_s } => write!(
+                f,
+                "the scanner finished measuring but the frame's end did not arrive within {waited_s:.1} s"
+            ),
+            Abandonment::Recording(e) => write!(f, "the scan recording failed: {e}"),
+            Abandonment::ScanControl(e) => write!(f, "the scanner control failed: {e}"),
+            Abandonment::LinkLost { link } => write!(f, "the {link} link went down during the scan"),
+            Abandonment::NavSilent { limit_s } => write!(
+                f,
+                "no POS navigation solution for {limit_s:.1} s during the scan"
+            ),
+            Abandonment::CalibrationDeadline { deadline_s } => write!(
+                f,
+                "the calibration did not finish within {deadline_s:.0} s"
+            ),
+            Abandonment::Write(e) => write!(f, "the calibration file could not be written: {e}"),
+            Abandonment::WriteDeadline { deadline_s } => write!(
+                f,
+                "writing the calibration file did not finish within {deadline_s:.0} s"
+            ),
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! The core's states and the record of each stop.
+
+use std::fmt;
+
+use onesite_core::GpsTime;
+
+use crate::reason::{Abandonment, Refusal};
+
+/// A calibration stop, numbered from 1 in the order the core declared them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct StopId(pub u32);
+
+/// A scan, numbered from 1 in the order the core commanded them (the recording is
+/// `scan-NNN.rxp`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ScanId(pub u32);
+
+impl fmt::Display for StopId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "stop {}", self.0)
+    }
+}
+
+impl fmt::Display for ScanId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "scan {}", self.0)
+    }
+}
+
+/// A scan in progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanRun {
+    /// The stop it belongs to.
+    pub stop: StopId,
+    /// The scan.
+    pub scan: ScanId,
+    /// Host time of the scan command, ns.
+    pub commanded_ns: i64,
+    /// GPS time of the navigation solution at the command: the start of the scan window.
+    pub window_start: GpsTime,
+    /// Host time after which the scan is abandoned, ns.
+    pub deadline_ns: i64,
+    /// Whether the data task confirmed the recording.
+    pub armed: bool,
+    /// Whether the scanner accepted the program and started.
+    pub started: bool,
+    /// Whether the frame's data is arriving.
+    pub frame_started: bool,
+    /// The scanner's last progress, percent.
+    pub progress_percent: Option<f64>,
+    /// Host time the scanner reported the measurement finished, ns.
+    pub measured_ns: Option<i64>,
+}
+
+/// Where the core is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum State {
+    /// The POS is not in full navigation yet (or sends nothing).
+    WaitingForPos {
+        /// The last alignment status seen, if any.
+        alignment: Option<u8>,
+    },
+    /// Moving or outside the site; no stop pending.
+    Driving,
+    /// Below the stop thresholds inside the site, waiting for the settle time.
+    Settling {
+        /// When the vehicle first went below the thresholds.
+        since: GpsTime,
+    },
+    /// The scan is commanded and being recorded.
+    Scanning(ScanRun),
+    /// The scene is complete; the calibration runs.
+    Calibrating {
+        /// The stop.
+        stop: StopId,
+        /// The scan it uses.
+        scan: ScanId,
+        /// The scan window, GPS time.
+        window: (GpsTime, GpsTime),
+        /// Host time after which it is abandoned, ns.
+        deadline_ns: i64,
+    },
+    /// The calibration passed; its file is being written.
+    Writing {
+        /// The stop.
+        stop: StopId,
+        /// Host time after which it is abandoned, ns.
+        deadline_ns: i64,
+    },
+    /// The stop's calibration is written; nothing more until the vehicle leaves the site.
+    Done {
+        /// The stop.
+        stop: StopId,
+    },
+    /// The stop was refused; the next stop inside the site retries.
+    Refused {
+        /// The stop.
+        stop: StopId,
+        /// Why.
+        reason: Refusal,
+    },
+    /// The stop was abandoned; the next stop inside the site retries.
+    Abandoned {
+        /// The stop.
+        stop: StopId,
+        /// Why.
+        reason: Abandonment,
+    },
+}
+
+impl State {
+    /// The state's name in logs and status (`waiting-for-pos`, `driving` ...).
+    pub fn name(&self) -> &'static str {
+        match self {
+            State::WaitingForPos { .. } => "waiting-for-pos",
+            State::Driving => "driving",
+            State::Settling { .. } => "settling",
+            State::Scanning(_) => "scanning",
+            State::Calibrating { .. } => "calibrating",
+            State::Writing { .. } => "writing",
+            State::Done { .. } => "done",
+            State::Refused { .. } => "refused",
+            State::Abandoned { .. } => "abandoned",
+        }
+    }
+}
+
+impl fmt::Display for State {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            State::Refused { reason, .. } => write!(f, "refused ({reason})"),
+            State::Abandoned { reason, .. } => write!(f, "abandoned ({reason})"),
+            State::Scanning(run) => match run.progress_percent {
+                Some(p) => write!(f, "scanning ({p:.0} %)"),
+                None => f.write_str("scanning"),
+            },
+            other => f.write_str(other.name()),
+        }
+    }
+}
+
+/// How a stop ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StopOutcome {
+    /// Its calibration file was written.
+    Done,
+    /// Refused.
+    Refused(Refusal),
+    /// Abandoned.
+    Abandoned(Abandonment),
+}
+
+impl fmt::Display for StopOutcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StopOutcome::Done => f.write_str("calibration written"),
+            StopOutcome::Refused(r) => write!(f, "refused: {r}"),
+            StopOutcome::Abandoned(a) => write!(f, "abandoned: {a}"),
+        }
+    }
+}
+
+/// One stop's record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StopRecord {
+    /// The stop.
+    pub stop: StopId,
+    /// Its scan, if one was commanded.
+    pub scan: Option<ScanId>,
+    /// How it ended.
+    pub outcome: StopOutcome,
+    /// Host time it ended, ns.
+    pub ended_ns: i64,
+}
