@@ -157,10 +157,12 @@ mod tests {
 
     #[test]
     fn scan_deadline_is_duration_plus_margins_in_host_time() {
-        let mut c = AcquisitionConfig::default();
-        c.scan = ScanPlan {
-            shots: 1_220_000,
-            measurement_rate_hz: 122_000.0,
+        let mut c = AcquisitionConfig {
+            scan: ScanPlan {
+                shots: 1_220_000,
+                measurement_rate_hz: 122_000.0,
+            },
+            ..AcquisitionConfig::default()
         };
         c.deadlines.scan_margin_fraction = 0.5;
         c.deadlines.scan_margin_s = 2.0;

@@ -12,10 +12,12 @@ pub const S: i64 = 1_000_000_000;
 
 /// A config whose scan lasts 10 s at 1 MHz with a 5 s margin: deadline 15 s.
 pub fn config() -> AcquisitionConfig {
-    let mut c = AcquisitionConfig::default();
-    c.scan = ScanPlan {
-        shots: 10_000_000,
-        measurement_rate_hz: 1_000_000.0,
+    let mut c = AcquisitionConfig {
+        scan: ScanPlan {
+            shots: 10_000_000,
+            measurement_rate_hz: 1_000_000.0,
+        },
+        ..AcquisitionConfig::default()
     };
     c.deadlines.scan_margin_fraction = 0.0;
     c.deadlines.scan_margin_s = 5.0;
