@@ -26,13 +26,13 @@ fn a_typo_in_the_example_config_names_file_line_and_key() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml");
     let text = std::fs::read_to_string(&path)
         .unwrap()
-        .replace("settle-s", "setle-s");
+        .replace("settle_s", "setle_s");
     let err = Config::parse(&text, &path).unwrap_err();
     let ConfigError::Parse { line, message, .. } = &err else {
         panic!("{err}")
     };
-    let expected = text.lines().position(|l| l.starts_with("setle-s")).unwrap() + 1;
+    let expected = text.lines().position(|l| l.starts_with("setle_s")).unwrap() + 1;
     assert_eq!(*line, expected);
-    assert!(message.contains("setle-s"), "{message}");
+    assert!(message.contains("setle_s"), "{message}");
     assert!(err.to_string().contains("onesite.toml"), "{err}");
 }

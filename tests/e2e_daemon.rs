@@ -6,8 +6,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use onesite::daemon::clock::SystemClock;
+use onesite::daemon::config::Config;
 use onesite::daemon::run::{run, RunOptions, RunOutcome};
 use onesite::demo::{daemon_config, prepare_site, Truth};
+use onesite_acquisition::{Abandonment, Link, Refusal, SessionPlan, StopOutcome};
 use onesite_sim::scenario::{Scenario, Segment, SegmentKind};
 use tokio_util::sync::CancellationToken;
 
@@ -44,12 +46,24 @@ async fn run_scenario(
     options: RunOptions,
     limit_s: f64,
 ) -> (RunOutcome, Truth, tempfile::TempDir) {
+    run_scenario_with(sc, seed, speed, options, limit_s, |_, _| {}).await
+}
+
+async fn run_scenario_with(
+    sc: Scenario,
+    seed: u64,
+    speed: f64,
+    options: RunOptions,
+    limit_s: f64,
+    tweak: impl FnOnce(&mut Config, &Path),
+) -> (RunOutcome, Truth, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let site = prepare_site(&sc, seed, dir.path()).unwrap();
     let sims = onesite_sim::servers::start_all(sc.clone(), seed, speed)
         .await
         .unwrap();
-    let config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
+    let mut config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
+    tweak(&mut config, dir.path());
     let cancel = CancellationToken::new();
     let stop = cancel.clone();
     let watchdog = tokio::spawn(async move {
@@ -71,7 +85,22 @@ async fn run_scenario(
 fn until_calibrated() -> RunOptions {
     RunOptions {
         session_name: "s".into(),
-        stop_after_calibration: true,
+        session: SessionPlan {
+            calibrations: Some(1),
+            stops: None,
+        },
+        ..RunOptions::default()
+    }
+}
+
+/// Ends after `stops` stops, whatever their outcome.
+fn for_stops(stops: u32) -> RunOptions {
+    RunOptions {
+        session_name: "s".into(),
+        session: SessionPlan {
+            calibrations: Some(1),
+            stops: Some(stops),
+        },
         ..RunOptions::default()
     }
 }
@@ -79,8 +108,9 @@ fn until_calibrated() -> RunOptions {
 fn assert_close_to_truth(outcome: &RunOutcome, truth: &Truth) {
     let (cal, path) = outcome.calibration.as_ref().unwrap_or_else(|| {
         panic!(
-            "no calibration; refusals {:?}; status {}",
-            outcome.refusals, outcome.status
+            "no calibration; stops {:?}; status {}",
+            outcome.failures(),
+            outcome.status
         )
     });
     assert!(path.exists());
@@ -153,15 +183,14 @@ async fn a_scanner_disconnect_abandons_the_scan_and_the_next_stop_succeeds() {
     let mut sc = with_second_stop(small_scenario());
     sc.faults.disconnect_scan_at_fraction = Some(0.4);
     let (outcome, truth, _dir) = run_scenario(sc, 7, 10.0, until_calibrated(), 200.0).await;
-    assert!(
-        !outcome.refusals.is_empty(),
-        "the interrupted scan was not reported"
+    assert_eq!(outcome.stops.len(), 2, "{:?}", outcome.failures());
+    assert_eq!(
+        outcome.stops[0].outcome,
+        StopOutcome::Abandoned(Abandonment::LinkLost {
+            link: Link::ScannerData
+        }),
     );
-    assert!(
-        outcome.refusals[0].contains("abandoned"),
-        "{:?}",
-        outcome.refusals
-    );
+    assert_eq!(outcome.stops[1].outcome, StopOutcome::Done);
     assert_close_to_truth(&outcome, &truth);
 }
 
@@ -172,16 +201,23 @@ async fn lost_pps_gives_no_calibration_from_unlocked_data() {
         from_s: 0.0,
         duration_s: 1e6,
     });
-    let options = RunOptions {
-        session_name: "s".into(),
-        stop_after_calibration: true,
-        stop_after_refusals: Some(1),
-        ..RunOptions::default()
-    };
-    let (outcome, _truth, _dir) = run_scenario(sc, 6, 10.0, options, 150.0).await;
+    let (outcome, _truth, _dir) = run_scenario(sc, 6, 10.0, for_stops(1), 150.0).await;
     assert!(
         outcome.calibration.is_none(),
         "calibrated from unlocked data"
+    );
+    assert!(
+        outcome.session_over,
+        "the stop did not end: {}",
+        outcome.status
+    );
+    assert!(
+        matches!(
+            outcome.stops[0].outcome,
+            StopOutcome::Refused(Refusal::SceneNotLocked { .. })
+        ),
+        "{:?}",
+        outcome.stops
     );
     assert_ne!(outcome.status.scanner_clock, "locked", "{}", outcome.status);
 }
@@ -190,20 +226,76 @@ async fn lost_pps_gives_no_calibration_from_unlocked_data() {
 async fn creeping_during_the_stop_is_refused() {
     let mut sc = small_scenario();
     sc.faults.creep_mps = 0.02;
-    let options = RunOptions {
-        stop_after_refusals: Some(1),
-        ..until_calibrated()
-    };
-    let (outcome, _truth, _dir) = run_scenario(sc, 8, 10.0, options, 150.0).await;
+    let (outcome, _truth, _dir) = run_scenario(sc, 8, 10.0, for_stops(1), 150.0).await;
     assert!(
         outcome.calibration.is_none(),
         "calibrated while the vehicle crept"
     );
-    let first = outcome.refusals.first().expect("no refusal");
+    let first = &outcome.stops.first().expect("no stop ended").outcome;
     assert!(
-        first.contains("moved") || first.contains("moving"),
+        matches!(first, StopOutcome::Refused(Refusal::Calibration(e)) if e.0.contains("moved") || e.0.contains("moving")),
         "{first}"
     );
+}
+
+/// The scanner's data stalls through the first stop's scan (the POS goes on): the scan is
+/// abandoned at its deadline, long before the vehicle drives off, and the next stop calibrates.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_scan_that_never_completes_is_abandoned_at_its_deadline_and_the_next_stop_calibrates() {
+    let mut sc = with_second_stop(small_scenario());
+    // The calibration stops last 90 s (simulated) and the stall the first one's scan and
+    // more: the deadline (4.5 s of host time, 45 s simulated at x10) fires inside the stop
+    // even on a loaded machine where the simulators run slower than x10.
+    for s in sc.vehicle.segments.iter_mut().filter(|s| s.calibration) {
+        s.duration_s = 90.0;
+    }
+    sc.faults.stall_scanner = Some(onesite_sim::scenario::Window {
+        from_s: 31.0,
+        duration_s: 90.0,
+    });
+    let (outcome, truth, dir) =
+        run_scenario_with(sc, 3, 10.0, until_calibrated(), 200.0, |c, _| {
+            // 1.44 M shots at 122 kHz: 11.8 s of scan, 1.18 s at x10; deadline 1.48 + 3 s.
+            c.deadlines.scan_margin_s = 3.0;
+        })
+        .await;
+    assert_eq!(outcome.stops.len(), 2, "{:?}", outcome.failures());
+    match &outcome.stops[0].outcome {
+        StopOutcome::Abandoned(Abandonment::ScanDeadline { deadline_s, .. }) => {
+            assert!((deadline_s - 4.475).abs() < 0.01, "{deadline_s}")
+        }
+        other => panic!("{other}"),
+    }
+    assert_close_to_truth(&outcome, &truth);
+    let events = std::fs::read_to_string(dir.path().join("sessions/s/events.jsonl")).unwrap();
+    assert!(
+        events.contains(
+            "\"outcome\":\"abandoned\",\"reason\":\"the scan did not complete within its"
+        ),
+        "{events}"
+    );
+}
+
+/// The first scan's recording cannot be created: the failed arm is reported, the stop is
+/// abandoned with the reason, and the next stop calibrates.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_that_cannot_be_armed_is_reported_and_the_next_stop_calibrates() {
+    let sc = with_second_stop(small_scenario());
+    let (outcome, truth, _dir) =
+        run_scenario_with(sc, 3, 10.0, until_calibrated(), 200.0, |c, _| {
+            // A folder where the first scan's partial file would go.
+            let blocker = c.output.folder.join("s/scan-001.rxp.partial");
+            std::fs::create_dir_all(blocker).unwrap();
+        })
+        .await;
+    assert_eq!(outcome.stops.len(), 2, "{:?}", outcome.failures());
+    match &outcome.stops[0].outcome {
+        StopOutcome::Abandoned(Abandonment::Recording(e)) => {
+            assert!(e.0.contains("scan-001.rxp"), "{e}")
+        }
+        other => panic!("{other}"),
+    }
+    assert_close_to_truth(&outcome, &truth);
 }
 
 /// Also the keep-alive: 12 s of wall time at x10 is 120 s of simulated time, four times the
@@ -216,6 +308,7 @@ async fn an_unaligned_pos_keeps_the_daemon_waiting_and_the_control_link_alive() 
     assert!(outcome.calibration.is_none());
     let names: Vec<&str> = outcome.phases.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, vec!["waiting-for-pos"]);
+    assert!(outcome.stops.is_empty());
     assert_ne!(outcome.status.pos_alignment, Some(0), "{}", outcome.status);
     let session = dir.path().join("sessions/s");
     assert!(

@@ -360,11 +360,12 @@ impl Acquisition {
             self.calibrated_this_visit = false;
         }
         if nav.alignment != 0 {
-            match &self.state {
+            match &mut self.state {
                 State::Scanning(_) => self.refuse(Refusal::PosLeftNavigation {
                     alignment: nav.alignment,
                 }),
                 State::Calibrating { .. } | State::Writing { .. } => {}
+                State::WaitingForPos { alignment } => *alignment = Some(nav.alignment),
                 _ => self.go(State::WaitingForPos {
                     alignment: Some(nav.alignment),
                 }),

@@ -428,6 +428,10 @@ pub struct Faults {
     /// A stall of the data streams (nothing sent, data queued).
     #[serde(default)]
     pub stall: Option<Window>,
+    /// A stall of the scanner's data stream only (the POS goes on): a scan whose scene never
+    /// completes in time.
+    #[serde(default)]
+    pub stall_scanner: Option<Window>,
     /// Drop the scanner data connection at this fraction (0..1) of the frame scan.
     #[serde(default)]
     pub disconnect_scan_at_fraction: Option<f64>,

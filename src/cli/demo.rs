@@ -15,7 +15,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::daemon::clock::SystemClock;
 use crate::daemon::run::{self as hub, RunOptions};
-use crate::demo::{apply_faults, daemon_config, prepare_site, summarise, Truth};
+use crate::demo::{apply_faults, daemon_config, demo_session, prepare_site, summarise, Truth};
 
 /// The default scenario, built in so that the demo runs from anywhere.
 const DEFAULT_SCENARIO: &str = include_str!("../../config/sim/default.toml");
@@ -107,9 +107,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         });
         let options = RunOptions {
             session_name: "session".into(),
-            stop_after_calibration: true,
+            session: demo_session(&scenario),
             phase: Some(phase_tx),
-            ..RunOptions::default()
         };
         let cancel = CancellationToken::new();
         let timeout = cancel.clone();
@@ -133,19 +132,27 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
                 started.elapsed().as_secs_f64(),
                 outcome.session.display()
             );
-            for r in &outcome.refusals {
-                println!("refused before: {r}");
+            for r in outcome.failures() {
+                println!("before it: {r}");
             }
             Ok(ExitCode::SUCCESS)
         }
         None => {
-            let why = outcome.refusals.last().cloned().unwrap_or_else(|| {
-                format!(
+            for r in outcome.failures() {
+                eprintln!("demo: {r}");
+            }
+            let why = match outcome.stops.last() {
+                Some(last) if outcome.session_over => format!("{}: {}", last.stop, last.outcome),
+                _ => format!(
                     "no calibration within {} s; last status: {}",
                     args.timeout_s, outcome.status
-                )
-            });
-            anyhow::bail!("the demo did not calibrate: {why}")
+                ),
+            };
+            eprintln!(
+                "demo: no calibration written after {:.1} s: {why}",
+                started.elapsed().as_secs_f64()
+            );
+            Ok(ExitCode::from(2))
         }
     }
 }

@@ -31,7 +31,10 @@ pub fn run_daemon(args: RunArgs) -> anyhow::Result<ExitCode> {
         let clock = Arc::new(SystemClock);
         let options = RunOptions {
             session_name: rfc3339(clock.now_ns()).replace(':', "-"),
-            stop_after_calibration: args.once,
+            session: onesite_acquisition::SessionPlan {
+                calibrations: args.once.then_some(1),
+                stops: None,
+            },
             ..RunOptions::default()
         };
         let cancel = CancellationToken::new();
@@ -58,20 +61,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
 
 /// Logs to stderr, filtered by `RUST_LOG` (default `info`).
 pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    init_tracing_at("info");
 }
 
 /// Logs warnings and errors only (the demo prints its own progress).
 pub fn init_tracing_quiet() {
+    init_tracing_at("warn");
+}
+
+/// Logs to stderr at `level` unless `RUST_LOG` says otherwise; colours only on a terminal
+/// (journald and log files get plain lines).
+fn init_tracing_at(level: &str) {
+    use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .try_init();
 }

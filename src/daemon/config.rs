@@ -1,8 +1,9 @@
 //! The daemon's configuration file (`config/onesite.toml`): addresses, ports, serial device, PPS
 //! source, thresholds, site and targets, output folder.
 //!
-//! Every key is kebab-case and unknown keys are refused, so a typo is an error naming the file,
-//! the line and the key instead of a silently ignored setting.
+//! Every key is snake_case, as in the site, scenario and station files, and unknown keys are
+//! refused, so a typo is an error naming the file, the line and the key instead of a silently
+//! ignored setting. A kebab-case key of the earlier format is refused with the new key's name.
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -33,6 +34,18 @@ pub enum ConfigError {
         /// What is wrong, naming the key.
         message: String,
     },
+    /// A key of the earlier kebab-case format.
+    #[error("{path}:{line}: `{old}` is the earlier spelling of this key: write `{new}` (every key is snake_case)")]
+    OldKey {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the key.
+        line: usize,
+        /// The key as written.
+        old: String,
+        /// The key to write instead.
+        new: String,
+    },
     /// A value is out of its allowed range.
     #[error("{path}: `{key}` = {value} is out of range: {reason}")]
     Invalid {
@@ -49,7 +62,7 @@ pub enum ConfigError {
 
 /// The whole daemon configuration.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct Config {
     /// The POS LV connection.
     pub pos: PosConfig,
@@ -68,11 +81,93 @@ pub struct Config {
     pub calibration: CalibrationSettings,
     /// Where sessions and calibration files go.
     pub output: OutputConfig,
+    /// How long each phase of a stop may take.
+    #[serde(default)]
+    pub deadlines: DeadlineConfig,
+    /// Reconnection of the links.
+    #[serde(default)]
+    pub links: LinkConfig,
+}
+
+/// How long each phase of a stop may take before it is abandoned (`[deadlines]`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
+pub struct DeadlineConfig {
+    /// The scan's deadline is its programmed duration at `scanner.measurement_rate_hz`, plus
+    /// this fraction of it ...
+    pub scan_margin_fraction: f64,
+    /// ... plus this, s (connection, head positioning, start-up).
+    pub scan_margin_s: f64,
+    /// After the scanner reports the measurement finished, how long the data stream may take
+    /// to deliver the frame's end, s.
+    pub scene_drain_s: f64,
+    /// Longest silence of the POS navigation solution during a scan, s.
+    pub nav_silence_s: f64,
+    /// Longest calibration (extraction, adjustment), s.
+    pub calibration_s: f64,
+    /// Longest write of the calibration file, s.
+    pub write_s: f64,
+    /// Instrument seconds per host second: 1 on a vehicle (the demo sets its simulators'
+    /// speed factor).
+    pub time_scale: f64,
+}
+
+impl Default for DeadlineConfig {
+    fn default() -> Self {
+        let d = onesite_acquisition::Deadlines::default();
+        Self {
+            scan_margin_fraction: d.scan_margin_fraction,
+            scan_margin_s: d.scan_margin_s,
+            scene_drain_s: d.scene_drain_s,
+            nav_silence_s: d.nav_silence_s,
+            calibration_s: d.calibration_s,
+            write_s: d.write_s,
+            time_scale: d.time_scale,
+        }
+    }
+}
+
+impl DeadlineConfig {
+    /// The acquisition core's deadlines.
+    pub fn to_core(self) -> onesite_acquisition::Deadlines {
+        onesite_acquisition::Deadlines {
+            time_scale: self.time_scale,
+            scan_margin_fraction: self.scan_margin_fraction,
+            scan_margin_s: self.scan_margin_s,
+            scene_drain_s: self.scene_drain_s,
+            nav_silence_s: self.nav_silence_s,
+            calibration_s: self.calibration_s,
+            write_s: self.write_s,
+        }
+    }
+}
+
+/// Reconnection of the links (`[links]`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
+pub struct LinkConfig {
+    /// First delay before reconnecting, s; doubles at every failure.
+    pub backoff_first_s: f64,
+    /// Longest delay between reconnections, s.
+    pub backoff_max_s: f64,
+    /// The back-off starts again from its first delay only after a link carried valid data
+    /// for this long, s: a peer that accepts and closes at once is retried ever more slowly.
+    pub backoff_reset_after_s: f64,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self {
+            backoff_first_s: 0.2,
+            backoff_max_s: 10.0,
+            backoff_reset_after_s: 5.0,
+        }
+    }
 }
 
 /// Which POS data port the daemon reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "snake_case")]
 pub enum PosDataPort {
     /// Ethernet real-time data port (5602): low latency, may drop under load.
     RealTime,
@@ -82,7 +177,7 @@ pub enum PosDataPort {
 
 /// POS LV addresses and what to ask it for.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct PosConfig {
     /// TCP control port (5601 on the unit).
     pub control: SocketAddr,
@@ -120,7 +215,7 @@ fn default_keepalive() -> f64 {
 
 /// Where the scanner's RXP byte stream comes from.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields, tag = "kind")]
+#[serde(rename_all = "snake_case", deny_unknown_fields, tag = "kind")]
 pub enum RxpSource {
     /// A raw RXP byte stream over TCP (the simulator, or a RiVLib-based relay on the vehicle
     /// that forwards the scanner's RDTP stream).
@@ -135,9 +230,18 @@ pub enum RxpSource {
     },
 }
 
+impl std::fmt::Display for RxpSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RxpSource::Tcp { address } => write!(f, "TCP {address}"),
+            RxpSource::File { path } => write!(f, "file {}", path.display()),
+        }
+    }
+}
+
 /// The 3D panorama the daemon commands at a stop (SOCS angles, degrees at this edge).
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct PanoramaConfig {
     /// Lowest zenith angle, deg.
     pub theta_min_deg: f64,
@@ -166,9 +270,23 @@ impl Default for PanoramaConfig {
     }
 }
 
+impl PanoramaConfig {
+    /// Shots of the panorama: lines (frame steps) times shots per line (line steps).
+    pub fn shots(&self) -> u64 {
+        let lines = ((self.phi_max_deg - self.phi_min_deg).abs() / self.phi_step_deg).ceil();
+        let per_line = ((self.theta_max_deg - self.theta_min_deg) / self.theta_step_deg).ceil();
+        let n = lines.max(1.0) * per_line.max(1.0);
+        if n.is_finite() && n < 1e15 {
+            n as u64
+        } else {
+            u64::MAX
+        }
+    }
+}
+
 /// The scanner's control port and data input.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct ScannerConfig {
     /// ASCII control port (TCP 20002 on the unit).
     pub control: SocketAddr,
@@ -177,6 +295,10 @@ pub struct ScannerConfig {
     /// Measurement program (`MEAS_SET_PROG`).
     #[serde(default = "default_meas_prog")]
     pub measurement_program: u8,
+    /// The program's effective measurement rate, measurements/s (the scan's duration and
+    /// deadline follow from it and the panorama; 122,000 for the VZ-400's high-speed program).
+    #[serde(default = "default_meas_rate")]
+    pub measurement_rate_hz: f64,
     /// The panorama commanded at a calibration stop.
     #[serde(default)]
     pub panorama: PanoramaConfig,
@@ -185,10 +307,13 @@ pub struct ScannerConfig {
 fn default_meas_prog() -> u8 {
     1
 }
+fn default_meas_rate() -> f64 {
+    122_000.0
+}
 
 /// The source of PPS edges.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields, tag = "kind")]
+#[serde(rename_all = "snake_case", deny_unknown_fields, tag = "kind")]
 pub enum PpsSource {
     /// No PPS: NMEA alone (coarse; reported as such).
     None,
@@ -203,7 +328,7 @@ pub enum PpsSource {
 
 /// NMEA + PPS time input.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct GnssConfig {
     /// Serial device carrying NMEA (ZDA, RMC, GGA).
     pub serial: PathBuf,
@@ -224,7 +349,7 @@ fn default_pps() -> PpsSource {
 
 /// When the vehicle counts as stopped, and when as driving again.
 #[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct StopConfig {
     /// Speed below which the vehicle may be stopped, m/s.
     pub speed_max_m_s: f64,
@@ -249,7 +374,7 @@ impl Default for StopConfig {
 
 /// The calibration site: its file and the geofence around its origin.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct SiteConfig {
     /// The site file (origin, target radius, surveyed targets), relative to this file.
     pub file: PathBuf,
@@ -264,7 +389,7 @@ fn default_geofence() -> f64 {
 
 /// Calibration settings that override the site file's.
 #[derive(Debug, Clone, Copy, Default, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct CalibrationSettings {
     /// Reflectance threshold of target points, dB (the site file's value when absent).
     pub threshold_db: Option<f32>,
@@ -277,7 +402,7 @@ pub struct CalibrationSettings {
 
 /// Output folders.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct OutputConfig {
     /// Session folders (captures, event log, status) go below this folder.
     pub folder: PathBuf,
@@ -306,6 +431,7 @@ impl Config {
 
     /// Parses configuration text; `path` only names the file in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        refuse_old_keys(text, path)?;
         let config: Config = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
             ConfigError::Parse {
@@ -328,23 +454,23 @@ impl Config {
         };
         if ![1, 2, 10, 20, 25, 50, 100, 200].contains(&self.pos.rate_hz) {
             return Err(invalid(
-                "pos.rate-hz",
+                "pos.rate_hz",
                 self.pos.rate_hz.to_string(),
                 "the POS accepts 1, 2, 10, 20, 25, 50, 100 or 200 Hz",
             ));
         }
         if !(0.1..=25.0).contains(&self.pos.keepalive_s) {
             return Err(invalid(
-                "pos.keepalive-s",
+                "pos.keepalive_s",
                 self.pos.keepalive_s.to_string(),
                 "must be 0.1 to 25 s to stay inside the POS's 30 s timeout",
             ));
         }
         if self.stop.resume_speed_m_s <= self.stop.speed_max_m_s {
             return Err(invalid(
-                "stop.resume-speed-m-s",
+                "stop.resume_speed_m_s",
                 self.stop.resume_speed_m_s.to_string(),
-                "must exceed stop.speed-max-m-s (hysteresis)",
+                "must exceed stop.speed_max_m_s (hysteresis)",
             ));
         }
         let p = &self.scanner.panorama;
@@ -352,11 +478,94 @@ impl Config {
             return Err(invalid(
                 "scanner.panorama",
                 format!("{p:?}"),
-                "steps must be positive and theta-max above theta-min",
+                "steps must be positive and theta_max_deg above theta_min_deg",
+            ));
+        }
+        if !(self.scanner.measurement_rate_hz > 0.0 && self.scanner.measurement_rate_hz <= 1.2e6) {
+            return Err(invalid(
+                "scanner.measurement_rate_hz",
+                self.scanner.measurement_rate_hz.to_string(),
+                "must be above 0 and at most 1.2 MHz",
+            ));
+        }
+        let d = &self.deadlines;
+        for (key, v) in [
+            ("deadlines.scan_margin_fraction", d.scan_margin_fraction),
+            ("deadlines.scan_margin_s", d.scan_margin_s),
+            ("deadlines.scene_drain_s", d.scene_drain_s),
+            ("deadlines.nav_silence_s", d.nav_silence_s),
+            ("deadlines.calibration_s", d.calibration_s),
+            ("deadlines.write_s", d.write_s),
+            ("deadlines.time_scale", d.time_scale),
+            ("links.backoff_first_s", self.links.backoff_first_s),
+            ("links.backoff_max_s", self.links.backoff_max_s),
+            (
+                "links.backoff_reset_after_s",
+                self.links.backoff_reset_after_s,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0 && v <= 1e6) {
+                return Err(invalid(
+                    key,
+                    v.to_string(),
+                    "must be a number from 0 to 1e6",
+                ));
+            }
+        }
+        if d.time_scale <= 0.0 {
+            return Err(invalid(
+                "deadlines.time_scale",
+                d.time_scale.to_string(),
+                "must be above 0 (1 on a vehicle)",
             ));
         }
         Ok(())
     }
+}
+
+/// Refuses a kebab-case key of the earlier format, naming the snake_case key to write.
+fn refuse_old_keys(text: &str, path: &Path) -> Result<(), ConfigError> {
+    // A text that is not TOML is left to the typed parse, which names the line.
+    let Ok(doc) = text.parse::<toml::Table>() else {
+        return Ok(());
+    };
+    let Some(old) = first_kebab_key(&doc) else {
+        return Ok(());
+    };
+    let line = text
+        .lines()
+        .position(|l| {
+            let l = l.trim_start().trim_start_matches('[');
+            l.starts_with(old.as_str()) && !l.starts_with('#')
+        })
+        .or_else(|| text.lines().position(|l| l.contains(old.as_str())))
+        .map_or(0, |i| i + 1);
+    Err(ConfigError::OldKey {
+        path: path.to_owned(),
+        line,
+        new: old.replace('-', "_"),
+        old,
+    })
+}
+
+fn first_kebab_key(table: &toml::Table) -> Option<String> {
+    for (key, value) in table {
+        if key.contains('-') {
+            return Some(key.clone());
+        }
+        let found = match value {
+            toml::Value::Table(t) => first_kebab_key(t),
+            toml::Value::Array(items) => items.iter().find_map(|v| match v {
+                toml::Value::Table(t) => first_kebab_key(t),
+                _ => None,
+            }),
+            _ => None,
+        };
+        if found.is_some() {
+            return found;
+        }
+    }
+    None
 }
 
 /// 1-based line and column of a byte offset.
@@ -385,7 +594,7 @@ file = "sites/demo.toml"
 
 [output]
 folder = "sessions"
-calibration-file = "calibration.toml"
+calibration_file = "calibration.toml"
 "#;
 
     #[test]
@@ -398,12 +607,12 @@ calibration-file = "calibration.toml"
 
     #[test]
     fn unknown_key_is_refused_with_its_line() {
-        let text = GOOD.replace("[site]\n", "[site]\nfile-name = \"x\"\n");
+        let text = GOOD.replace("[site]\n", "[site]\nfile_name = \"x\"\n");
         let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
         match err {
             ConfigError::Parse { line, message, .. } => {
                 assert_eq!(line, 11, "{message}");
-                assert!(message.contains("file-name"), "{message}");
+                assert!(message.contains("file_name"), "{message}");
             }
             other => panic!("unexpected {other:?}"),
         }
@@ -413,18 +622,64 @@ calibration-file = "calibration.toml"
     fn out_of_range_rate_is_refused() {
         let text = GOOD.replace(
             "data = \"127.0.0.1:5602\"",
-            "data = \"127.0.0.1:5602\"\nrate-hz = 30",
+            "data = \"127.0.0.1:5602\"\nrate_hz = 30",
         );
         let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
         assert!(
             matches!(
                 err,
                 ConfigError::Invalid {
-                    key: "pos.rate-hz",
+                    key: "pos.rate_hz",
                     ..
                 }
             ),
             "{err}"
         );
+    }
+
+    #[test]
+    fn an_old_kebab_case_key_is_refused_with_the_new_name() {
+        let text = GOOD.replace("calibration_file", "calibration-file");
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "x.toml:15: `calibration-file` is the earlier spelling of this key: write `calibration_file` (every key is snake_case)"
+        );
+        let text = GOOD.replace(
+            "data = \"127.0.0.1:5602\"",
+            "data = \"127.0.0.1:5602\"\ndata-port = \"logging\"",
+        );
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::OldKey { new, line: 5, .. } if new == "data_port"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn deadlines_and_links_parse_and_are_checked() {
+        let text = format!("{GOOD}\n[deadlines]\nscan_margin_s = 12\ntime_scale = 8\n[links]\nbackoff_reset_after_s = 2\n");
+        let c = Config::parse(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(c.deadlines.scan_margin_s, 12.0);
+        assert_eq!(c.deadlines.time_scale, 8.0);
+        assert_eq!(c.links.backoff_reset_after_s, 2.0);
+        let text = format!("{GOOD}\n[deadlines]\ncalibration_s = nan\n");
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                ConfigError::Invalid {
+                    key: "deadlines.calibration_s",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn panorama_shots() {
+        let p = PanoramaConfig::default();
+        assert_eq!(p.shots(), 12_000 * 3_334);
     }
 }

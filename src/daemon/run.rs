@@ -1,11 +1,19 @@
-//! The daemon's hub: starts one task per source, feeds the orchestrator with the POS solution,
-//! carries its actions out (command the scan, record the scene, calibrate), keeps the session
-//! folder and the status line. `onesite run` and `onesite demo` both end up here.
+//! The daemon's hub: thin I/O around the acquisition core. It starts one task per source,
+//! turns what they report into the core's events (with the host time), and carries out the
+//! core's commands: arm a recording, program a scan, abort it, calibrate, write the file, log.
+//! Every file goes through the one writer thread ([`Writer`]); `status.json` is replaced once a
+//! second. `onesite run` and `onesite demo` both end up here.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
 use nalgebra::Vector3;
+use onesite_acquisition::{
+    Acquisition, AcquisitionConfig, CalibrationSummary, Command, Event, ExternalError, Link,
+    NavSample, Notice, ScanId, ScanPlan, ScannerClock, SceneReport, SessionPlan, StopId,
+    StopOutcome, StopRecord, StopThresholds,
+};
 use onesite_core::geodesy::Geodetic;
 use onesite_core::GpsTime;
 use onesite_poslv::{Frame, Group, GroupFrame, TimeBase};
@@ -17,13 +25,13 @@ use super::clock::SharedClock;
 use super::config::Config;
 use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
 use super::drivers::pos::{self, PosEvent};
-use super::drivers::scanner::{self, ScannerCommand, ScannerEvent};
-use super::drivers::scanner_control::{ControlError, ScannerControl};
+use super::drivers::scanner::{self, DataTask, ScannerCommand, ScannerEvent};
+use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
 use super::drivers::LinkChange;
-use super::orchestrator::{Action, NavObservation, Orchestrator, State};
 use super::pps::PpsEdge;
-use super::session::{Capture, Event, Session, SessionError};
+use super::session::{Event as LogEvent, Session, SessionError};
 use super::status::Status;
+use super::writer::{FileHandle, WriteFailure, Writer};
 use crate::calib::pos_input::pos_records_from_bytes;
 use crate::calib::site::SiteError;
 use crate::calib::{
@@ -39,10 +47,9 @@ use crate::timetag::LockState;
 pub struct RunOptions {
     /// Name of the session folder (e.g. the start time).
     pub session_name: String,
-    /// End the run after the first calibration file is written (the demo and the tests).
-    pub stop_after_calibration: bool,
-    /// End the run after this many refusals (tests); `None` = never.
-    pub stop_after_refusals: Option<usize>,
+    /// When the session is over; the run ends there (`SessionPlan::default()`: never, the
+    /// vehicle daemon's way).
+    pub session: SessionPlan,
     /// Receives the state name at every transition (progress display).
     pub phase: Option<watch::Sender<String>>,
 }
@@ -54,12 +61,25 @@ pub struct RunOutcome {
     pub session: PathBuf,
     /// The calibration written, if any, with its file.
     pub calibration: Option<(Calibration, PathBuf)>,
-    /// Refusals, in order, one sentence each.
-    pub refusals: Vec<String>,
+    /// Every stop, in order, with how it ended.
+    pub stops: Vec<StopRecord>,
+    /// Whether the session's plan was fulfilled (else the run was cancelled).
+    pub session_over: bool,
     /// Host time spent in each state, in order of entry: (state, seconds).
     pub phases: Vec<(String, f64)>,
     /// The last status.
     pub status: Status,
+}
+
+impl RunOutcome {
+    /// Stops that did not end in a calibration, as sentences.
+    pub fn failures(&self) -> Vec<String> {
+        self.stops
+            .iter()
+            .filter(|s| s.outcome != StopOutcome::Done)
+            .map(|s| format!("{}: {}", s.stop, s.outcome))
+            .collect()
+    }
 }
 
 /// Why the daemon could not run.
@@ -78,21 +98,41 @@ pub enum DaemonError {
         /// The site file.
         path: PathBuf,
     },
+    /// The file writer thread could not start.
+    #[error("cannot start the file writer: {0}")]
+    Writer(std::io::Error),
 }
 
 /// The records of the POS data-port bytes kept in memory for calibration (the newest
 /// `MAX_POS_RING` bytes), cut at a `$GRP` so the framer starts clean.
 const MAX_POS_RING: usize = 64 << 20;
 
+/// Jobs queued to the file writer before senders wait.
+const WRITER_QUEUE: usize = 1024;
+
+/// Results of the hub's own background jobs.
+enum Completion {
+    Calibrated {
+        stop: StopId,
+        result: Result<Calibration, String>,
+    },
+    Written {
+        stop: StopId,
+        result: Result<(Calibration, PathBuf), String>,
+    },
+}
+
 struct Hub {
     config: Config,
     clock: SharedClock,
     options: RunOptions,
     session: Session,
-    pos_capture: Option<Capture>,
-    nmea_capture: Option<Capture>,
+    writer: Writer,
+    events: Option<FileHandle>,
+    pos_capture: Option<FileHandle>,
+    nmea_capture: Option<FileHandle>,
     pos_ring: Vec<u8>,
-    orchestrator: Orchestrator,
+    core: Acquisition,
     status: Status,
     site_name: String,
     site_origin: Vector3<f64>,
@@ -101,16 +141,43 @@ struct Hub {
     week: Option<u32>,
     week_tx: watch::Sender<Option<u32>>,
     scanner_cmd: mpsc::Sender<ScannerCommand>,
-    scan_task: Option<JoinHandle<Result<(), ControlError>>>,
-    calib_task: Option<JoinHandle<Result<Calibration, String>>>,
-    pending_scene: Option<Scene>,
-    last_nav_time: GpsTime,
+    control_tx: mpsc::Sender<ControlEvent>,
+    done_tx: mpsc::Sender<Completion>,
+    scan_task: Option<(ScanId, JoinHandle<()>)>,
+    scenes: HashMap<ScanId, Scene>,
+    calibrations: HashMap<StopId, Calibration>,
     outcome: RunOutcome,
     phase_started_ns: i64,
     gnss_model: Option<onesite_nmea::TimeModel>,
+    /// Log lines of the synchronous handlers, written by `execute`.
+    pending_logs: Vec<LogEvent>,
 }
 
-/// Runs the daemon until `cancel` (or the options' end condition).
+/// The acquisition core's configuration from the daemon's.
+pub fn acquisition_config(
+    config: &Config,
+    calib: &CalibrationConfig,
+    session: SessionPlan,
+) -> AcquisitionConfig {
+    AcquisitionConfig {
+        stop: StopThresholds {
+            speed_max_m_s: config.stop.speed_max_m_s,
+            rate_max_rad_s: config.stop.rate_max_deg_s.to_radians(),
+            settle_s: config.stop.settle_s,
+            resume_speed_m_s: config.stop.resume_speed_m_s,
+            geofence_m: config.site.geofence_radius_m,
+        },
+        scan: ScanPlan {
+            shots: config.scanner.panorama.shots(),
+            measurement_rate_hz: config.scanner.measurement_rate_hz,
+        },
+        deadlines: config.deadlines.to_core(),
+        max_unlocked_fraction: calib.max_unlocked_fraction,
+        session,
+    }
+}
+
+/// Runs the daemon until `cancel` (or the end of the options' session).
 pub async fn run(
     config: Config,
     clock: SharedClock,
@@ -138,10 +205,12 @@ pub async fn run(
             Threshold::Reflectance { .. } => Threshold::Reflectance { min_db: db },
         };
     }
-    let mut session = Session::create(&config.output.folder, &options.session_name)?;
-    let pos_capture = open_capture(&mut session, "pos.bin", &clock);
+    let session = Session::create(&config.output.folder, &options.session_name)?;
+    let (writer, mut write_failures) = Writer::start(WRITER_QUEUE).map_err(DaemonError::Writer)?;
+    let events = open_capture(&writer, &session, "events.jsonl").await;
+    let pos_capture = open_capture(&writer, &session, "pos.bin").await;
     let nmea_capture = if config.gnss.is_some() {
-        open_capture(&mut session, "nmea.log", &clock)
+        open_capture(&writer, &session, "nmea.log").await
     } else {
         None
     };
@@ -149,26 +218,34 @@ pub async fn run(
     let (pos_tx, mut pos_rx) = mpsc::channel::<PosEvent>(4096);
     let (scan_tx, mut scan_rx) = mpsc::channel::<ScannerEvent>(256);
     let (cmd_tx, cmd_rx) = mpsc::channel::<ScannerCommand>(8);
+    let (control_tx, mut control_rx) = mpsc::channel::<ControlEvent>(64);
+    let (done_tx, mut done_rx) = mpsc::channel::<Completion>(8);
     let (week_tx, week_rx) = watch::channel(None);
     let tasks = CancellationToken::new();
     let mut handles = vec![
         tokio::spawn(pos::run_data(
             config.pos.clone(),
+            config.links,
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
         )),
         tokio::spawn(pos::run_control(
             config.pos.clone(),
+            config.links,
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
         )),
         tokio::spawn(scanner::run_data(
-            config.scanner.data.clone(),
-            ScanConfig::default(),
-            week_rx,
-            clock.clone(),
+            DataTask {
+                source: config.scanner.data.clone(),
+                scan: ScanConfig::default(),
+                links: config.links,
+                week: week_rx,
+                clock: clock.clone(),
+                writer: writer.clone(),
+            },
             cmd_rx,
             scan_tx,
             tasks.clone(),
@@ -185,8 +262,9 @@ pub async fn run(
     drop(pos_tx);
     let (mut gnss_rx, mut pps_rx) = start_gnss(&config, &clock);
 
+    let core = Acquisition::new(acquisition_config(&config, &calib_config, options.session));
     let status = Status {
-        state: State::WaitingForPos.to_string(),
+        state: core.state().to_string(),
         scanner_clock: "no-data".into(),
         gnss_time: if config.gnss.is_some() {
             "starting".into()
@@ -196,7 +274,6 @@ pub async fn run(
         ..Status::default()
     };
     let mut hub = Hub {
-        orchestrator: Orchestrator::new(config.stop, config.site.geofence_radius_m),
         phase_started_ns: clock.now_ns(),
         gnss_model: config
             .gnss
@@ -206,10 +283,13 @@ pub async fn run(
             session: session.folder().to_owned(),
             ..RunOutcome::default()
         },
+        core,
         config,
         clock,
         options,
         session,
+        writer,
+        events,
         pos_capture,
         nmea_capture,
         pos_ring: Vec::new(),
@@ -221,57 +301,610 @@ pub async fn run(
         week: None,
         week_tx,
         scanner_cmd: cmd_tx,
+        control_tx,
+        done_tx,
         scan_task: None,
-        calib_task: None,
-        pending_scene: None,
-        last_nav_time: GpsTime::default(),
+        scenes: HashMap::new(),
+        calibrations: HashMap::new(),
+        pending_logs: Vec::new(),
     };
-    hub.report_phase(State::WaitingForPos.name());
+    let first = hub.core.state().name();
+    hub.report_phase(first);
     let mut tick = tokio::time::interval(Duration::from_secs(1));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
+        let wake = hub.core.poll_timeout().map(|t| {
+            Duration::from_nanos(u64::try_from(t.saturating_sub(hub.clock.now_ns())).unwrap_or(0))
+        });
         tokio::select! {
             () = cancel.cancelled() => break,
-            Some(ev) = pos_rx.recv() => hub.on_pos(ev),
+            Some(ev) = pos_rx.recv() => hub.on_pos(ev).await,
             Some(ev) = scan_rx.recv() => hub.on_scanner(ev),
-            Some(ev) = recv_opt(&mut gnss_rx) => hub.on_gnss(ev),
-            Some(edge) = recv_opt(&mut pps_rx) => hub.on_pps(edge),
-            r = join_opt(&mut hub.scan_task) => {
-                hub.scan_task = None;
-                hub.on_scan_control(r);
-            }
-            r = join_opt(&mut hub.calib_task) => {
-                hub.calib_task = None;
-                hub.on_calibrated(r);
-            }
-            _ = tick.tick() => hub.write_status(),
+            Some(ev) = control_rx.recv() => hub.on_control(ev),
+            Some(done) = done_rx.recv() => hub.on_completion(done).await,
+            Some(ev) = recv_opt(&mut gnss_rx) => hub.on_gnss(ev).await,
+            Some(edge) = recv_opt(&mut pps_rx) => hub.on_pps(edge).await,
+            Some(f) = write_failures.recv() => hub.on_write_failure(f).await,
+            () = sleep_opt(wake) => hub.feed(Event::Timer),
+            _ = tick.tick() => hub.write_status().await,
         }
-        if hub.finished() {
+        hub.execute().await;
+        if hub.outcome.session_over {
             break;
         }
     }
     tasks.cancel();
+    if let Some((_, t)) = hub.scan_task.take() {
+        t.abort();
+    }
     for h in handles {
         let _ = h.await;
     }
-    hub.write_status();
+    hub.write_status().await;
     hub.close_phase();
-    if let Some(c) = hub.pos_capture.as_mut() {
-        let _ = c.sync();
+    for f in [
+        hub.pos_capture.take(),
+        hub.nmea_capture.take(),
+        hub.events.take(),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        let _ = f.close().await;
     }
+    // Everything queued before this has reached the disk's cache.
+    let _ = hub.writer.run(|| ()).await;
     hub.outcome.status = hub.status.clone();
     Ok(hub.outcome)
 }
 
-fn open_capture(session: &mut Session, name: &str, clock: &SharedClock) -> Option<Capture> {
-    match session.capture(name) {
+async fn open_capture(writer: &Writer, session: &Session, name: &str) -> Option<FileHandle> {
+    match writer.capture(&session.folder().join(name)).await {
         Ok(c) => Some(c),
         Err(e) => {
             tracing::error!(error = %e, "capture disabled");
-            let _ = session.log(&Event::DiskError {
-                host_time_ns: clock.now_ns(),
-                message: e.to_string(),
-            });
             None
+        }
+    }
+}
+
+async fn sleep_opt(d: Option<Duration>) {
+    match d {
+        Some(d) => tokio::time::sleep(d).await,
+        None => std::future::pending().await,
+    }
+}
+
+/// The core's link of a driver's link name.
+fn core_link(name: &str) -> Option<Link> {
+    Some(match name {
+        "pos.data" => Link::PosData,
+        "pos.control" => Link::PosControl,
+        "scanner.data" => Link::ScannerData,
+        "scanner.control" => Link::ScannerControl,
+        "gnss" => Link::Gnss,
+        _ => return None,
+    })
+}
+
+impl Hub {
+    fn feed(&mut self, event: Event) {
+        let now = self.clock.now_ns();
+        self.core.handle(event, now);
+    }
+
+    async fn log(&mut self, event: LogEvent) {
+        let Some(events) = &self.events else { return };
+        let mut line = serde_json::to_vec(&event).unwrap_or_default();
+        line.push(b'\n');
+        if events.append(line.into()).await.is_err() {
+            self.events = None;
+        }
+    }
+
+    async fn on_write_failure(&mut self, f: WriteFailure) {
+        tracing::error!(path = %f.path.display(), "{}", f.message);
+        let host_time_ns = self.clock.now_ns();
+        self.log(LogEvent::DiskError {
+            host_time_ns,
+            message: f.message,
+        })
+        .await;
+    }
+
+    async fn on_link(&mut self, link: LinkChange) {
+        match link.link {
+            "pos.data" => self.status.pos_link = link.up,
+            "scanner.data" => self.status.scanner_link = link.up,
+            _ => {}
+        }
+        if let Some(l) = core_link(link.link) {
+            self.feed(Event::Link {
+                link: l,
+                up: link.up,
+            });
+        }
+        self.log(LogEvent::Connection {
+            host_time_ns: link.host_ns,
+            link: link.link.to_owned(),
+            what: link.what,
+        })
+        .await;
+    }
+
+    async fn on_pos(&mut self, ev: PosEvent) {
+        match ev {
+            PosEvent::Raw { bytes, .. } => {
+                self.pos_ring.extend_from_slice(&bytes);
+                if let Some(c) = &self.pos_capture {
+                    if c.append(bytes).await.is_err() {
+                        self.pos_capture = None;
+                    }
+                }
+                if self.pos_ring.len() > MAX_POS_RING {
+                    let cut = self.pos_ring.len() - MAX_POS_RING / 2;
+                    let start = self.pos_ring[cut..]
+                        .windows(4)
+                        .position(|w| w == b"$GRP")
+                        .map_or(self.pos_ring.len(), |p| cut + p);
+                    self.pos_ring.drain(..start);
+                }
+            }
+            PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame).await,
+            PosEvent::Stats(stats) => {
+                self.status.pos_rejected = stats.rejected.total();
+                let host_time_ns = self.clock.now_ns();
+                self.log(LogEvent::Rejections {
+                    host_time_ns,
+                    stream: "pos".into(),
+                    frames_rejected: stats.rejected.total(),
+                    bytes_discarded: stats.bytes_discarded,
+                })
+                .await;
+            }
+            PosEvent::Acknowledged { message_id, code } => {
+                tracing::debug!(message_id, code = code.0, "POS acknowledged");
+            }
+            PosEvent::Link(link) => self.on_link(link).await,
+        }
+    }
+
+    async fn on_pos_frame(&mut self, frame: Frame) {
+        let Frame::Group(g) = frame else { return };
+        match &g.group {
+            Group::PrimaryGnssStatus(s) => {
+                if let Some(w) = s.gps_utc_week.filter(|&w| w > 0) {
+                    if self.week != Some(w) {
+                        self.week = Some(w);
+                        let _ = self.week_tx.send(Some(w));
+                    }
+                }
+            }
+            Group::PpsTimeRecovery(p) if p.time_sync_status != self.status.pos_time_sync => {
+                self.status.pos_time_sync = p.time_sync_status;
+                let host_time_ns = self.clock.now_ns();
+                let state = match p.time_sync_status {
+                    Some(code) => format!("time sync status {code}"),
+                    None => "time sync status not reported".into(),
+                };
+                self.log(LogEvent::Sync {
+                    host_time_ns,
+                    source: "pos".into(),
+                    state,
+                })
+                .await;
+            }
+            Group::NavSolution(n) => {
+                let Some(week) = self.week else { return };
+                let Some(time) = frame_gps_time(&g, week) else {
+                    return;
+                };
+                let (Some(lat), Some(lon), Some(alt)) =
+                    (n.latitude_deg, n.longitude_deg, n.altitude_m)
+                else {
+                    return;
+                };
+                let p = Geodetic::from_deg(lat, lon, alt).to_ecef();
+                let distance = (p.0 - self.site_origin).norm();
+                let rates = [
+                    n.angular_rate_longitudinal_deg_s,
+                    n.angular_rate_transverse_deg_s,
+                    n.angular_rate_down_deg_s,
+                ];
+                let max_rate = rates
+                    .iter()
+                    .map(|r| f64::from(r.unwrap_or(0.0)).abs())
+                    .fold(0.0, f64::max);
+                let speed = f64::from(n.speed_m_s.unwrap_or(f32::MAX));
+                let alignment = n.alignment_status.unwrap_or(u8::MAX);
+                self.status.pos_alignment = Some(alignment);
+                self.status.speed_m_s = Some(speed);
+                self.status.distance_to_site_m = Some(distance);
+                self.feed(Event::Nav(NavSample {
+                    time,
+                    speed_m_s: speed,
+                    max_rate_rad_s: max_rate.to_radians(),
+                    alignment,
+                    distance_to_site_m: distance,
+                }));
+            }
+            _ => {}
+        }
+    }
+
+    fn on_scanner(&mut self, ev: ScannerEvent) {
+        match ev {
+            ScannerEvent::Link(link) => {
+                self.status.scanner_link = link.up;
+                self.feed(Event::Link {
+                    link: Link::ScannerData,
+                    up: link.up,
+                });
+                tracing::info!(up = link.up, what = %link.what, "scanner.data");
+                self.pending_logs.push(LogEvent::Connection {
+                    host_time_ns: link.host_ns,
+                    link: link.link.to_owned(),
+                    what: link.what,
+                });
+            }
+            ScannerEvent::Lock(lock) => {
+                let (name, clock) = match lock {
+                    LockState::Locked => ("locked", ScannerClock::Locked),
+                    LockState::Holdover => ("holdover", ScannerClock::Holdover),
+                    LockState::Unlocked => ("unlocked", ScannerClock::Unlocked),
+                };
+                self.status.scanner_clock = name.into();
+                self.feed(Event::ScannerClock(clock));
+                self.pending_logs.push(LogEvent::Sync {
+                    host_time_ns: self.clock.now_ns(),
+                    source: "scanner".into(),
+                    state: name.into(),
+                });
+            }
+            ScannerEvent::Armed { scan } => self.feed(Event::RecordingArmed { scan }),
+            ScannerEvent::FrameStarted { scan } => {
+                tracing::info!(%scan, "frame scan started");
+                self.feed(Event::FrameStarted { scan });
+            }
+            ScannerEvent::SceneComplete {
+                scan,
+                scene,
+                raw_path,
+                raw_bytes,
+            } => {
+                tracing::info!(%scan, path = %raw_path.display(), raw_bytes, "scene complete");
+                let s = &scene.stats;
+                let report = SceneReport {
+                    echoes_timed: s.echoes_timed(),
+                    echoes_unlocked: s.echoes_not_pps_locked,
+                    echoes_untimed: s.echoes_untimed,
+                };
+                // Only the newest scene is kept: the core calibrates from nothing older.
+                self.scenes.clear();
+                self.scenes.insert(scan, *scene);
+                self.feed(Event::SceneComplete { scan, report });
+            }
+            ScannerEvent::SceneFailed { scan, reason } => self.feed(Event::RecordingFailed {
+                scan,
+                error: ExternalError(reason),
+            }),
+            ScannerEvent::Rejected(n) => {
+                self.status.rxp_rejected = n;
+                self.pending_logs.push(LogEvent::Rejections {
+                    host_time_ns: self.clock.now_ns(),
+                    stream: "rxp".into(),
+                    frames_rejected: n,
+                    bytes_discarded: 0,
+                });
+            }
+        }
+    }
+
+    fn on_control(&mut self, ev: ControlEvent) {
+        match ev {
+            ControlEvent::Started { scan, ident } => {
+                tracing::info!(%scan, %ident, "scan started");
+                self.feed(Event::ScanStarted { scan });
+            }
+            ControlEvent::Progress { scan, percent } => {
+                self.feed(Event::ScanProgress { scan, percent });
+            }
+            ControlEvent::Measured { scan } => self.feed(Event::ScanMeasured { scan }),
+            ControlEvent::Failed { scan, error } => self.feed(Event::ScanControlFailed {
+                scan,
+                error: ExternalError::new(error),
+            }),
+        }
+    }
+
+    async fn on_completion(&mut self, done: Completion) {
+        match done {
+            Completion::Calibrated { stop, result } => match result {
+                Ok(cal) => {
+                    let summary = CalibrationSummary {
+                        targets_used: cal.targets.iter().filter(|t| t.used).count(),
+                        residual_rms_m: cal.residual_rms_m,
+                    };
+                    self.calibrations.insert(stop, cal);
+                    self.feed(Event::Calibrated {
+                        stop,
+                        result: Ok(summary),
+                    });
+                }
+                Err(e) => self.feed(Event::Calibrated {
+                    stop,
+                    result: Err(ExternalError(e)),
+                }),
+            },
+            Completion::Written { stop, result } => match result {
+                Ok((cal, path)) => {
+                    let gps_time_ns = self.core.last_nav().map_or(0, |n| n.time.ns());
+                    self.log(LogEvent::Calibration {
+                        gps_time_ns,
+                        path: path.display().to_string(),
+                        residual_rms_m: cal.residual_rms_m,
+                    })
+                    .await;
+                    self.outcome.calibration = Some((cal, path));
+                    self.feed(Event::CalibrationWritten {
+                        stop,
+                        result: Ok(()),
+                    });
+                }
+                Err(e) => self.feed(Event::CalibrationWritten {
+                    stop,
+                    result: Err(ExternalError(e)),
+                }),
+            },
+        }
+    }
+
+    /// Carries out the core's commands (and logs what the synchronous handlers queued).
+    async fn execute(&mut self) {
+        for event in std::mem::take(&mut self.pending_logs) {
+            self.log(event).await;
+        }
+        while let Some(command) = self.core.poll_command() {
+            match command {
+                Command::ArmRecording { scan } => self.arm(scan),
+                Command::StartScan { scan } => self.start_scan(scan),
+                Command::AbortScan { scan } => self.abort_scan(scan),
+                Command::DisarmRecording { scan } => {
+                    let _ = self.scanner_cmd.try_send(ScannerCommand::Disarm { scan });
+                }
+                Command::Calibrate { stop, scan, .. } => self.calibrate(stop, scan),
+                Command::WriteCalibration { stop } => self.write_calibration(stop),
+                Command::Log(notice) => self.notice(notice).await,
+                Command::SessionOver {
+                    calibrations,
+                    stops,
+                } => {
+                    tracing::info!(calibrations, stops, "session over");
+                    if self.options.session != SessionPlan::default() {
+                        self.outcome.session_over = true;
+                    }
+                }
+            }
+        }
+    }
+
+    fn arm(&mut self, scan: ScanId) {
+        let buffer = SceneBufferConfig {
+            threshold: self.calib_config.extract.threshold,
+            max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
+        };
+        let command = ScannerCommand::Arm {
+            scan,
+            raw_path: self.session.scan_path(scan),
+            buffer,
+        };
+        if let Err(e) = self.scanner_cmd.try_send(command) {
+            let why = match e {
+                mpsc::error::TrySendError::Full(_) => "its command queue is full",
+                mpsc::error::TrySendError::Closed(_) => "it is not running",
+            };
+            self.feed(Event::RecordingFailed {
+                scan,
+                error: ExternalError(format!("the scanner data task cannot be armed: {why}")),
+            });
+        }
+    }
+
+    fn start_scan(&mut self, scan: ScanId) {
+        let order = ScanOrder {
+            scan,
+            addr: self.config.scanner.control,
+            program: self.config.scanner.measurement_program,
+            panorama: self.config.scanner.panorama,
+            timeout: Duration::from_secs(10),
+            poll: Duration::from_millis(500),
+        };
+        if let Some((_, old)) = self.scan_task.take() {
+            old.abort();
+        }
+        let tx = self.control_tx.clone();
+        self.scan_task = Some((scan, tokio::spawn(scanner_control::run_scan(order, tx))));
+    }
+
+    fn abort_scan(&mut self, scan: ScanId) {
+        if let Some((s, t)) = self.scan_task.take() {
+            t.abort();
+            if s != scan {
+                tracing::debug!(%s, %scan, "aborting an older scan's control task");
+            }
+        }
+        let addr = self.config.scanner.control;
+        tokio::spawn(async move {
+            let result = async {
+                let mut c = ScannerControl::connect(addr, Duration::from_secs(5)).await?;
+                c.abort().await
+            }
+            .await;
+            match result {
+                Ok(()) => tracing::info!(%scan, "scan aborted"),
+                Err(e) => tracing::warn!(%scan, error = %e, "MEAS_ABORT failed"),
+            }
+        });
+    }
+
+    fn calibrate(&mut self, stop: StopId, scan: ScanId) {
+        let Some(scene) = self.scenes.remove(&scan) else {
+            self.feed(Event::Calibrated {
+                stop,
+                result: Err(ExternalError(format!(
+                    "the scene of {scan} is not in memory"
+                ))),
+            });
+            return;
+        };
+        let bytes = self.pos_ring.clone();
+        let week = self.week;
+        let survey = self.survey.clone();
+        let config = self.calib_config;
+        let tx = self.done_tx.clone();
+        tokio::spawn(async move {
+            let result = tokio::task::spawn_blocking(move || {
+                let (records, _) =
+                    pos_records_from_bytes(&bytes, week).map_err(|e| e.to_string())?;
+                calibrate_stop(&scene, &records, survey, config).map_err(|e| e.to_string())
+            })
+            .await
+            .unwrap_or_else(|e| Err(format!("the calibration task failed: {e}")));
+            let _ = tx.send(Completion::Calibrated { stop, result }).await;
+        });
+    }
+
+    fn write_calibration(&mut self, stop: StopId) {
+        let Some(cal) = self.calibrations.remove(&stop) else {
+            self.feed(Event::CalibrationWritten {
+                stop,
+                result: Err(ExternalError(format!("no calibration of {stop} in memory"))),
+            });
+            return;
+        };
+        let file = cal.to_file(&rfc3339(self.clock.now_ns()), &self.site_name);
+        let path = self.config.output.calibration_file.clone();
+        let writer = self.writer.clone();
+        let tx = self.done_tx.clone();
+        tokio::spawn(async move {
+            let target = path.clone();
+            let result = match writer.run(move || file.write_atomic(&target)).await {
+                Ok(Ok(_)) => Ok((cal, path)),
+                Ok(Err(e)) => Err(e.to_string()),
+                Err(e) => Err(e.to_string()),
+            };
+            let _ = tx.send(Completion::Written { stop, result }).await;
+        });
+    }
+
+    async fn notice(&mut self, notice: Notice) {
+        match notice {
+            Notice::State { gps_time, from, to } => {
+                let text = to.to_string();
+                tracing::info!(from, to = %text, "state");
+                self.status.state = text.clone();
+                self.log(LogEvent::State {
+                    gps_time_ns: gps_time.map_or(0, GpsTime::ns),
+                    from: from.to_owned(),
+                    to: text,
+                })
+                .await;
+                self.close_phase();
+                self.report_phase(to.name());
+            }
+            Notice::StopEnded(record) => {
+                let (outcome, reason) = match &record.outcome {
+                    StopOutcome::Done => ("done", None),
+                    StopOutcome::Refused(r) => ("refused", Some(r.to_string())),
+                    StopOutcome::Abandoned(a) => ("abandoned", Some(a.to_string())),
+                };
+                if let Some(r) = &reason {
+                    tracing::warn!(stop = record.stop.0, outcome, reason = %r, "stop ended");
+                    self.status.last_refusal = Some(format!("{}: {outcome}: {r}", record.stop));
+                }
+                let gps_time_ns = self.core.last_nav().map_or(0, |n| n.time.ns());
+                self.log(LogEvent::Stop {
+                    gps_time_ns,
+                    stop: record.stop.0,
+                    scan: record.scan.map(|s| s.0),
+                    outcome: outcome.into(),
+                    reason,
+                })
+                .await;
+                self.outcome.stops.push(record);
+            }
+        }
+    }
+
+    async fn on_gnss(&mut self, ev: GnssEvent) {
+        match ev {
+            GnssEvent::Raw { bytes, .. } => {
+                if let Some(c) = &self.nmea_capture {
+                    if c.append(bytes).await.is_err() {
+                        self.nmea_capture = None;
+                    }
+                }
+            }
+            GnssEvent::Line { line, host_ns } => {
+                if let (Some(model), Ok(Some(s))) = (
+                    self.gnss_model.as_mut(),
+                    onesite_nmea::parse_time_sentence(line.as_str()),
+                ) {
+                    model.on_sentence(&s, host_ns);
+                }
+            }
+            GnssEvent::Rejected(n) => self.status.nmea_rejected = n,
+            GnssEvent::Link(link) => self.on_link(link).await,
+        }
+    }
+
+    async fn on_pps(&mut self, edge: Result<PpsEdge, super::pps::PpsError>) {
+        match edge {
+            Ok(e) => {
+                if let Some(model) = self.gnss_model.as_mut() {
+                    model.on_pps_edge(e.host_ns);
+                }
+            }
+            Err(e) => {
+                let host_time_ns = self.clock.now_ns();
+                self.log(LogEvent::Sync {
+                    host_time_ns,
+                    source: "pps".into(),
+                    state: e.to_string(),
+                })
+                .await;
+            }
+        }
+    }
+
+    fn report_phase(&mut self, name: &str) {
+        self.phase_started_ns = self.clock.now_ns();
+        self.outcome.phases.push((name.to_owned(), 0.0));
+        if let Some(p) = &self.options.phase {
+            let _ = p.send(name.to_owned());
+        }
+    }
+
+    fn close_phase(&mut self) {
+        let now = self.clock.now_ns();
+        if let Some(last) = self.outcome.phases.last_mut() {
+            last.1 = (now - self.phase_started_ns) as f64 * 1e-9;
+        }
+    }
+
+    async fn write_status(&mut self) {
+        let now = self.clock.now_ns();
+        self.status.host_time_ns = now;
+        self.status.state = self.core.state().to_string();
+        if let Some(model) = self.gnss_model.as_mut() {
+            let s = model.status(now);
+            self.status.gnss_time = format!("{s:?}").chars().take(60).collect();
+            self.status.host_offset_ns = model.offset_stats().map(|o| -o.offset_ns);
+        }
+        let text = serde_json::to_vec_pretty(&self.status).unwrap_or_default();
+        let path = self.session.folder().join("status.json");
+        if self.writer.replace(&path, text).await.is_err() {
+            tracing::error!("status write failed: the file writer has stopped");
         }
     }
 }
@@ -324,13 +957,6 @@ async fn recv_opt<T>(rx: &mut Option<mpsc::Receiver<T>>) -> Option<T> {
     }
 }
 
-async fn join_opt<T>(task: &mut Option<JoinHandle<T>>) -> Option<T> {
-    match task {
-        Some(h) => h.await.ok(),
-        None => std::future::pending().await,
-    }
-}
-
 /// GPS time of a group frame from its time tags.
 fn frame_gps_time(g: &GroupFrame, week: u32) -> Option<GpsTime> {
     [g.time.time1, g.time.time2]
@@ -341,392 +967,6 @@ fn frame_gps_time(g: &GroupFrame, week: u32) -> Option<GpsTime> {
             }
             _ => None,
         })
-}
-
-impl Hub {
-    fn finished(&self) -> bool {
-        (self.options.stop_after_calibration && self.outcome.calibration.is_some())
-            || self
-                .options
-                .stop_after_refusals
-                .is_some_and(|n| self.outcome.refusals.len() >= n)
-    }
-
-    fn log(&mut self, event: Event) {
-        if let Err(e) = self.session.log(&event) {
-            tracing::error!(error = %e, "event log write failed");
-        }
-    }
-
-    fn on_link(&mut self, link: LinkChange) {
-        match link.link {
-            "pos.data" => self.status.pos_link = link.up,
-            "scanner.data" => self.status.scanner_link = link.up,
-            _ => {}
-        }
-        self.log(Event::Connection {
-            host_time_ns: link.host_ns,
-            link: link.link.to_owned(),
-            what: link.what,
-        });
-    }
-
-    fn on_pos(&mut self, ev: PosEvent) {
-        match ev {
-            PosEvent::Raw { bytes, host_ns } => {
-                if let Some(c) = self.pos_capture.as_mut() {
-                    if let Err(e) = c.write(&bytes) {
-                        self.log(Event::DiskError {
-                            host_time_ns: host_ns,
-                            message: e.to_string(),
-                        });
-                    }
-                }
-                self.pos_ring.extend_from_slice(&bytes);
-                if self.pos_ring.len() > MAX_POS_RING {
-                    let cut = self.pos_ring.len() - MAX_POS_RING / 2;
-                    let start = self.pos_ring[cut..]
-                        .windows(4)
-                        .position(|w| w == b"$GRP")
-                        .map_or(self.pos_ring.len(), |p| cut + p);
-                    self.pos_ring.drain(..start);
-                }
-            }
-            PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame),
-            PosEvent::Stats(stats) => {
-                self.status.pos_rejected = stats.rejected.total();
-                self.log(Event::Rejections {
-                    host_time_ns: self.clock.now_ns(),
-                    stream: "pos".into(),
-                    frames_rejected: stats.rejected.total(),
-                    bytes_discarded: stats.bytes_discarded,
-                });
-            }
-            PosEvent::Acknowledged { message_id, code } => {
-                tracing::debug!(message_id, ?code, "POS acknowledged");
-            }
-            PosEvent::Link(link) => self.on_link(link),
-        }
-    }
-
-    fn on_pos_frame(&mut self, frame: Frame) {
-        let Frame::Group(g) = frame else { return };
-        match &g.group {
-            Group::PrimaryGnssStatus(s) => {
-                if let Some(w) = s.gps_utc_week.filter(|&w| w > 0) {
-                    if self.week != Some(w) {
-                        self.week = Some(w);
-                        let _ = self.week_tx.send(Some(w));
-                    }
-                }
-            }
-            Group::PpsTimeRecovery(p) if p.time_sync_status != self.status.pos_time_sync => {
-                self.status.pos_time_sync = p.time_sync_status;
-                self.log(Event::Sync {
-                    host_time_ns: self.clock.now_ns(),
-                    source: "pos".into(),
-                    state: format!("time sync {:?}", p.time_sync_status),
-                });
-            }
-            Group::NavSolution(n) => {
-                let Some(week) = self.week else { return };
-                let Some(time) = frame_gps_time(&g, week) else {
-                    return;
-                };
-                let (Some(lat), Some(lon), Some(alt)) =
-                    (n.latitude_deg, n.longitude_deg, n.altitude_m)
-                else {
-                    return;
-                };
-                let p = Geodetic::from_deg(lat, lon, alt).to_ecef();
-                let distance = (p.0 - self.site_origin).norm();
-                let rates = [
-                    n.angular_rate_longitudinal_deg_s,
-                    n.angular_rate_transverse_deg_s,
-                    n.angular_rate_down_deg_s,
-                ];
-                let max_rate = rates
-                    .iter()
-                    .map(|r| f64::from(r.unwrap_or(0.0)).abs())
-                    .fold(0.0, f64::max);
-                let speed = f64::from(n.speed_m_s.unwrap_or(f32::MAX));
-                let alignment = n.alignment_status.unwrap_or(u8::MAX);
-                self.status.pos_alignment = Some(alignment);
-                self.status.speed_m_s = Some(speed);
-                self.status.distance_to_site_m = Some(distance);
-                self.last_nav_time = time;
-                let obs = NavObservation {
-                    time,
-                    speed_m_s: speed,
-                    max_rate_rad_s: max_rate.to_radians(),
-                    alignment,
-                    distance_to_site_m: distance,
-                };
-                let action = self.orchestrator.on_nav(&obs);
-                self.after_transition();
-                if let Some(a) = action {
-                    self.act(a);
-                }
-            }
-            _ => {}
-        }
-    }
-
-    fn act(&mut self, action: Action) {
-        match action {
-            Action::StartScan => {
-                let raw_path = self.session.next_scan_path();
-                let buffer = SceneBufferConfig {
-                    threshold: self.calib_config.extract.threshold,
-                    max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
-                };
-                let _ = self
-                    .scanner_cmd
-                    .try_send(ScannerCommand::Arm { raw_path, buffer });
-                let addr = self.config.scanner.control;
-                let program = self.config.scanner.measurement_program;
-                let panorama = self.config.scanner.panorama;
-                self.scan_task = Some(tokio::spawn(async move {
-                    let mut c = ScannerControl::connect(addr, Duration::from_secs(10)).await?;
-                    c.start_panorama(program, &panorama).await?;
-                    loop {
-                        tokio::time::sleep(Duration::from_millis(500)).await;
-                        let (_percent, busy) = c.progress().await?;
-                        if !busy {
-                            return Ok(());
-                        }
-                    }
-                }));
-            }
-            Action::AbortScan { reason } => {
-                let _ = self.scanner_cmd.try_send(ScannerCommand::Disarm);
-                if let Some(t) = self.scan_task.take() {
-                    t.abort();
-                }
-                let addr = self.config.scanner.control;
-                tokio::spawn(async move {
-                    if let Ok(mut c) = ScannerControl::connect(addr, Duration::from_secs(5)).await {
-                        let _ = c.abort().await;
-                    }
-                });
-                self.refused(reason);
-            }
-            Action::Calibrate { .. } => {
-                let Some(scene) = self.pending_scene.take() else {
-                    return;
-                };
-                let bytes = self.pos_ring.clone();
-                let week = self.week;
-                let survey = self.survey.clone();
-                let config = self.calib_config;
-                self.calib_task = Some(tokio::task::spawn_blocking(move || {
-                    let (records, _) =
-                        pos_records_from_bytes(&bytes, week).map_err(|e| e.to_string())?;
-                    calibrate_stop(&scene, &records, survey, config).map_err(|e| e.to_string())
-                }));
-            }
-        }
-    }
-
-    fn refused(&mut self, reason: String) {
-        tracing::warn!(%reason, "calibration refused");
-        self.status.last_refusal = Some(reason.clone());
-        self.log(Event::Refusal {
-            gps_time_ns: self.last_nav_time.ns(),
-            reason: reason.clone(),
-        });
-        self.outcome.refusals.push(reason);
-    }
-
-    fn on_scanner(&mut self, ev: ScannerEvent) {
-        match ev {
-            ScannerEvent::Link(link) => self.on_link(link),
-            ScannerEvent::Lock(lock) => {
-                self.status.scanner_clock = match lock {
-                    LockState::Locked => "locked",
-                    LockState::Holdover => "holdover",
-                    LockState::Unlocked => "unlocked",
-                }
-                .into();
-                self.log(Event::Sync {
-                    host_time_ns: self.clock.now_ns(),
-                    source: "scanner".into(),
-                    state: self.status.scanner_clock.clone(),
-                });
-            }
-            ScannerEvent::FrameStarted => tracing::info!("frame scan started"),
-            ScannerEvent::SceneComplete {
-                scene,
-                raw_path,
-                raw_bytes,
-            } => {
-                tracing::info!(path = %raw_path.display(), raw_bytes, "scene complete");
-                if matches!(self.orchestrator.state(), State::Scanning { .. }) {
-                    self.pending_scene = Some(*scene);
-                    let time = self.last_nav_time;
-                    let action = self.orchestrator.on_scan_complete(time);
-                    self.after_transition();
-                    if let Some(a) = action {
-                        self.act(a);
-                    }
-                }
-            }
-            ScannerEvent::SceneFailed { reason } => {
-                if matches!(self.orchestrator.state(), State::Scanning { .. }) {
-                    self.orchestrator
-                        .on_scan_failed(self.last_nav_time, &reason);
-                    self.after_transition();
-                    if let Some(t) = self.scan_task.take() {
-                        t.abort();
-                    }
-                    self.refused(format!("scan abandoned: {reason}"));
-                }
-            }
-            ScannerEvent::Rejected(n) => {
-                self.status.rxp_rejected = n;
-                self.log(Event::Rejections {
-                    host_time_ns: self.clock.now_ns(),
-                    stream: "rxp".into(),
-                    frames_rejected: n,
-                    bytes_discarded: 0,
-                });
-            }
-        }
-    }
-
-    fn on_scan_control(&mut self, result: Option<Result<(), ControlError>>) {
-        let failure = match result {
-            Some(Ok(())) => return,
-            Some(Err(e)) => e.to_string(),
-            None => "the scan control task ended abnormally".into(),
-        };
-        if matches!(self.orchestrator.state(), State::Scanning { .. }) {
-            let _ = self.scanner_cmd.try_send(ScannerCommand::Disarm);
-            self.orchestrator
-                .on_scan_failed(self.last_nav_time, &failure);
-            self.after_transition();
-            self.refused(format!("scan abandoned: {failure}"));
-        }
-    }
-
-    fn on_calibrated(&mut self, result: Option<Result<Calibration, String>>) {
-        let time = self.last_nav_time;
-        let result = match result {
-            Some(r) => r,
-            None => Err("the calibration task ended abnormally".into()),
-        };
-        match result {
-            Ok(cal) => {
-                let created = rfc3339(self.clock.now_ns());
-                let file = cal.to_file(&created, &self.site_name);
-                let path = self.config.output.calibration_file.clone();
-                match file.write_atomic(&path) {
-                    Ok(_) => {
-                        self.log(Event::Calibration {
-                            gps_time_ns: time.ns(),
-                            path: path.display().to_string(),
-                            residual_rms_m: cal.residual_rms_m,
-                        });
-                        self.orchestrator.on_calibration(time, Ok(()));
-                        self.outcome.calibration = Some((cal, path));
-                    }
-                    Err(e) => {
-                        let reason = format!("the calibration could not be written: {e}");
-                        self.orchestrator.on_calibration(time, Err(reason.clone()));
-                        self.refused(reason);
-                    }
-                }
-            }
-            Err(reason) => {
-                self.orchestrator.on_calibration(time, Err(reason.clone()));
-                self.refused(reason);
-            }
-        }
-        self.after_transition();
-    }
-
-    fn on_gnss(&mut self, ev: GnssEvent) {
-        match ev {
-            GnssEvent::Raw { bytes, host_ns } => {
-                if let Some(c) = self.nmea_capture.as_mut() {
-                    if let Err(e) = c.write(&bytes) {
-                        self.log(Event::DiskError {
-                            host_time_ns: host_ns,
-                            message: e.to_string(),
-                        });
-                    }
-                }
-            }
-            GnssEvent::Line { line, host_ns } => {
-                if let (Some(model), Ok(Some(s))) = (
-                    self.gnss_model.as_mut(),
-                    onesite_nmea::parse_time_sentence(line.as_str()),
-                ) {
-                    model.on_sentence(&s, host_ns);
-                }
-            }
-            GnssEvent::Rejected(n) => self.status.nmea_rejected = n,
-            GnssEvent::Link(link) => self.on_link(link),
-        }
-    }
-
-    fn on_pps(&mut self, edge: Result<PpsEdge, super::pps::PpsError>) {
-        match edge {
-            Ok(e) => {
-                if let Some(model) = self.gnss_model.as_mut() {
-                    model.on_pps_edge(e.host_ns);
-                }
-            }
-            Err(e) => self.log(Event::Sync {
-                host_time_ns: self.clock.now_ns(),
-                source: "pps".into(),
-                state: e.to_string(),
-            }),
-        }
-    }
-
-    fn after_transition(&mut self) {
-        for t in self.orchestrator.drain_transitions() {
-            tracing::info!(from = t.from, to = %t.to, "state");
-            self.status.state = t.to.clone();
-            self.log(Event::State {
-                gps_time_ns: t.time.ns(),
-                from: t.from.to_owned(),
-                to: t.to.clone(),
-            });
-            self.close_phase();
-            let name = self.orchestrator.state().name();
-            self.report_phase(name);
-        }
-    }
-
-    fn report_phase(&mut self, name: &str) {
-        self.phase_started_ns = self.clock.now_ns();
-        self.outcome.phases.push((name.to_owned(), 0.0));
-        if let Some(p) = &self.options.phase {
-            let _ = p.send(name.to_owned());
-        }
-    }
-
-    fn close_phase(&mut self) {
-        let now = self.clock.now_ns();
-        if let Some(last) = self.outcome.phases.last_mut() {
-            last.1 = (now - self.phase_started_ns) as f64 * 1e-9;
-        }
-    }
-
-    fn write_status(&mut self) {
-        let now = self.clock.now_ns();
-        self.status.host_time_ns = now;
-        if let Some(model) = self.gnss_model.as_mut() {
-            let s = model.status(now);
-            self.status.gnss_time = format!("{s:?}").chars().take(60).collect();
-            self.status.host_offset_ns = model.offset_stats().map(|o| -o.offset_ns);
-        }
-        if let Err(e) = self.session.write_status(&self.status) {
-            tracing::error!(error = %e, "status write failed");
-        }
-    }
 }
 
 /// RFC 3339 UTC of a host time in ns since the Unix epoch.

@@ -1,7 +1,8 @@
 //! A session folder: everything the daemon received, so that `onesite calibrate` can re-run any
 //! stop offline. `pos.bin` (raw POS data-port bytes), `scan-NNN.rxp` (raw RXP of each scan),
-//! `nmea.log` (raw NMEA bytes), `events.jsonl` (state changes, refusals, sync changes, counts of
-//! rejected frames) and `status.json` (the last status line, replaced atomically).
+//! `nmea.log` (raw NMEA bytes), `events.jsonl` (state changes, how each stop ended, sync
+//! changes, counts of rejected frames) and `status.json` (the last status, replaced by a
+//! rename). The files are written by the daemon's writer thread (`daemon::writer`).
 //!
 //! A write that fails (disk full, folder unwritable) is reported once as an error, that one
 //! capture stops growing, and acquisition goes on: what was written before stays on disk.
@@ -135,12 +136,18 @@ pub enum Event {
         /// New state, with its reason where it has one.
         to: String,
     },
-    /// A calibration was refused.
-    Refusal {
-        /// GPS time, ns.
+    /// A stop ended: done, refused or abandoned.
+    Stop {
+        /// GPS time of the last navigation solution, ns.
         gps_time_ns: i64,
-        /// Why.
-        reason: String,
+        /// The stop's number.
+        stop: u32,
+        /// Its scan's number (`scan-NNN.rxp`), if one was commanded.
+        scan: Option<u32>,
+        /// `done`, `refused` or `abandoned`.
+        outcome: String,
+        /// Why, in one sentence (refused and abandoned).
+        reason: Option<String>,
     },
     /// A sync state changed (scanner PPS lock, POS time sync, NMEA/PPS).
     Sync {
@@ -189,12 +196,10 @@ pub enum Event {
     },
 }
 
-/// A session folder and its captures.
+/// A session folder.
 #[derive(Debug)]
 pub struct Session {
     folder: PathBuf,
-    events: Capture,
-    scans: u32,
 }
 
 impl Session {
@@ -205,12 +210,7 @@ impl Session {
             path: folder.clone(),
             source,
         })?;
-        let events = Capture::create(folder.join("events.jsonl"))?;
-        Ok(Self {
-            folder,
-            events,
-            scans: 0,
-        })
+        Ok(Self { folder })
     }
 
     /// The folder.
@@ -218,36 +218,19 @@ impl Session {
         &self.folder
     }
 
-    /// Opens a raw capture file inside the session (`pos.bin`, `nmea.log` ...).
-    pub fn capture(&self, file_name: &str) -> Result<Capture, SessionError> {
-        Capture::create(self.folder.join(file_name))
+    /// The raw capture of a scan: `scan-001.rxp` for the core's scan 1 ...
+    pub fn scan_path(&self, scan: onesite_acquisition::ScanId) -> PathBuf {
+        self.folder.join(format!("scan-{:03}.rxp", scan.0))
     }
+}
 
-    /// The path of the next scan's raw capture: `scan-001.rxp`, `scan-002.rxp` ... (the
-    /// scanner driver's recorder creates it).
-    pub fn next_scan_path(&mut self) -> PathBuf {
-        self.scans += 1;
-        self.folder.join(format!("scan-{:03}.rxp", self.scans))
-    }
-
-    /// Appends an event as one JSON line, flushed at once.
-    pub fn log(&mut self, event: &Event) -> Result<(), SessionError> {
-        let mut line = serde_json::to_vec(event).unwrap_or_default();
-        line.push(b'\n');
-        self.events.write(&line)?;
-        self.events.sync()
-    }
-
-    /// Replaces `status.json` atomically (temporary file, fsync, rename).
-    pub fn write_status<T: Serialize>(&self, status: &T) -> Result<(), SessionError> {
-        let path = self.folder.join("status.json");
-        let text = serde_json::to_vec_pretty(status).unwrap_or_default();
-        write_atomically(&path, &text).map_err(|source| SessionError::Write {
-            path,
-            written: 0,
-            source,
-        })
-    }
+/// Replaces a file by one rename of a temporary file beside it, without an fsync: readers see
+/// the old or the new content, never a part (for `status.json`, rewritten every second; after a
+/// power loss it may be the older one).
+pub fn write_replacing(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    fs::write(&tmp, bytes)?;
+    fs::rename(&tmp, path)
 }
 
 /// Writes a file atomically: a temporary file beside it, fsync, rename over the target.
@@ -277,30 +260,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn captures_and_events_land_in_the_folder() {
+    fn scans_are_named_by_their_number_and_events_are_one_json_line() {
         let dir = tempfile::tempdir().unwrap();
-        let mut s = Session::create(dir.path(), "2026-12-12T22-00-00Z").unwrap();
-        let mut pos = s.capture("pos.bin").unwrap();
-        pos.write(b"$GRP").unwrap();
-        pos.sync().unwrap();
-        let scan = s.next_scan_path();
-        assert_eq!(scan, s.folder().join("scan-001.rxp"));
-        assert_eq!(s.next_scan_path(), s.folder().join("scan-002.rxp"));
-        fs::write(&scan, [1, 2, 3, 4]).unwrap();
-        s.log(&Event::Refusal {
+        let s = Session::create(dir.path(), "2026-12-12T22-00-00Z").unwrap();
+        use onesite_acquisition::ScanId;
+        assert_eq!(s.scan_path(ScanId(1)), s.folder().join("scan-001.rxp"));
+        assert_eq!(s.scan_path(ScanId(12)), s.folder().join("scan-012.rxp"));
+        let line = serde_json::to_string(&Event::Stop {
             gps_time_ns: 5,
-            reason: "moved".into(),
+            stop: 1,
+            scan: Some(1),
+            outcome: "refused".into(),
+            reason: Some("moved".into()),
         })
         .unwrap();
-        s.write_status(&serde_json::json!({"state": "driving"}))
-            .unwrap();
-        assert_eq!(fs::read(s.folder().join("pos.bin")).unwrap(), b"$GRP");
-        assert!(s.folder().join("scan-001.rxp").exists());
-        let events = fs::read_to_string(s.folder().join("events.jsonl")).unwrap();
         assert_eq!(
-            events,
-            "{\"event\":\"refusal\",\"gps_time_ns\":5,\"reason\":\"moved\"}\n"
+            line,
+            "{\"event\":\"stop\",\"gps_time_ns\":5,\"stop\":1,\"scan\":1,\"outcome\":\"refused\",\"reason\":\"moved\"}"
         );
+        write_replacing(&s.folder().join("status.json"), b"{\"state\":\"driving\"}").unwrap();
         assert!(fs::read_to_string(s.folder().join("status.json"))
             .unwrap()
             .contains("driving"));

@@ -8,7 +8,7 @@ use onesite_sim::scenario::{Faults, Window};
 #[non_exhaustive]
 pub enum FaultError {
     /// The switch is not known.
-    #[error("unknown fault `{0}` (known: corrupt=RATE, split, stall=FROM+LEN, disconnect=FRACTION, pps-lost=FROM+LEN, creep=M_PER_S, occlude=ID)")]
+    #[error("unknown fault `{0}` (known: corrupt=RATE, split, stall=FROM+LEN, stall-scanner=FROM+LEN, disconnect=FRACTION, pps-lost=FROM+LEN, creep=M_PER_S, occlude=ID)")]
     Unknown(String),
     /// The switch needs a value, or its value is not a number.
     #[error("fault `{name}` needs {what}, got `{value}`")]
@@ -56,6 +56,7 @@ pub fn apply_faults(faults: &mut Faults, list: &str) -> Result<(), FaultError> {
             "corrupt" => faults.corrupt_byte_rate = number(name, value, "a byte rate like 1e-6")?,
             "split" => faults.split_writes = true,
             "stall" => faults.stall = Some(window(name, value)?),
+            "stall-scanner" => faults.stall_scanner = Some(window(name, value)?),
             "disconnect" => {
                 faults.disconnect_scan_at_fraction =
                     Some(number(name, value, "a fraction of the scan, 0 to 1")?)

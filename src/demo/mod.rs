@@ -6,5 +6,5 @@ pub mod setup;
 pub mod summary;
 
 pub use faults::apply_faults;
-pub use setup::{daemon_config, prepare_site, DemoSite};
+pub use setup::{daemon_config, demo_session, prepare_site, DemoSite};
 pub use summary::{summarise, Truth};

@@ -11,8 +11,8 @@ use onesite_sim::survey_out::simulate_survey;
 
 use crate::calib::SiteFile;
 use crate::daemon::config::{
-    CalibrationSettings, Config, OutputConfig, PanoramaConfig, PosConfig, PosDataPort, RxpSource,
-    ScannerConfig, SiteConfig, StopConfig,
+    CalibrationSettings, Config, DeadlineConfig, LinkConfig, OutputConfig, PanoramaConfig,
+    PosConfig, PosDataPort, RxpSource, ScannerConfig, SiteConfig, StopConfig,
 };
 use crate::extract::ExtractConfig;
 use crate::survey_io;
@@ -91,6 +91,7 @@ pub fn daemon_config(
                 address: need(sims.scanner_data, "the scanner data port")?,
             },
             measurement_program: 1,
+            measurement_rate_hz: scenario.scanner.measurement_rate_hz,
             panorama: PanoramaConfig {
                 theta_min_deg: fov.theta_min_deg,
                 theta_max_deg: fov.theta_max_deg,
@@ -119,5 +120,25 @@ pub fn daemon_config(
             folder: out.join("sessions"),
             calibration_file: out.join("calibration.toml"),
         },
+        // The simulators run `speed` times faster than real time: so do the deadlines.
+        deadlines: DeadlineConfig {
+            time_scale: speed,
+            ..DeadlineConfig::default()
+        },
+        links: LinkConfig::default(),
     })
+}
+
+/// The demo's session: one calibration, within the scenario's calibration stops.
+pub fn demo_session(scenario: &Scenario) -> onesite_acquisition::SessionPlan {
+    let stops = scenario
+        .vehicle
+        .segments
+        .iter()
+        .filter(|s| s.calibration)
+        .count();
+    onesite_acquisition::SessionPlan {
+        calibrations: Some(1),
+        stops: Some(u32::try_from(stops.max(1)).unwrap_or(u32::MAX)),
+    }
 }

@@ -249,6 +249,7 @@ async fn run_world(
         ),
     ];
     let stall: Option<Window> = faults.stall.clone();
+    let stall_scanner: Option<Window> = faults.stall_scanner.clone();
     let mut held = Held::default();
     let mut k: u64 = 0;
     loop {
@@ -286,6 +287,7 @@ async fn run_world(
             (rt, lg, display, data)
         };
         let stalled = stall.as_ref().is_some_and(|w| w.contains(t));
+        let scanner_stalled = stall_scanner.as_ref().is_some_and(|w| w.contains(t));
         held.rt.extend_from_slice(&rt);
         held.log.extend_from_slice(&lg);
         held.data.extend_from_slice(&data);
@@ -298,6 +300,9 @@ async fn run_world(
             .into_iter()
             .enumerate()
             {
+                if i == 2 && scanner_stalled {
+                    continue;
+                }
                 let bytes = corrupt[i].apply(Bytes::from(std::mem::take(buf)));
                 offer(slot, bytes);
             }

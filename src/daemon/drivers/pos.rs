@@ -18,11 +18,11 @@ use tokio_util::codec::Framed;
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
-use super::LinkChange;
+use super::{Held, LinkChange, ValidSpan};
 use crate::codec::poslv::PoslvCodec;
 use crate::daemon::backoff::Backoff;
 use crate::daemon::clock::SharedClock;
-use crate::daemon::config::{PosConfig, PosDataPort};
+use crate::daemon::config::{LinkConfig, PosConfig, PosDataPort};
 
 /// What the POS drivers report to the hub.
 #[derive(Debug, Clone)]
@@ -58,14 +58,21 @@ pub enum PosEvent {
 /// Reads the data port until cancelled, reconnecting with back-off.
 pub async fn run_data(
     config: PosConfig,
+    links: LinkConfig,
     clock: SharedClock,
     tx: mpsc::Sender<PosEvent>,
     cancel: CancellationToken,
 ) {
     let span = tracing::info_span!("pos.data", addr = %config.data);
-    supervise("pos.data", config.data, &clock, &tx, &cancel, |stream| {
-        read_data(stream, &clock, &tx, &cancel)
-    })
+    supervise(
+        "pos.data",
+        config.data,
+        &links,
+        &clock,
+        &tx,
+        &cancel,
+        |stream| read_data(stream, &clock, &tx, &cancel),
+    )
     .instrument(span)
     .await;
 }
@@ -75,22 +82,27 @@ pub async fn run_data(
 async fn supervise<F, Fut>(
     name: &'static str,
     addr: SocketAddr,
+    links: &LinkConfig,
     clock: &SharedClock,
     tx: &mpsc::Sender<PosEvent>,
     cancel: &CancellationToken,
     mut hold: F,
 ) where
     F: FnMut(TcpStream) -> Fut,
-    Fut: std::future::Future<Output = String>,
+    Fut: std::future::Future<Output = Held>,
 {
-    let mut backoff = Backoff::default();
+    let mut backoff = Backoff::from_config(links);
     while !cancel.is_cancelled() {
-        match TcpStream::connect(addr).await {
+        let connect = tokio::select! {
+            () = cancel.cancelled() => break,
+            r = TcpStream::connect(addr) => r,
+        };
+        match connect {
             Ok(stream) => {
-                backoff.reset();
                 link(tx, clock, name, true, format!("connected to {addr}")).await;
-                let why = hold(stream).await;
-                link(tx, clock, name, false, why).await;
+                let held = hold(stream).await;
+                backoff.held_valid(held.valid);
+                link(tx, clock, name, false, held.why).await;
             }
             Err(e) => tracing::debug!(error = %e, "connect failed"),
         }
@@ -107,18 +119,19 @@ async fn read_data(
     clock: &SharedClock,
     tx: &mpsc::Sender<PosEvent>,
     cancel: &CancellationToken,
-) -> String {
+) -> Held {
     let mut framer = Framer::new();
     let mut buf = BytesMut::with_capacity(64 * 1024);
     let mut last_rejected = 0;
+    let mut valid = ValidSpan::default();
     loop {
         let n = tokio::select! {
-            () = cancel.cancelled() => return "cancelled".into(),
+            () = cancel.cancelled() => return valid.end("cancelled"),
             r = stream.read_buf(&mut buf) => r,
         };
         let host_ns = clock.now_ns();
         match n {
-            Ok(0) => return "the POS closed the data connection".into(),
+            Ok(0) => return valid.end("the POS closed the data connection"),
             Ok(n) => {
                 let raw = Bytes::copy_from_slice(&buf[buf.len() - n..]);
                 if tx
@@ -129,20 +142,21 @@ async fn read_data(
                     .await
                     .is_err()
                 {
-                    return "hub gone".into();
+                    return valid.end("hub gone");
                 }
             }
-            Err(e) => return format!("data port read failed: {e}"),
+            Err(e) => return valid.end(format!("data port read failed: {e}")),
         }
         loop {
             match framer.decode(&mut buf) {
                 Ok(Some(frame)) => {
+                    valid.saw(host_ns);
                     let event = PosEvent::Frame {
                         frame: Box::new(frame),
                         host_ns,
                     };
                     if tx.send(event).await.is_err() {
-                        return "hub gone".into();
+                        return valid.end("hub gone");
                     }
                 }
                 Ok(None) => break,
@@ -161,6 +175,7 @@ async fn read_data(
 /// acknowledgement, then sends Message 90 "controller alive" every `keepalive_s`.
 pub async fn run_control(
     config: PosConfig,
+    links: LinkConfig,
     clock: SharedClock,
     tx: mpsc::Sender<PosEvent>,
     cancel: CancellationToken,
@@ -169,10 +184,11 @@ pub async fn run_control(
     supervise(
         "pos.control",
         config.control,
+        &links,
         &clock,
         &tx,
         &cancel,
-        |stream| hold_control(stream, &config, &tx, &cancel),
+        |stream| hold_control(stream, &config, &clock, &tx, &cancel),
     )
     .instrument(span)
     .await;
@@ -193,9 +209,11 @@ pub fn group_selection(config: &PosConfig) -> Message {
 async fn hold_control(
     stream: TcpStream,
     config: &PosConfig,
+    clock: &SharedClock,
     tx: &mpsc::Sender<PosEvent>,
     cancel: &CancellationToken,
-) -> String {
+) -> Held {
+    let mut valid = ValidSpan::default();
     let mut framed = Framed::new(stream, PoslvCodec::new());
     let mut transaction: u16 = 1;
     let selection = Frame::Message(MessageFrame {
@@ -203,13 +221,13 @@ async fn hold_control(
         message: group_selection(config),
     });
     if let Err(e) = framed.send(&selection).await {
-        return format!("sending the group selection failed: {e}");
+        return valid.end(format!("sending the group selection failed: {e}"));
     }
     let mut keepalive = tokio::time::interval(Duration::from_secs_f64(config.keepalive_s));
     keepalive.tick().await;
     loop {
         tokio::select! {
-            () = cancel.cancelled() => return "cancelled".into(),
+            () = cancel.cancelled() => return valid.end("cancelled"),
             _ = keepalive.tick() => {
                 transaction = transaction.wrapping_add(1).max(1);
                 let alive = Frame::Message(MessageFrame {
@@ -217,19 +235,20 @@ async fn hold_control(
                     message: ProgramControl::alive().into(),
                 });
                 if let Err(e) = framed.send(&alive).await {
-                    return format!("keep-alive failed: {e}");
+                    return valid.end(format!("keep-alive failed: {e}"));
                 }
             }
             item = framed.next() => match item {
-                None => return "the POS closed the control connection".into(),
-                Some(Err(e)) => return format!("control port read failed: {e}"),
+                None => return valid.end("the POS closed the control connection"),
+                Some(Err(e)) => return valid.end(format!("control port read failed: {e}")),
                 Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
+                    valid.saw(clock.now_ns());
                     if ack.response_code != ResponseCode::ACCEPTED {
                         tracing::warn!(message = ack.message_id.0, code = ?ack.response_code, "POS refused a control message");
                     }
                     let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
                 }
-                Some(Ok(_)) => {}
+                Some(Ok(_)) => valid.saw(clock.now_ns()),
             }
         }
     }

@@ -7,19 +7,21 @@
 
 use std::path::PathBuf;
 
-use bytes::BytesMut;
+use bytes::{Bytes, BytesMut};
+use onesite_acquisition::ScanId;
 use onesite_rxp::{Measurement, PacketId};
 use tokio::io::{AsyncRead, AsyncReadExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
-use super::LinkChange;
+use super::{LinkChange, ValidSpan};
 use crate::calib::scene_rxp::push_echo_record;
-use crate::calib::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
+use crate::calib::{Scene, SceneBuffer, SceneBufferConfig};
 use crate::daemon::backoff::Backoff;
 use crate::daemon::clock::SharedClock;
-use crate::daemon::config::RxpSource;
+use crate::daemon::config::{LinkConfig, RxpSource};
+use crate::daemon::writer::{FileHandle, Writer};
 use crate::scan::{ScanConfig, ScanDecoder, ScanEvent};
 use crate::timetag::{LockState, TimeLabel};
 
@@ -29,13 +31,18 @@ pub enum ScannerCommand {
     /// Record the next frame scan: raw bytes to `raw_path` (prefixed by the stream's header
     /// packets, so the file is a valid `.rxp`), echoes into a scene buffer.
     Arm {
+        /// The scan.
+        scan: ScanId,
         /// Where the raw RXP goes.
         raw_path: PathBuf,
         /// The scene buffer's settings.
         buffer: SceneBufferConfig,
     },
-    /// Abandon the recording in progress (the file keeps what it has).
-    Disarm,
+    /// Abandon the recording of `scan` (its `.partial` file keeps what it has).
+    Disarm {
+        /// The scan.
+        scan: ScanId,
+    },
 }
 
 /// What the data task reports.
@@ -45,10 +52,20 @@ pub enum ScannerEvent {
     Link(LinkChange),
     /// The scanner clock's lock state changed.
     Lock(LockState),
+    /// The recording of `scan` is armed: it starts at the next measurement packet.
+    Armed {
+        /// The scan.
+        scan: ScanId,
+    },
     /// The armed frame scan started (a `frame_start` arrived).
-    FrameStarted,
+    FrameStarted {
+        /// The scan.
+        scan: ScanId,
+    },
     /// The armed frame scan is complete.
     SceneComplete {
+        /// The scan.
+        scan: ScanId,
         /// The buffered scene.
         scene: Box<Scene>,
         /// The raw file.
@@ -58,6 +75,8 @@ pub enum ScannerEvent {
     },
     /// The armed recording was lost (disconnect, disk error).
     SceneFailed {
+        /// The scan.
+        scan: ScanId,
         /// Why, in one sentence.
         reason: String,
     },
@@ -110,27 +129,56 @@ fn is_prologue_packet(id: PacketId) -> bool {
 }
 
 struct Recording {
-    recorder: RawSceneRecorder,
+    scan: ScanId,
+    file: FileHandle,
+    bytes: u64,
     buffer: SceneBuffer,
     raw_path: PathBuf,
     frame_started: bool,
 }
 
-/// Reads the RXP input until cancelled, reconnecting with back-off. `week` gives the GPS week
-/// of the PPS labels; the stream is opened once it is known.
+/// A recording asked for and not yet started (it starts at the next measurement packet).
+#[derive(Debug, Clone)]
+struct Armed {
+    scan: ScanId,
+    raw_path: PathBuf,
+    buffer: SceneBufferConfig,
+}
+
+/// What the data task needs besides its input.
+pub struct DataTask {
+    /// Where the RXP bytes come from.
+    pub source: RxpSource,
+    /// Decoder settings.
+    pub scan: ScanConfig,
+    /// Reconnection.
+    pub links: LinkConfig,
+    /// The GPS week of the PPS labels (from the POS); the stream is opened once it is known.
+    pub week: watch::Receiver<Option<u32>>,
+    /// Host clock.
+    pub clock: SharedClock,
+    /// The session's file writer (recordings).
+    pub writer: Writer,
+}
+
+/// Reads the RXP input until cancelled, reconnecting with back-off.
 pub async fn run_data(
-    source: RxpSource,
-    scan: ScanConfig,
-    mut week: watch::Receiver<Option<u32>>,
-    clock: SharedClock,
+    task: DataTask,
     mut commands: mpsc::Receiver<ScannerCommand>,
     tx: mpsc::Sender<ScannerEvent>,
     cancel: CancellationToken,
 ) {
     let span = tracing::info_span!("scanner.data");
+    let DataTask {
+        source,
+        scan,
+        links,
+        mut week,
+        clock,
+        writer,
+    } = task;
     async move {
-        let mut backoff = Backoff::default();
-        let mut armed: Option<(PathBuf, SceneBufferConfig)> = None;
+        let mut backoff = Backoff::from_config(&links);
         while !cancel.is_cancelled() {
             let w = loop {
                 if let Some(w) = *week.borrow_and_update() {
@@ -141,24 +189,36 @@ pub async fn run_data(
                     r = week.changed() => if r.is_err() { return },
                 }
             };
-            match RxpTransport::open(&source).await {
+            let opened = tokio::select! {
+                () = cancel.cancelled() => break,
+                r = RxpTransport::open(&source) => r,
+            };
+            match opened {
                 Ok(mut transport) => {
-                    backoff.reset();
-                    let what = format!("reading {source:?}");
-                    send_link(&tx, &clock, true, what).await;
+                    send_link(&tx, &clock, true, format!("reading {source}")).await;
                     let mut config = scan;
                     config.label = TimeLabel::GpsWeek { week: w };
                     config.emit_packets = true;
-                    let why = read_stream(
+                    let mut valid = ValidSpan::default();
+                    let (why, lost) = read_stream(
                         &mut transport,
                         config,
-                        &mut armed,
+                        &clock,
+                        &writer,
+                        &mut valid,
                         &mut commands,
                         &tx,
                         &cancel,
                     )
                     .await;
-                    send_link(&tx, &clock, false, why).await;
+                    backoff.held_valid(valid.duration());
+                    send_link(&tx, &clock, false, why.clone()).await;
+                    // After the link's end, so the core knows why the recording stopped.
+                    if let Some(scan) = lost {
+                        let _ = tx
+                            .send(ScannerEvent::SceneFailed { scan, reason: why })
+                            .await;
+                    }
                 }
                 Err(e) => tracing::debug!(error = %e, "cannot open the RXP input"),
             }
@@ -184,14 +244,18 @@ async fn send_link(tx: &mpsc::Sender<ScannerEvent>, clock: &SharedClock, up: boo
     let _ = tx.send(ScannerEvent::Link(link)).await;
 }
 
+#[allow(clippy::too_many_arguments)]
 async fn read_stream(
     transport: &mut RxpTransport,
     config: ScanConfig,
-    armed: &mut Option<(PathBuf, SceneBufferConfig)>,
+    clock: &SharedClock,
+    writer: &Writer,
+    valid: &mut ValidSpan,
     commands: &mut mpsc::Receiver<ScannerCommand>,
     tx: &mpsc::Sender<ScannerEvent>,
     cancel: &CancellationToken,
-) -> String {
+) -> (String, Option<ScanId>) {
+    let mut armed: Option<Armed> = None;
     let mut decoder = ScanDecoder::new(config);
     let mut pending = BytesMut::with_capacity(1 << 20);
     // Raw bytes not yet known to be past: `window` starts at stream offset `window_start`.
@@ -208,8 +272,21 @@ async fn read_stream(
             () = cancel.cancelled() => break "cancelled".to_owned(),
             cmd = commands.recv() => {
                 match cmd {
-                    Some(ScannerCommand::Arm { raw_path, buffer }) => *armed = Some((raw_path, buffer)),
-                    Some(ScannerCommand::Disarm) => { *armed = None; recording = None; }
+                    Some(ScannerCommand::Arm { scan, raw_path, buffer }) => {
+                        if let Some(r) = recording.take() {
+                            let _ = r.file.close().await;
+                        }
+                        armed = Some(Armed { scan, raw_path, buffer });
+                        let _ = tx.send(ScannerEvent::Armed { scan }).await;
+                    }
+                    Some(ScannerCommand::Disarm { scan }) => {
+                        if armed.as_ref().is_some_and(|a| a.scan == scan) {
+                            armed = None;
+                        }
+                        if let Some(r) = recording.take_if(|r| r.scan == scan) {
+                            let _ = r.file.close().await;
+                        }
+                    }
                     None => break "hub gone".to_owned(),
                 }
                 continue;
@@ -221,14 +298,22 @@ async fn read_stream(
             Ok(n) => n,
             Err(e) => break format!("RXP read failed: {e}"),
         };
+        let host_ns = clock.now_ns();
         let bytes = &chunk[..n];
         if let Some(rec) = &mut recording {
-            if let Err(e) = rec.recorder.write(bytes) {
+            rec.bytes += n as u64;
+            if rec
+                .file
+                .append(Bytes::copy_from_slice(bytes))
+                .await
+                .is_err()
+            {
+                let scan = rec.scan;
                 recording = None;
-                *armed = None;
                 let _ = tx
                     .send(ScannerEvent::SceneFailed {
-                        reason: format!("recording the scan failed: {e}"),
+                        scan,
+                        reason: "recording the scan failed: the file writer has stopped".into(),
                     })
                     .await;
             }
@@ -238,7 +323,10 @@ async fn read_stream(
         pending.extend_from_slice(bytes);
         loop {
             let event = match decoder.decode(&mut pending) {
-                Ok(Some(e)) => e,
+                Ok(Some(e)) => {
+                    valid.saw(host_ns);
+                    e
+                }
                 Ok(None) => break,
                 Err(error) => {
                     rejected += 1;
@@ -248,33 +336,36 @@ async fn read_stream(
             };
             match event {
                 ScanEvent::Packet { offset, id, .. } => {
+                    // Where this packet starts in `window`; 0 when the window was reset past
+                    // it (never an underflow, never past the end).
+                    let at = usize::try_from(offset.saturating_sub(window_start))
+                        .unwrap_or(usize::MAX)
+                        .min(window.len());
                     if prologue.is_none() && !is_prologue_packet(id) {
-                        let end = (offset - window_start) as usize;
-                        prologue = Some(window[..end.min(window.len())].to_vec());
+                        prologue = Some(window[..at].to_vec());
                     }
                     if recording.is_none() {
-                        if let (Some((raw_path, buffer)), Some(pro)) =
-                            (armed.as_ref(), prologue.as_ref())
-                        {
+                        if let (Some(a), Some(pro)) = (armed.as_ref(), prologue.as_ref()) {
                             if !is_prologue_packet(id) {
-                                match start_recording(
-                                    raw_path.clone(),
-                                    *buffer,
-                                    pro,
-                                    &window[(offset - window_start) as usize..],
-                                ) {
+                                let a = a.clone();
+                                armed = None;
+                                match start_recording(writer, &a, pro, &window[at..]).await {
                                     Ok(r) => recording = Some(r),
                                     Err(reason) => {
-                                        *armed = None;
-                                        let _ = tx.send(ScannerEvent::SceneFailed { reason }).await;
+                                        let _ = tx
+                                            .send(ScannerEvent::SceneFailed {
+                                                scan: a.scan,
+                                                reason,
+                                            })
+                                            .await;
                                     }
                                 }
                                 window.clear();
+                                window_start = offset;
                             }
                         } else if prologue.is_some() {
                             // Nothing armed: forget the bytes before this packet.
-                            let cut = ((offset - window_start) as usize).min(window.len());
-                            let _ = window.split_to(cut);
+                            let _ = window.split_to(at);
                             window_start = offset;
                         }
                     } else {
@@ -296,14 +387,13 @@ async fn read_stream(
                 ScanEvent::Other(Measurement::FrameStart(_)) => {
                     if let Some(r) = &mut recording {
                         r.frame_started = true;
-                        let _ = tx.send(ScannerEvent::FrameStarted).await;
+                        let _ = tx.send(ScannerEvent::FrameStarted { scan: r.scan }).await;
                     }
                 }
                 ScanEvent::Other(Measurement::FrameStop | Measurement::MeasStop)
                     if recording.as_ref().is_some_and(|r| r.frame_started) =>
                 {
                     if let Some(r) = recording.take() {
-                        *armed = None;
                         finish_recording(r, tx).await;
                     }
                 }
@@ -328,42 +418,60 @@ async fn read_stream(
             window.clear();
         }
     };
-    if recording.is_some() {
-        let _ = tx
-            .send(ScannerEvent::SceneFailed {
-                reason: result.clone(),
-            })
-            .await;
-    }
-    result
+    let lost = match (recording, armed) {
+        (Some(r), _) => {
+            let _ = r.file.close().await;
+            Some(r.scan)
+        }
+        (None, Some(a)) => Some(a.scan),
+        (None, None) => None,
+    };
+    (result, lost)
 }
 
-fn start_recording(
-    raw_path: PathBuf,
-    buffer: SceneBufferConfig,
+async fn start_recording(
+    writer: &Writer,
+    armed: &Armed,
     prologue: &[u8],
     from_packet: &[u8],
 ) -> Result<Recording, String> {
-    let mut recorder = RawSceneRecorder::create(&raw_path)
-        .map_err(|e| format!("cannot create {}: {e}", raw_path.display()))?;
-    recorder
-        .write(prologue)
-        .and_then(|()| recorder.write(from_packet))
-        .map_err(|e| format!("cannot write {}: {e}", raw_path.display()))?;
+    let path = &armed.raw_path;
+    let file = writer
+        .recording(path)
+        .await
+        .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    let gone = |_| {
+        format!(
+            "cannot write {}: the file writer has stopped",
+            path.display()
+        )
+    };
+    file.append(Bytes::copy_from_slice(prologue))
+        .await
+        .map_err(gone)?;
+    file.append(Bytes::copy_from_slice(from_packet))
+        .await
+        .map_err(gone)?;
     Ok(Recording {
-        recorder,
-        buffer: SceneBuffer::new(buffer),
-        raw_path,
+        scan: armed.scan,
+        file,
+        bytes: (prologue.len() + from_packet.len()) as u64,
+        buffer: SceneBuffer::new(armed.buffer),
+        raw_path: path.clone(),
         frame_started: false,
     })
 }
 
 async fn finish_recording(r: Recording, tx: &mpsc::Sender<ScannerEvent>) {
-    let scene = r.buffer.finish();
-    match r.recorder.finish() {
+    let mut buffer = r.buffer;
+    buffer.note_raw_bytes(r.bytes);
+    let scene = buffer.finish();
+    let scan = r.scan;
+    match r.file.finish_recording().await {
         Ok((raw_path, raw_bytes)) => {
             let _ = tx
                 .send(ScannerEvent::SceneComplete {
+                    scan,
                     scene: Box::new(scene),
                     raw_path,
                     raw_bytes,
@@ -372,7 +480,7 @@ async fn finish_recording(r: Recording, tx: &mpsc::Sender<ScannerEvent>) {
         }
         Err(e) => {
             let reason = format!("finishing {} failed: {e}", r.raw_path.display());
-            let _ = tx.send(ScannerEvent::SceneFailed { reason }).await;
+            let _ = tx.send(ScannerEvent::SceneFailed { scan, reason }).await;
         }
     }
 }

@@ -5,9 +5,11 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use bytes::BytesMut;
+use onesite_acquisition::ScanId;
 use onesite_vzctl::{Answer, ClientCodec, Property, RectFov, Request, Setting};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
+use tokio::sync::mpsc;
 
 use crate::daemon::config::PanoramaConfig;
 
@@ -186,4 +188,78 @@ impl ScannerControl {
     pub async fn abort(&mut self) -> Result<(), ControlError> {
         self.call(Request::MeasAbort).await.map(|_| ())
     }
+}
+
+/// What a scan's control task reports.
+#[derive(Debug)]
+pub enum ControlEvent {
+    /// The scanner accepted the program and started measuring.
+    Started {
+        /// The scan.
+        scan: ScanId,
+        /// What `INST_IDENT` returned.
+        ident: String,
+    },
+    /// Progress, percent.
+    Progress {
+        /// The scan.
+        scan: ScanId,
+        /// 0 to 100.
+        percent: f64,
+    },
+    /// The scanner is no longer busy: the measurement finished.
+    Measured {
+        /// The scan.
+        scan: ScanId,
+    },
+    /// The exchange failed.
+    Failed {
+        /// The scan.
+        scan: ScanId,
+        /// Why.
+        error: ControlError,
+    },
+}
+
+/// What a scan's control task needs.
+#[derive(Debug, Clone, Copy)]
+pub struct ScanOrder {
+    /// The scan.
+    pub scan: ScanId,
+    /// The control port.
+    pub addr: SocketAddr,
+    /// Measurement program.
+    pub program: u8,
+    /// Field of view.
+    pub panorama: PanoramaConfig,
+    /// Time-out of each request.
+    pub timeout: Duration,
+    /// Progress polling period.
+    pub poll: Duration,
+}
+
+/// Programs and starts one scan, then polls its progress until the scanner is idle; every step
+/// is reported on `tx`. Aborting the task (the hub does on an abandoned stop) drops the
+/// connection; the hub sends `MEAS_ABORT` on a fresh one.
+pub async fn run_scan(order: ScanOrder, tx: mpsc::Sender<ControlEvent>) {
+    let scan = order.scan;
+    let result = async {
+        let mut c = ScannerControl::connect(order.addr, order.timeout).await?;
+        let ident = c.start_panorama(order.program, &order.panorama).await?;
+        let _ = tx.send(ControlEvent::Started { scan, ident }).await;
+        loop {
+            tokio::time::sleep(order.poll).await;
+            let (percent, busy) = c.progress().await?;
+            let _ = tx.send(ControlEvent::Progress { scan, percent }).await;
+            if !busy {
+                return Ok(());
+            }
+        }
+    }
+    .await;
+    let event = match result {
+        Ok(()) => ControlEvent::Measured { scan },
+        Err(error) => ControlEvent::Failed { scan, error },
+    };
+    let _ = tx.send(event).await;
 }

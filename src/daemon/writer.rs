@@ -1,0 +1,354 @@
+//! The daemon's one file writer: a thread that owns every file of the session (raw captures,
+//! scan recordings, the event log, `status.json`, the calibration file) and takes its work from
+//! a bounded queue, so that no disk call ever runs on the async runtime. A full queue makes the
+//! sender wait (back-pressure on that link), never drops bytes silently.
+//!
+//! A capture that fails (disk full, folder gone) is reported once on the failure channel and
+//! stops growing; what was written before stays on disk.
+
+use std::collections::HashMap;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+use bytes::Bytes;
+use tokio::sync::{mpsc, oneshot};
+
+use super::session::{write_replacing, Capture, SessionError};
+use crate::calib::RawSceneRecorder;
+
+/// Work items of the writer queue.
+enum Job {
+    OpenCapture {
+        id: u64,
+        path: PathBuf,
+        reply: oneshot::Sender<Result<(), SessionError>>,
+    },
+    OpenRecording {
+        id: u64,
+        path: PathBuf,
+        reply: oneshot::Sender<io::Result<()>>,
+    },
+    Append {
+        id: u64,
+        bytes: Bytes,
+    },
+    FinishRecording {
+        id: u64,
+        reply: oneshot::Sender<io::Result<(PathBuf, u64)>>,
+    },
+    Close {
+        id: u64,
+        reply: Option<oneshot::Sender<Result<u64, SessionError>>>,
+    },
+    Replace {
+        path: PathBuf,
+        bytes: Vec<u8>,
+    },
+    Run(Box<dyn FnOnce() + Send>),
+}
+
+enum Open {
+    Capture(Capture),
+    Recording(Result<RawSceneRecorder, ()>, PathBuf),
+}
+
+/// A write that failed, reported once per file.
+#[derive(Debug)]
+pub struct WriteFailure {
+    /// The file.
+    pub path: PathBuf,
+    /// The error, in one sentence.
+    pub message: String,
+}
+
+/// The handle every task writes through (cheap to clone).
+#[derive(Clone)]
+pub struct Writer {
+    tx: mpsc::Sender<Job>,
+    next_id: Arc<AtomicU64>,
+}
+
+impl std::fmt::Debug for Writer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Writer").finish_non_exhaustive()
+    }
+}
+
+/// Why a request could not reach the writer.
+#[derive(Debug, thiserror::Error)]
+#[error("the file writer has stopped")]
+pub struct WriterGone;
+
+/// An open file of the writer.
+#[derive(Debug, Clone)]
+pub struct FileHandle {
+    writer: Writer,
+    id: u64,
+}
+
+impl Writer {
+    /// Starts the writer thread with a queue of `capacity` jobs; write failures go to the
+    /// returned receiver (at most one per file; more are counted by the files themselves).
+    pub fn start(capacity: usize) -> io::Result<(Self, mpsc::Receiver<WriteFailure>)> {
+        let (tx, mut rx) = mpsc::channel::<Job>(capacity.max(1));
+        let (fail_tx, fail_rx) = mpsc::channel(64);
+        std::thread::Builder::new()
+            .name("onesite-writer".into())
+            .spawn(move || {
+                let mut files: HashMap<u64, Open> = HashMap::new();
+                while let Some(job) = rx.blocking_recv() {
+                    run_job(job, &mut files, &fail_tx);
+                }
+                for (_, f) in files.drain() {
+                    if let Open::Capture(mut c) = f {
+                        let _ = c.sync();
+                    }
+                }
+            })?;
+        Ok((
+            Self {
+                tx,
+                next_id: Arc::new(AtomicU64::new(1)),
+            },
+            fail_rx,
+        ))
+    }
+
+    async fn send(&self, job: Job) -> Result<(), WriterGone> {
+        self.tx.send(job).await.map_err(|_| WriterGone)
+    }
+
+    /// Creates (truncates) an append-only capture file.
+    pub async fn capture(&self, path: &Path) -> Result<FileHandle, SessionError> {
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        let (reply, wait) = oneshot::channel();
+        let gone = |path: &Path| SessionError::Write {
+            path: path.to_owned(),
+            written: 0,
+            source: io::Error::other(WriterGone),
+        };
+        self.send(Job::OpenCapture {
+            id,
+            path: path.to_owned(),
+            reply,
+        })
+        .await
+        .map_err(|_| gone(path))?;
+        wait.await.map_err(|_| gone(path))??;
+        Ok(FileHandle {
+            writer: self.clone(),
+            id,
+        })
+    }
+
+    /// Creates a scan recording (`path.partial` until finished, see [`RawSceneRecorder`]).
+    pub async fn recording(&self, path: &Path) -> io::Result<FileHandle> {
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        let (reply, wait) = oneshot::channel();
+        self.send(Job::OpenRecording {
+            id,
+            path: path.to_owned(),
+            reply,
+        })
+        .await
+        .map_err(io::Error::other)?;
+        wait.await.map_err(io::Error::other)??;
+        Ok(FileHandle {
+            writer: self.clone(),
+            id,
+        })
+    }
+
+    /// Replaces a small file by one rename (a temporary file beside it), without an fsync: for
+    /// `status.json`, rewritten every second.
+    pub async fn replace(&self, path: &Path, bytes: Vec<u8>) -> Result<(), WriterGone> {
+        self.send(Job::Replace {
+            path: path.to_owned(),
+            bytes,
+        })
+        .await
+    }
+
+    /// Runs a blocking file job on the writer thread (after everything queued before it) and
+    /// returns its result.
+    pub async fn run<T, F>(&self, job: F) -> Result<T, WriterGone>
+    where
+        T: Send + 'static,
+        F: FnOnce() -> T + Send + 'static,
+    {
+        let (reply, wait) = oneshot::channel();
+        self.send(Job::Run(Box::new(move || {
+            let _ = reply.send(job());
+        })))
+        .await?;
+        wait.await.map_err(|_| WriterGone)
+    }
+}
+
+impl FileHandle {
+    /// Appends bytes (waits while the queue is full).
+    pub async fn append(&self, bytes: Bytes) -> Result<(), WriterGone> {
+        self.writer.send(Job::Append { id: self.id, bytes }).await
+    }
+
+    /// Finishes a recording: flush, fsync, rename into place; its path and size.
+    pub async fn finish_recording(self) -> io::Result<(PathBuf, u64)> {
+        let (reply, wait) = oneshot::channel();
+        self.writer
+            .send(Job::FinishRecording { id: self.id, reply })
+            .await
+            .map_err(io::Error::other)?;
+        wait.await.map_err(io::Error::other)?
+    }
+
+    /// Closes the file (a capture is synced to disk; a recording keeps its `.partial` file);
+    /// the bytes written.
+    pub async fn close(self) -> Result<u64, SessionError> {
+        let (reply, wait) = oneshot::channel();
+        let gone = || SessionError::Write {
+            path: PathBuf::new(),
+            written: 0,
+            source: io::Error::other(WriterGone),
+        };
+        self.writer
+            .send(Job::Close {
+                id: self.id,
+                reply: Some(reply),
+            })
+            .await
+            .map_err(|_| gone())?;
+        wait.await.map_err(|_| gone())?
+    }
+}
+
+fn run_job(job: Job, files: &mut HashMap<u64, Open>, failures: &mpsc::Sender<WriteFailure>) {
+    match job {
+        Job::OpenCapture { id, path, reply } => {
+            let result = Capture::create(path).map(|c| {
+                files.insert(id, Open::Capture(c));
+            });
+            let _ = reply.send(result);
+        }
+        Job::OpenRecording { id, path, reply } => {
+            let result = RawSceneRecorder::create(&path).map(|r| {
+                files.insert(id, Open::Recording(Ok(r), path));
+            });
+            let _ = reply.send(result);
+        }
+        Job::Append { id, bytes } => match files.get_mut(&id) {
+            Some(Open::Capture(c)) => {
+                if let Err(e) = c.write(&bytes) {
+                    let _ = failures.try_send(WriteFailure {
+                        path: c.path().to_owned(),
+                        message: e.to_string(),
+                    });
+                }
+            }
+            Some(Open::Recording(r, path)) => {
+                if let Ok(rec) = r {
+                    if let Err(e) = rec.write(&bytes) {
+                        let _ = failures.try_send(WriteFailure {
+                            path: path.clone(),
+                            message: format!("recording {} failed: {e}", path.display()),
+                        });
+                        *r = Err(());
+                    }
+                }
+            }
+            None => {}
+        },
+        Job::FinishRecording { id, reply } => {
+            let result = match files.remove(&id) {
+                Some(Open::Recording(Ok(r), _)) => r.finish(),
+                Some(Open::Recording(Err(()), path)) => Err(io::Error::other(format!(
+                    "an earlier write to {} failed",
+                    path.display()
+                ))),
+                _ => Err(io::Error::other("not a recording")),
+            };
+            let _ = reply.send(result);
+        }
+        Job::Close { id, reply } => {
+            let result = match files.remove(&id) {
+                Some(Open::Capture(mut c)) => c.sync().map(|()| c.written()),
+                Some(Open::Recording(Ok(r), _)) => Ok(r.bytes()),
+                _ => Ok(0),
+            };
+            if let Some(reply) = reply {
+                let _ = reply.send(result);
+            }
+        }
+        Job::Replace { path, bytes } => {
+            if let Err(e) = write_replacing(&path, &bytes) {
+                let _ = failures.try_send(WriteFailure {
+                    message: format!("cannot replace {}: {e}", path.display()),
+                    path,
+                });
+            }
+        }
+        Job::Run(f) => f(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn captures_recordings_and_replacements_land_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, _fail) = Writer::start(2).unwrap();
+        let cap = w.capture(&dir.path().join("pos.bin")).await.unwrap();
+        for i in 0..100u8 {
+            cap.append(Bytes::from(vec![i; 10])).await.unwrap();
+        }
+        assert_eq!(cap.close().await.unwrap(), 1000);
+        let bytes = std::fs::read(dir.path().join("pos.bin")).unwrap();
+        assert_eq!(bytes[999], 99);
+        let rec = w.recording(&dir.path().join("scan-001.rxp")).await.unwrap();
+        rec.append(Bytes::from_static(b"abc")).await.unwrap();
+        assert!(dir.path().join("scan-001.rxp.partial").exists());
+        let (path, n) = rec.finish_recording().await.unwrap();
+        assert_eq!(
+            (path.file_name().unwrap().to_str().unwrap(), n),
+            ("scan-001.rxp", 3)
+        );
+        w.replace(&dir.path().join("status.json"), b"{}".to_vec())
+            .await
+            .unwrap();
+        let status = w
+            .run({
+                let p = dir.path().join("status.json");
+                move || std::fs::read(p).unwrap()
+            })
+            .await
+            .unwrap();
+        assert_eq!(status, b"{}");
+    }
+
+    #[cfg(target_os = "linux")]
+    #[tokio::test]
+    async fn a_failing_capture_is_reported_once() {
+        let (w, mut fail) = Writer::start(8).unwrap();
+        let cap = w.capture(Path::new("/dev/full")).await.unwrap();
+        cap.append(Bytes::from(vec![0; 4096])).await.unwrap();
+        cap.append(Bytes::from(vec![0; 10])).await.unwrap();
+        let f = fail.recv().await.unwrap();
+        assert!(f.message.contains("/dev/full"), "{}", f.message);
+        w.run(|| ()).await.unwrap();
+        assert!(fail.try_recv().is_err());
+    }
+
+    #[tokio::test]
+    async fn an_unwritable_recording_is_an_error_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, _fail) = Writer::start(8).unwrap();
+        let err = w
+            .recording(&dir.path().join("missing/scan-001.rxp"))
+            .await
+            .unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::NotFound);
+    }
+}
