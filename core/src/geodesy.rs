@@ -1,8 +1,10 @@
-//! WGS-84 geodesy: geodetic <-> ECEF, the ECEF -> local level rotation `r_n_from_e`, and
-//! north-east-down (NED) / east-north-up (ENU) offsets from an origin.
+//! WGS-84 geodesy: geodetic <-> ECEF, the ECEF -> local level rotations `r_n_from_e` (NED) and
+//! `r_enu_from_e` (ENU), and north-east-down (NED) / east-north-up (ENU) offsets from an origin.
 //!
 //! Frames are those of `conventions.md`: `e` is ECEF, `n` is NED at a point (z down along the
-//! ellipsoid normal). Angles are radians inside; degrees only through the `*_deg` helpers.
+//! ellipsoid normal). ENU (x east, y north, z up along the normal) has no frame letter there and
+//! is spelled out as `enu` in names. Angles are radians inside; degrees only through the `*_deg`
+//! helpers.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -167,6 +169,27 @@ pub fn r_e_from_n(lat_rad: f64, lon_rad: f64) -> Matrix3<f64> {
     r_n_from_e(lat_rad, lon_rad).transpose()
 }
 
+/// ECEF to local level ENU (x east, y north, z up along the ellipsoid normal) at geodetic
+/// latitude `lat_rad`, longitude `lon_rad`: the rows of [`r_n_from_e`] reordered east, north,
+/// and up (= minus down), i.e. `r_enu_from_ned() * r_n_from_e(lat, lon)` exactly.
+pub fn r_enu_from_e(lat_rad: f64, lon_rad: f64) -> Matrix3<f64> {
+    let (sf, cf) = lat_rad.sin_cos();
+    let (sl, cl) = lon_rad.sin_cos();
+    Matrix3::new(-sl, cl, 0.0, -sf * cl, -sf * sl, cf, cf * cl, cf * sl, sf)
+}
+
+/// Local level ENU to ECEF: the transpose of [`r_enu_from_e`].
+pub fn r_e_from_enu(lat_rad: f64, lon_rad: f64) -> Matrix3<f64> {
+    r_enu_from_e(lat_rad, lon_rad).transpose()
+}
+
+/// NED to ENU at the same point as a matrix, `x_enu = r_enu_from_ned() * x_ned`: a
+/// symmetric signed permutation, its own transpose and inverse (so it is also
+/// `r_ned_from_enu`). Applied to a vector it equals [`ned_to_enu`].
+pub fn r_enu_from_ned() -> Matrix3<f64> {
+    Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
+}
+
 /// NED components `(n, e, d)` to ENU `(e, n, u)` (and, being its own inverse, back).
 pub fn ned_to_enu(v: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(v.y, v.x, -v.z)
@@ -228,6 +251,18 @@ impl LocalLevel {
     /// The ECEF point at an ENU offset from the origin.
     pub fn ecef_of_enu(&self, enu_m: &Vector3<f64>) -> Ecef {
         self.ecef_of_ned(&enu_to_ned(enu_m))
+    }
+
+    /// NED at the origin to ECEF (the transpose of the stored `r_n_from_e`).
+    pub fn r_e_from_n(&self) -> Matrix3<f64> {
+        self.r_n_from_e.transpose()
+    }
+
+    /// ENU at the origin to ECEF: [`r_e_from_enu`] at the origin's latitude and longitude.
+    /// A site whose geometry is given in the origin's east-north-up tangent frame maps to ECEF
+    /// as `x_e = origin_ecef + r_e_from_enu * x_enu` (what [`LocalLevel::ecef_of_enu`] computes).
+    pub fn r_e_from_enu(&self) -> Matrix3<f64> {
+        r_e_from_enu(self.origin.lat_rad, self.origin.lon_rad)
     }
 }
 
@@ -291,5 +326,51 @@ mod tests {
         );
         let ll2 = LocalLevel::at_ecef(ll.origin_ecef);
         assert_abs_diff_eq!(ll2.r_n_from_e, ll.r_n_from_e, epsilon = 1e-14);
+    }
+
+    #[test]
+    fn r_enu_from_e_by_hand_at_lat_0_lon_90() {
+        // At (0, 90 deg) east is -X, north is +Z and up is +Y.
+        let r = r_enu_from_e(0.0, std::f64::consts::FRAC_PI_2);
+        assert_abs_diff_eq!(r * -Vector3::x(), Vector3::x(), epsilon = 1e-15);
+        assert_abs_diff_eq!(r * Vector3::z(), Vector3::y(), epsilon = 1e-15);
+        assert_abs_diff_eq!(r * Vector3::y(), Vector3::z(), epsilon = 1e-15);
+    }
+
+    #[test]
+    fn r_enu_from_e_is_the_ned_rotation_reordered_exactly() {
+        for &(lat, lon) in &[(0.7, -2.1), (-1.2, 3.0), (0.0, 0.0), (1.5, 0.3)] {
+            let r = r_enu_from_e(lat, lon);
+            // Bit-identical: the permutation product only multiplies by 0 and +-1.
+            assert_eq!(r, r_enu_from_ned() * r_n_from_e(lat, lon));
+            assert_eq!(r_e_from_enu(lat, lon), r.transpose());
+            assert_abs_diff_eq!(r * r.transpose(), Matrix3::identity(), epsilon = 1e-15);
+            assert_abs_diff_eq!(r.determinant(), 1.0, epsilon = 1e-15);
+        }
+        let v = Vector3::new(1.5, -2.0, 4.25);
+        assert_eq!(r_enu_from_ned() * v, ned_to_enu(&v));
+        assert_eq!(r_enu_from_ned() * r_enu_from_ned(), Matrix3::identity());
+    }
+
+    #[test]
+    fn enu_up_is_the_ellipsoid_normal_and_north_points_north() {
+        let ll = LocalLevel::at(Geodetic::from_deg(48.2, 16.37, 180.0));
+        let up = ll.ecef_of_enu(&Vector3::new(0.0, 0.0, 10.0)).to_geodetic();
+        assert_abs_diff_eq!(up.h_m, 190.0, epsilon = 1e-6);
+        assert_abs_diff_eq!(up.lat_rad, ll.origin.lat_rad, epsilon = 1e-12);
+        assert_abs_diff_eq!(up.lon_rad, ll.origin.lon_rad, epsilon = 1e-12);
+        let north = ll.ecef_of_enu(&Vector3::new(0.0, 100.0, 0.0)).to_geodetic();
+        assert!(north.lat_rad > ll.origin.lat_rad);
+        assert_abs_diff_eq!(north.lon_rad, ll.origin.lon_rad, epsilon = 1e-12);
+        let east = ll.ecef_of_enu(&Vector3::new(100.0, 0.0, 0.0)).to_geodetic();
+        assert!(east.lon_rad > ll.origin.lon_rad);
+        // The matrix form agrees with the offset form.
+        let x_enu = Vector3::new(12.0, -30.5, 4.0);
+        assert_abs_diff_eq!(
+            ll.origin_ecef.0 + ll.r_e_from_enu() * x_enu,
+            ll.ecef_of_enu(&x_enu).0,
+            epsilon = 1e-9
+        );
+        assert_abs_diff_eq!(ll.r_e_from_n(), ll.r_e_from_enu() * r_enu_from_ned());
     }
 }

@@ -5,11 +5,11 @@
 //! loopback sockets; `capture` writes them to files without any socket.
 //!
 //! Frames follow `../shared/reference/conventions.md`; the site frame `s` is the east-north-up
-//! tangent frame at the site's geodetic origin.
+//! tangent frame at the site's geodetic origin (`onesite_core::geodesy::LocalLevel`); geodesy and
+//! rotations all come from `onesite-core`.
 #![forbid(unsafe_code)]
 
 pub mod capture;
-pub mod geo;
 pub mod gnss;
 pub mod pos_model;
 pub mod pos_sim;

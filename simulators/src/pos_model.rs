@@ -2,11 +2,12 @@
 //! trajectory, a static error drawn once per segment (so each stop has its own position and
 //! attitude error, as a real POS has), white noise per record, and the alignment state.
 
-use crate::geo::{ecef_to_geodetic, r_n_from_e, rz_ry_rx_angles, SiteFrame};
 use crate::rng;
 use crate::scenario::Scenario;
 use crate::trajectory::Trajectory;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
+use onesite_core::geodesy::{r_n_from_e, Ecef, LocalLevel};
+use onesite_core::rotation::roll_pitch_heading;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -69,7 +70,10 @@ pub struct TruePose {
 /// The POS model.
 #[derive(Debug, Clone)]
 pub struct PosModel {
-    site: SiteFrame,
+    /// The site frame `s` (ENU at the site origin).
+    site: LocalLevel,
+    /// `r_e_from_s`: site ENU to ECEF.
+    r_e_from_s: Matrix3<f64>,
     traj: Trajectory,
     errors: Vec<SegmentError>,
     record_noise: ChaCha8Rng,
@@ -114,6 +118,7 @@ impl PosModel {
             })
             .collect();
         PosModel {
+            r_e_from_s: site.r_e_from_enu(),
             site,
             traj,
             errors,
@@ -140,13 +145,13 @@ impl PosModel {
     /// The true pose of the reference point at `t_s` after the start.
     pub fn true_pose(&self, t_s: f64) -> TruePose {
         let st = self.traj.state_at(t_s);
-        let position_e = self.site.to_ecef(&st.position_s);
-        let g = ecef_to_geodetic(&position_e);
-        let r_n_from_v = r_n_from_e(g.lat_rad, g.lon_rad) * self.site.r_e_from_s * st.r_s_from_v();
-        let (r, p, h) = rz_ry_rx_angles(&r_n_from_v);
+        let position_e = self.site.ecef_of_enu(&st.position_s);
+        let g = position_e.to_geodetic();
+        let r_n_from_v = r_n_from_e(g.lat_rad, g.lon_rad) * self.r_e_from_s * st.r_s_from_v();
+        let (r, p, h) = roll_pitch_heading(&r_n_from_v);
         TruePose {
-            position_e,
-            lat_lon_h: [g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.height_m],
+            position_e: position_e.0,
+            lat_lon_h: [g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.h_m],
             rph_deg: [r.to_degrees(), p.to_degrees(), wrap360(h.to_degrees())],
         }
     }
@@ -187,10 +192,10 @@ impl PosModel {
     pub fn record(&mut self, t_s: f64) -> NavRecord {
         let st = self.traj.state_at(t_s);
         let err = self.errors[st.segment];
-        let pos_e = self.site.to_ecef(&st.position_s);
-        let g = ecef_to_geodetic(&pos_e);
+        let pos_e = self.site.ecef_of_enu(&st.position_s).0;
+        let g = Ecef(pos_e).to_geodetic();
         let r_n_from_e_v = r_n_from_e(g.lat_rad, g.lon_rad);
-        let r_n_from_s = r_n_from_e_v * self.site.r_e_from_s;
+        let r_n_from_s = r_n_from_e_v * self.r_e_from_s;
         let noise_p: [f64; 3] =
             std::array::from_fn(|_| self.pos_noise_m * normal(&mut self.record_noise));
         let noise_a: [f64; 3] =
@@ -200,8 +205,8 @@ impl PosModel {
             err.position_ned_m[1] + noise_p[1],
             err.position_ned_m[2] + noise_p[2],
         );
-        let reported = ecef_to_geodetic(&(pos_e + r_n_from_e_v.transpose() * dp_n));
-        let (r, p, h) = rz_ry_rx_angles(&(r_n_from_s * st.r_s_from_v()));
+        let reported = Ecef(pos_e + r_n_from_e_v.transpose() * dp_n).to_geodetic();
+        let (r, p, h) = roll_pitch_heading(&(r_n_from_s * st.r_s_from_v()));
         let v_n = r_n_from_s * st.velocity_s;
         let speed = v_n.x.hypot(v_n.y);
         let align = self.alignment_status(t_s);
@@ -213,7 +218,7 @@ impl PosModel {
         NavRecord {
             lat_deg: reported.lat_rad.to_degrees(),
             lon_deg: reported.lon_rad.to_degrees(),
-            alt_m: reported.height_m,
+            alt_m: reported.h_m,
             vel_ned_mps: [v_n.x, v_n.y, v_n.z],
             roll_deg: r.to_degrees() + err.attitude_deg[0] + noise_a[0],
             pitch_deg: p.to_degrees() + err.attitude_deg[1] + noise_a[1],

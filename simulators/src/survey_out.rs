@@ -45,8 +45,8 @@ pub fn simulate_survey(sc: &Scenario, seed: u64) -> Result<SurveyFiles, SurveySi
     let mut rng = rng::stream(seed, "survey");
     let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
     let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
-    let mark_e = site.to_ecef(&v(sv.station_m));
-    let back_e = site.to_ecef(&v(sv.backsight_m));
+    let mark_e = site.ecef_of_enu(&v(sv.station_m)).0;
+    let back_e = site.ecef_of_enu(&v(sv.backsight_m)).0;
     let mark_g = Ecef(mark_e).to_geodetic();
     let r_n_from_e = onesite_core::geodesy::r_n_from_e(mark_g.lat_rad, mark_g.lon_rad);
     let b_n = r_n_from_e * (back_e - mark_e);

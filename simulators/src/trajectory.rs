@@ -5,9 +5,10 @@
 //! Heading is clockwise from north; the site frame is east-north-up, so a heading `h` moves the
 //! vehicle along (east, north) = (sin h, cos h).
 
-use crate::geo::{r_enu_from_ned, rz_ry_rx};
 use crate::scenario::{Scenario, SegmentKind};
 use nalgebra::{Matrix3, Vector3};
+use onesite_core::geodesy::r_enu_from_ned;
+use onesite_core::rotation::{r_n_from_v, r_v_from_l};
 
 /// The true state of the vehicle at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,9 +32,10 @@ pub struct VehicleState {
 }
 
 impl VehicleState {
-    /// `r_s_from_v`: vehicle frame (forward-right-down) to the site frame (ENU).
+    /// `r_s_from_v`: vehicle frame (forward-right-down) to the site frame (ENU), through the
+    /// site's NED axes: `r_enu_from_ned * r_n_from_v(roll, pitch, heading)`.
     pub fn r_s_from_v(&self) -> Matrix3<f64> {
-        r_enu_from_ned() * rz_ry_rx(self.roll_rad, self.pitch_rad, self.heading_rad)
+        r_enu_from_ned() * r_n_from_v(self.roll_rad, self.pitch_rad, self.heading_rad)
     }
 }
 
@@ -195,7 +197,7 @@ impl MountingTruth {
         let o = m.boresight_deg.map(f64::to_radians);
         MountingTruth {
             lever_arm_v: Vector3::new(m.lever_arm_m[0], m.lever_arm_m[1], m.lever_arm_m[2]),
-            r_v_from_l: rz_ry_rx(o[0], o[1], o[2]),
+            r_v_from_l: r_v_from_l(&Vector3::from(o)),
             omega_rad: o,
         }
     }

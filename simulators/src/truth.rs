@@ -211,7 +211,7 @@ pub fn build_truth(
                 position_ecef_m: arr(&p.position_e),
                 lat_lon_h: p.lat_lon_h,
                 rph_deg: p.rph_deg,
-                scanner_origin_ecef_m: arr(&world.site.to_ecef(&o_s)),
+                scanner_origin_ecef_m: arr(&world.site.ecef_of_enu(&o_s).0),
                 position_error_ned_m: e.position_ned_m,
                 attitude_error_deg: e.attitude_deg,
                 reported_position_rms_m: sc.pos.reported_position_rms_m,

@@ -1,9 +1,9 @@
 //! The simulated world: the site's surfaces, targets and clutter as flat primitives in the site
 //! frame `s` (east-north-up at the site origin, m).
 
-use crate::geo::SiteFrame;
 use crate::scenario::{ClutterShape, Scenario};
 use nalgebra::Vector3;
+use onesite_core::geodesy::{Geodetic, LocalLevel};
 
 /// What a primitive is, for tests and the truth file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,8 +117,9 @@ pub struct TargetTruth {
 /// The world: the site frame and the primitives the scanner can see.
 #[derive(Debug, Clone)]
 pub struct World {
-    /// Site frame (ENU tangent frame at the geodetic origin).
-    pub site: SiteFrame,
+    /// Site frame `s`: the east-north-up tangent frame at the geodetic origin
+    /// (`site.ecef_of_enu(x_s)` is the ECEF point of site coordinates `x_s`).
+    pub site: LocalLevel,
     /// Visible primitives.
     pub primitives: Vec<Primitive>,
     /// All targets, occluded or not.
@@ -155,11 +156,11 @@ fn unit_or_z(a: [f64; 3]) -> Vector3<f64> {
 impl World {
     /// Builds the world of a (validated) scenario.
     pub fn from_scenario(sc: &Scenario) -> Self {
-        let site = SiteFrame::new(
+        let site = LocalLevel::at(Geodetic::from_deg(
             sc.site.origin_lat_deg,
             sc.site.origin_lon_deg,
             sc.site.origin_height_m,
-        );
+        ));
         let mut primitives = Vec::new();
         for s in &sc.site.surfaces {
             let a = v3(s.edge_a_m);
@@ -191,7 +192,7 @@ impl World {
             targets.push(TargetTruth {
                 id: t.id.clone(),
                 center_s: center,
-                center_e: site.to_ecef(&center),
+                center_e: site.ecef_of_enu(&center).0,
                 normal_s: normal,
                 radius_m: t.radius_m,
                 occluded,

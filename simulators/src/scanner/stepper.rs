@@ -12,7 +12,6 @@
 //! wrapped in `frame_start_up` / `frame_stop`; `meas_stop` at the end.
 
 use super::clock::{time_unit_hi_prec_s, ScannerClock, TIME_UNIT_S};
-use crate::geo::ecef_to_geodetic;
 use crate::raycast::{Beam, Candidates, Caster};
 use crate::rng;
 use crate::scenario::{FieldOfView, Scenario, ShotEncoding, Window};
@@ -446,8 +445,9 @@ impl ScannerSim {
             pitch_mdeg: (pitch * 1000.0).round().clamp(-32768.0, 32767.0) as i16,
             ..Default::default()
         });
-        let e = self.world.site.to_ecef(&origin_s);
-        let g = ecef_to_geodetic(&e);
+        let e_ecef = self.world.site.ecef_of_enu(&origin_s);
+        let g = e_ecef.to_geodetic();
+        let e = e_ecef.0;
         let locked = self.last_pps_edge_s.is_some_and(|s| t - s < 1.5);
         let (_, sow) = self.gps_sow_at(t.floor());
         self.writer.write(&HkGpsTsStatus {
@@ -458,8 +458,8 @@ impl ScannerSim {
             pos_acc_cm: 300,
             longitude_1e7_deg: (g.lon_rad.to_degrees() * 1e7).round() as i32,
             latitude_1e7_deg: (g.lat_rad.to_degrees() * 1e7).round() as i32,
-            hgt_ell_mm: (g.height_m * 1000.0).round() as i32,
-            hgt_sea_mm: ((g.height_m - 45.0) * 1000.0).round() as i32,
+            hgt_ell_mm: (g.h_m * 1000.0).round() as i32,
+            hgt_sea_mm: ((g.h_m - 45.0) * 1000.0).round() as i32,
             hor_acc_mm: 2000,
             vert_acc_mm: 3000,
             status1: 3,
