@@ -3,6 +3,7 @@
 //! and the mounting-parameter solver.
 #![forbid(unsafe_code)]
 
+pub mod crs;
 pub mod geodesy;
 pub mod rotation;
 pub mod solver;
