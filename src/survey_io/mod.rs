@@ -1,12 +1,17 @@
 //! Files of the total-station survey: the station file (TOML, [`station`]), the observations
-//! (CSV, [`observations`]) and the reduced targets (CSV, [`targets`]); the mathematics is
-//! `onesite_core::survey`.
+//! (CSV, [`observations`], or Leica GSI-8/GSI-16, [`gsi`]), coordinate files (CSV,
+//! [`coords`]), the frame keys they share (`crs`, heights, geoid: [`frame`]) and the reduced
+//! targets (CSV, [`targets`]); the mathematics is `onesite_core::survey` and
+//! `onesite_core::crs`.
 //!
 //! Several setups: the station file holds one `[[setup]]` table per instrument setup. A setup's
 //! observations come from its own `obs = "file.csv"` (relative to the station file), or from
 //! files given on the command line whose rows name the setup in a `setup` column; with a single
 //! setup the `setup` column may be left out.
 
+pub mod coords;
+pub mod frame;
+pub mod gsi;
 pub mod observations;
 pub mod station;
 pub mod targets;
@@ -14,10 +19,13 @@ pub mod targets;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use onesite_core::crs::{CrsError, InputFrame};
 use onesite_core::survey::{reduction_notes, Distance, SurveyError};
 
+pub use coords::{parse_coordinate_csv, CoordinateFile, CoordinateRow};
+pub use gsi::{is_gsi, parse_gsi};
 pub use observations::{parse_observations_csv, ObservationRow};
-pub use station::{parse_station_toml, StationSetup};
+pub use station::{parse_station_file, parse_station_toml, StationFile, StationSetup};
 pub use targets::{format_targets_csv, parse_targets_csv, SurveyedTarget};
 
 /// An error in the survey files, naming the file, the line and the field.
@@ -137,6 +145,33 @@ pub enum SurveyFileError {
         /// Its line.
         first_line: usize,
     },
+    /// A point that cannot be taken to or from the file's frame (grid, geoid).
+    #[error("{}:{line}: point `{id}`", path.display())]
+    Point {
+        /// The file.
+        path: PathBuf,
+        /// Line, 1-based.
+        line: usize,
+        /// Point id.
+        id: String,
+        /// The core's error.
+        #[source]
+        source: CrsError,
+    },
+    /// A malformed word of a Leica GSI file.
+    #[error("{}:{line}: word {word} `{text}`: {message}", path.display())]
+    GsiWord {
+        /// The file.
+        path: PathBuf,
+        /// Line (block), 1-based.
+        line: usize,
+        /// Position of the word in the block, 1-based.
+        word: usize,
+        /// The word as found.
+        text: String,
+        /// What is wrong.
+        message: String,
+    },
     /// No observation at all.
     #[error("no observations: give --obs files or `obs` keys in the station file {}", station.display())]
     NoObservations {
@@ -155,7 +190,7 @@ pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
         + 1
 }
 
-fn read(path: &Path) -> Result<String, SurveyFileError> {
+pub(crate) fn read(path: &Path) -> Result<String, SurveyFileError> {
     std::fs::read_to_string(path).map_err(|source| SurveyFileError::Read {
         path: path.to_path_buf(),
         source,
@@ -170,6 +205,8 @@ pub struct SurveyInput {
     pub station_path: PathBuf,
     /// The setups, in file order.
     pub setups: Vec<StationSetup>,
+    /// The frame of the station file's points, in which the targets are written back too.
+    pub frame: InputFrame,
     /// Every observation file read, in order.
     pub obs_paths: Vec<PathBuf>,
     /// The rows, in reading order; `setup` is always `Some` here.
@@ -179,12 +216,12 @@ pub struct SurveyInput {
 /// Reads the station file, the setups' own `obs` files, then `extra_obs`, and assigns every
 /// row to a setup.
 pub fn load(station: &Path, extra_obs: &[PathBuf]) -> Result<SurveyInput, SurveyFileError> {
-    let setups = parse_station_toml(&read(station)?, station)?;
+    let StationFile { setups, frame, .. } = parse_station_file(&read(station)?, station)?;
     let mut rows = Vec::new();
     let mut obs_paths = Vec::new();
     for s in &setups {
         let Some(path) = &s.obs else { continue };
-        for mut row in parse_observations_csv(&read(path)?, path)? {
+        for mut row in parse_observation_file(&read(path)?, path)? {
             match &row.setup {
                 Some(name) if name != s.setup.name() => {
                     return Err(row_error(
@@ -201,7 +238,7 @@ pub fn load(station: &Path, extra_obs: &[PathBuf]) -> Result<SurveyInput, Survey
         obs_paths.push(path.clone());
     }
     for path in extra_obs {
-        for mut row in parse_observations_csv(&read(path)?, path)? {
+        for mut row in parse_observation_file(&read(path)?, path)? {
             match &row.setup {
                 Some(name) => {
                     if !setups.iter().any(|s| s.setup.name() == name) {
@@ -236,9 +273,22 @@ pub fn load(station: &Path, extra_obs: &[PathBuf]) -> Result<SurveyInput, Survey
     Ok(SurveyInput {
         station_path: station.to_path_buf(),
         setups,
+        frame,
         obs_paths,
         rows,
     })
+}
+
+/// An observation file: Leica GSI when it is one ([`is_gsi`]), else the CSV.
+pub fn parse_observation_file(
+    text: &str,
+    path: &Path,
+) -> Result<Vec<ObservationRow>, SurveyFileError> {
+    if is_gsi(text, path) {
+        parse_gsi(text, path)
+    } else {
+        parse_observations_csv(text, path)
+    }
 }
 
 fn row_error(row: &ObservationRow, field: &str, value: &str, message: &str) -> SurveyFileError {
@@ -283,11 +333,25 @@ pub fn reduce(input: &SurveyInput) -> Result<Vec<SurveyedTarget>, SurveyFileErro
                     id: row.id.clone(),
                     source,
                 })?;
+        let geodetic = ecef.to_geodetic();
+        let frame = if input.frame.is_wgs84() {
+            None
+        } else {
+            Some(input.frame.frame_point_of(&geodetic).map_err(|source| {
+                SurveyFileError::Point {
+                    path: row.path.clone(),
+                    line: row.line,
+                    id: row.id.clone(),
+                    source,
+                }
+            })?)
+        };
         out.push(SurveyedTarget {
             id: row.id.clone(),
             setup: name.to_string(),
             ecef,
-            geodetic: ecef.to_geodetic(),
+            geodetic,
+            frame,
         });
     }
     Ok(out)
@@ -309,10 +373,9 @@ pub fn header_notes(input: &SurveyInput) -> Vec<String> {
         "onesite survey: targets reduced from total-station observations".to_string(),
         format!("station file: {}", input.station_path.display()),
         format!("observations: {}", obs.join(", ")),
-        "columns: id, WGS-84 ECEF x_m y_m z_m, WGS-84 geodetic lat_deg lon_deg and \
-         ellipsoidal h_m, setup"
-            .to_string(),
     ];
+    lines.extend(input.frame.notes());
+    lines.push(targets::columns_note(&input.frame));
     lines.extend(reduction_notes(&setups, horizontal));
     lines
 }

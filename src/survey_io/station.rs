@@ -1,32 +1,57 @@
 //! The station file (TOML): one or more total-station setups.
 //!
 //! ```toml
+//! crs = "EPSG:32633"          # optional: points may be grid { e_m, n_m, h_m } (see frame.rs)
+//! height = "orthometric"      # optional, with geoid_undulation_m or geoid_grid
+//! geoid_undulation_m = 45.9
+//! control = "control.csv"     # optional: a coordinate file (coords.rs) for station_id etc.
+//!
 //! [[setup]]
 //! name = "A"                                     # unique
 //! station = { lat_deg = 34.25, lon_deg = 108.93, h_m = 405.12 }   # or { x_m, y_m, z_m } ECEF
+//! # station = { e_m = 601234.5678, n_m = 5340123.4567, h_m = 180.123 }  # grid, with `crs`
+//! # station_id = "CP1"                           # or a point of the `control` file
 //! instrument_height_m = 1.563
 //! backsight_azimuth_deg = 123.4567               # geodetic azimuth of the backsight, or:
-//! # backsight = { lat_deg = ..., lon_deg = ..., h_m = ... }       # or { x_m, y_m, z_m }
+//! # backsight = { lat_deg = ..., lon_deg = ..., h_m = ... }       # or { x_m, y_m, z_m }, grid
+//! # backsight_id = "CP2"                         # or a point of the `control` file
 //! backsight_hz_deg = 0.0                         # optional: circle reading on the backsight
 //! deflection = { xi_arcsec = 3.2, eta_arcsec = -1.5 }             # optional
 //! obs = "obs_a.csv"                              # optional: this setup's observation file,
 //!                                                # relative to the station file
 //! ```
 //!
-//! Unknown keys are errors. Every error names the file and the line of the setup.
+//! Heights `h_m` of geodetic and grid points follow `height` (ellipsoidal by default); ECEF
+//! points are unaffected. Unknown keys are errors. Every error names the file and the line of
+//! the setup (or of the file-level key).
 
 use std::path::{Path, PathBuf};
 
+use onesite_core::crs::InputFrame;
 use onesite_core::geodesy::{Ecef, Geodetic};
 use onesite_core::survey::{Deflection, Orientation, Setup, SetupSpec};
 use serde::Deserialize;
 use toml::Spanned;
 
+use super::coords::{parse_coordinate_csv, CoordinateFile};
+use super::frame::{line_of_key, FrameKeys, HeightToml, HelmertToml};
 use super::{line_of_offset, SurveyFileError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StationFileToml {
+    #[serde(default)]
+    crs: Option<String>,
+    #[serde(default)]
+    height: Option<HeightToml>,
+    #[serde(default)]
+    geoid_undulation_m: Option<f64>,
+    #[serde(default)]
+    geoid_grid: Option<PathBuf>,
+    #[serde(default)]
+    helmert: Option<HelmertToml>,
+    #[serde(default)]
+    control: Option<PathBuf>,
     setup: Vec<Spanned<SetupToml>>,
 }
 
@@ -34,12 +59,17 @@ struct StationFileToml {
 #[serde(deny_unknown_fields)]
 struct SetupToml {
     name: String,
-    station: PointToml,
+    #[serde(default)]
+    station: Option<PointToml>,
+    #[serde(default)]
+    station_id: Option<String>,
     instrument_height_m: f64,
     #[serde(default)]
     backsight_azimuth_deg: Option<f64>,
     #[serde(default)]
     backsight: Option<PointToml>,
+    #[serde(default)]
+    backsight_id: Option<String>,
     #[serde(default)]
     backsight_hz_deg: f64,
     #[serde(default)]
@@ -48,7 +78,7 @@ struct SetupToml {
     obs: Option<PathBuf>,
 }
 
-/// A control point: geodetic (deg, deg, ellipsoidal m) or ECEF (m), nothing mixed.
+/// A control point: geodetic (deg, deg, m), ECEF (m) or grid (m), nothing mixed.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PointToml {
@@ -58,6 +88,8 @@ struct PointToml {
     x_m: Option<f64>,
     y_m: Option<f64>,
     z_m: Option<f64>,
+    e_m: Option<f64>,
+    n_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -80,22 +112,35 @@ pub struct StationSetup {
 }
 
 impl PointToml {
-    fn resolve(&self) -> Result<ControlPoint, String> {
-        match (
-            self.lat_deg,
-            self.lon_deg,
-            self.h_m,
-            self.x_m,
-            self.y_m,
-            self.z_m,
-        ) {
-            (Some(lat), Some(lon), Some(h), None, None, None) => {
-                Ok(ControlPoint::Geodetic(Geodetic::from_deg(lat, lon, h)))
+    fn resolve(&self, frame: &InputFrame) -> Result<ControlPoint, String> {
+        let geo = (self.lat_deg, self.lon_deg);
+        let ecef = (self.x_m, self.y_m, self.z_m);
+        let grid = (self.e_m, self.n_m);
+        match (geo, self.h_m, ecef, grid) {
+            ((Some(lat), Some(lon)), Some(h), (None, None, None), (None, None)) => {
+                if !(-90.0..=90.0).contains(&lat) {
+                    return Err(format!("latitude {lat} deg is outside [-90, 90] deg"));
+                }
+                frame
+                    .geodetic_of_latlon(lat, lon, h)
+                    .map(ControlPoint::Geodetic)
+                    .map_err(|e| e.to_string())
             }
-            (None, None, None, Some(x), Some(y), Some(z)) => {
+            ((None, None), None, (Some(x), Some(y), Some(z)), (None, None)) => {
                 Ok(ControlPoint::Ecef(Ecef::new(x, y, z)))
             }
-            _ => Err("give either lat_deg, lon_deg and h_m, or x_m, y_m and z_m".into()),
+            ((None, None), Some(h), (None, None, None), (Some(e), Some(n))) => {
+                if frame.crs.is_none() {
+                    return Err("grid coordinates e_m, n_m need a file-level `crs`".into());
+                }
+                frame
+                    .geodetic_of_grid(e, n, h)
+                    .map(ControlPoint::Geodetic)
+                    .map_err(|e| e.to_string())
+            }
+            _ => Err("give either lat_deg, lon_deg and h_m, or x_m, y_m and z_m, or e_m, n_m \
+                      and h_m (with a `crs`)"
+                .into()),
         }
     }
 }
@@ -136,8 +181,25 @@ fn key_before(text: &str, offset: usize) -> Option<&str> {
     (!key.is_empty()).then_some(key)
 }
 
+/// A station file read: its setups and the frame of its points.
+#[derive(Debug, Clone)]
+pub struct StationFile {
+    /// The setups, in file order.
+    pub setups: Vec<StationSetup>,
+    /// The frame of the file's points (`crs`, `height`, geoid).
+    pub frame: InputFrame,
+    /// The `control` coordinate file, when given.
+    pub control: Option<CoordinateFile>,
+}
+
 /// Parses a station file's text; `path` names it in errors and anchors relative `obs` paths.
 pub fn parse_station_toml(text: &str, path: &Path) -> Result<Vec<StationSetup>, SurveyFileError> {
+    parse_station_file(text, path).map(|f| f.setups)
+}
+
+/// Parses a station file's text, with its frame; reads the `geoid_grid` and `control` files it
+/// names (relative to `path`).
+pub fn parse_station_file(text: &str, path: &Path) -> Result<StationFile, SurveyFileError> {
     let file: StationFileToml = toml::from_str(text).map_err(|e| {
         let start = e.span().map(|s| s.start);
         let message = e.message().trim();
@@ -160,6 +222,26 @@ pub fn parse_station_toml(text: &str, path: &Path) -> Result<Vec<StationSetup>, 
         });
     }
     let folder = path.parent().unwrap_or(Path::new(""));
+    let keys = FrameKeys {
+        crs: file.crs.clone(),
+        height: file.height,
+        geoid_undulation_m: file.geoid_undulation_m,
+        geoid_grid: file.geoid_grid.clone(),
+        helmert: file.helmert.clone(),
+    };
+    let frame = keys.resolve(folder).map_err(|e| SurveyFileError::Toml {
+        path: path.to_path_buf(),
+        line: line_of_key(text, e.key),
+        message: format!("field `{}`: {}", e.key, e.message),
+    })?;
+    let control = match &file.control {
+        Some(c) => {
+            let cpath = folder.join(c);
+            let ctext = super::read(&cpath)?;
+            Some(parse_coordinate_csv(&ctext, &cpath, Some(&frame))?)
+        }
+        None => None,
+    };
     let mut out: Vec<StationSetup> = Vec::with_capacity(file.setup.len());
     for spanned in &file.setup {
         let line = line_of_offset(text, spanned.span().start);
@@ -180,13 +262,47 @@ pub fn parse_station_toml(text: &str, path: &Path) -> Result<Vec<StationSetup>, 
                 format!("already used by the setup at line {}", other.line),
             ));
         }
-        let station = s.station.resolve().map_err(|m| err("station", m))?;
-        let orientation = match (&s.backsight_azimuth_deg, &s.backsight) {
-            (Some(az), None) => Orientation::BacksightAzimuth {
+        let by_id = |field: &str, id: &str| -> Result<ControlPoint, SurveyFileError> {
+            let Some(c) = &control else {
+                return Err(err(field, "needs a file-level `control` coordinate file".into()));
+            };
+            let Some(row) = c.rows.iter().find(|r| r.id == id) else {
+                return Err(err(
+                    field,
+                    format!("no point `{id}` in {}", c.path.display()),
+                ));
+            };
+            match c.ecef_of(row)? {
+                Some(e) => Ok(ControlPoint::Ecef(e)),
+                None => Err(err(
+                    field,
+                    format!(
+                        "point `{id}` at {}:{} has no complete coordinates",
+                        c.path.display(),
+                        row.line
+                    ),
+                )),
+            }
+        };
+        let station = match (&s.station, &s.station_id) {
+            (Some(p), None) => p.resolve(&frame).map_err(|m| err("station", m))?,
+            (None, Some(id)) => by_id("station_id", id)?,
+            _ => {
+                return Err(err(
+                    "station",
+                    "give exactly one of station and station_id".into(),
+                ))
+            }
+        };
+        let orientation = match (&s.backsight_azimuth_deg, &s.backsight, &s.backsight_id) {
+            (Some(az), None, None) => Orientation::BacksightAzimuth {
                 azimuth_rad: az.to_radians(),
             },
-            (None, Some(p)) => Orientation::BacksightPoint {
-                point: p.resolve().map_err(|m| err("backsight", m))?.ecef(),
+            (None, Some(p), None) => Orientation::BacksightPoint {
+                point: p.resolve(&frame).map_err(|m| err("backsight", m))?.ecef(),
+            },
+            (None, None, Some(id)) => Orientation::BacksightPoint {
+                point: by_id("backsight_id", id)?.ecef(),
             },
             _ => {
                 return Err(err(
@@ -218,5 +334,9 @@ pub fn parse_station_toml(text: &str, path: &Path) -> Result<Vec<StationSetup>, 
             obs: s.obs.as_ref().map(|p| folder.join(p)),
         });
     }
-    Ok(out)
+    Ok(StationFile {
+        setups: out,
+        frame,
+        control,
+    })
 }
