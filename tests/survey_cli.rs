@@ -1,5 +1,5 @@
 //! `onesite survey` and its files: the examples in `config/survey/`, several setups, the
-//! output, and one clear error per kind of bad input.
+//! output, grid and orthometric inputs written back, and one clear error per kind of bad input.
 
 use std::error::Error as _;
 use std::path::{Path, PathBuf};
@@ -332,6 +332,7 @@ fn targets_file_reads_back_and_rejects_bad_rows() {
         setup: "A".into(),
         ecef: g.to_ecef(),
         geodetic: g,
+        frame: None,
     };
     let text = survey_io::format_targets_csv(&["a note".into()], std::slice::from_ref(&t));
     assert!(text.starts_with("# a note\nid,x_m,y_m,z_m,lat_deg,lon_deg,h_m,setup\nT1,"));
@@ -349,4 +350,310 @@ fn targets_file_reads_back_and_rejects_bad_rows() {
         e.to_string(),
         "t.csv:2: field `z_m`, value `zz`: not a finite number"
     );
+}
+
+/// The output's rows by id: every column by name.
+fn table(
+    text: &str,
+) -> std::collections::HashMap<String, std::collections::HashMap<String, String>> {
+    let mut r = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let header = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            let row: std::collections::HashMap<String, String> = header
+                .iter()
+                .zip(rec.iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect();
+            (row["id"].clone(), row)
+        })
+        .collect()
+}
+
+fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
+    row.get(col)
+        .unwrap_or_else(|| panic!("no column {col}"))
+        .parse()
+        .unwrap()
+}
+
+/// The designed marks of the grid example (`core/scripts/gen_grid_example.py`, from PROJ).
+fn design() -> Vec<(String, [f64; 3])> {
+    let text = std::fs::read_to_string(config("grid_design.csv")).unwrap();
+    table(&text)
+        .into_iter()
+        .map(|(id, r)| (id, [num(&r, "e_m"), num(&r, "n_m"), num(&r, "H_m")]))
+        .collect()
+}
+
+#[test]
+fn example_grid_station_with_gsi_reduces_to_the_designed_marks() {
+    let st = config("grid_station.toml");
+    let out = onesite(&["survey", "--station", st.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("# input CRS: EPSG:32633 (PROJ.4: +proj=utm +zone=33"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "# input heights: orthometric, h = H + N with a constant geoid undulation N = 45.9 m"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("\nid,x_m,y_m,z_m,lat_deg,lon_deg,h_m,setup,e_m,n_m,H_m,N_m\n"),
+        "{text}"
+    );
+    let rows = table(&text);
+    let design = design();
+    assert_eq!(rows.len(), design.len());
+    let mut worst = 0.0_f64;
+    for (id, [e, n, h]) in &design {
+        let r = &rows[id];
+        let d = (num(r, "e_m") - e)
+            .hypot(num(r, "n_m") - n)
+            .hypot(num(r, "H_m") - h);
+        // GSI-8: 1e-5 gon and 0.1 mm; GSI-16: 0.1 arcsec and 1e-4 mil; output to 0.1 mm.
+        assert!(d < 1e-3, "{id}: {d} m");
+        worst = worst.max(d);
+        assert_eq!(num(r, "N_m"), 45.9);
+        // Ellipsoidal = orthometric + undulation.
+        assert!((num(r, "h_m") - num(r, "H_m") - 45.9).abs() < 2e-4);
+    }
+    println!(
+        "grid example: worst {:.3} mm from the PROJ design",
+        worst * 1e3
+    );
+    // The prisms: reflector heights from word 87 (mm for GSI-8, 1/10 mm for GSI-16).
+    assert!(rows["P01"]["setup"] == "A" && rows["P02"]["setup"] == "C");
+}
+
+#[test]
+fn control_file_and_geoid_grid_give_the_same_targets() {
+    let a =
+        survey_io::reduce(&survey_io::load(&config("grid_station.toml"), &[]).unwrap()).unwrap();
+    let input = survey_io::load(&config("grid_control_station.toml"), &[]).unwrap();
+    let notes = survey_io::header_notes(&input).join("\n");
+    assert!(
+        notes.contains("interpolated bilinearly in the geoid grid"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("example_geoid.gtx (GTX, lat 47.95 to 48.45 deg"),
+        "{notes}"
+    );
+    let b = survey_io::reduce(&input).unwrap();
+    assert_eq!(a.len(), b.len());
+    for t in &a {
+        let u = target(&b, &t.id);
+        assert!((t.ecef.0 - u.ecef.0).norm() < 1e-5, "{}", t.id);
+    }
+}
+
+#[test]
+fn every_example_station_file_loads_and_reduces() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/survey");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let obs = if p.ends_with("station.toml") {
+                vec![config("observations.csv")]
+            } else {
+                vec![]
+            };
+            let input = survey_io::load(&p, &obs).unwrap_or_else(|e| panic!("{}", chain(&e)));
+            assert!(!survey_io::reduce(&input).unwrap().is_empty());
+            seen += 1;
+        }
+    }
+    assert!(seen >= 4, "{seen}");
+}
+
+#[test]
+fn grid_site_file_and_coordinate_export_agree_with_the_survey() {
+    use onesite::calib::SiteFile;
+    let site_path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sites/grid-example/site.toml");
+    let site = SiteFile::read(&site_path).unwrap();
+    let from_site = site.surveyed_targets(&site_path).unwrap();
+    assert_eq!(from_site.len(), 9);
+    let surveyed =
+        survey_io::reduce(&survey_io::load(&config("grid_station.toml"), &[]).unwrap()).unwrap();
+    // The export holds the designed marks; the survey reduced them from GSI observations.
+    for t in from_site.iter().filter(|t| t.id.starts_with('G')) {
+        let s = target(&surveyed, &t.id);
+        assert!((t.x_e_m - s.ecef.0).norm() < 1e-3, "{}", t.id);
+    }
+    // W01 is 21.4322 m east and 18.5433 m north of A in the grid, 1.377 m higher
+    // (orthometric, constant undulation): check in A's local frame.
+    let a = survey_io::load(&config("grid_station.toml"), &[])
+        .unwrap()
+        .setups[0]
+        .setup
+        .station_ecef();
+    let w = from_site.iter().find(|t| t.id == "W01").unwrap();
+    let ned = LocalLevel::at_ecef(a).ned_of(&Ecef(w.x_e_m));
+    // Grid distances are ground distances times the point scale factor, 0.9996 (1 + x^2 /
+    // 2R^2) = 0.999726 at 101 km from the central meridian.
+    let ground = 21.4322_f64.hypot(18.5433) / 0.999726;
+    assert!(
+        (ned.xy().norm() - ground).abs() < 0.005,
+        "{ned} vs {ground}"
+    );
+    assert!((-ned.z - 1.377).abs() < 0.01, "{ned}");
+}
+
+/// Writes a station file (and any extra files) and returns the load error.
+fn station_error(station: &str, files: &[(&str, &[u8])]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("st.toml");
+    std::fs::write(&st, station).unwrap();
+    let ob = dir.path().join("obs.csv");
+    std::fs::write(&ob, format!("{OBS}T1,10,90,5\n")).unwrap();
+    for (name, bytes) in files {
+        std::fs::write(dir.path().join(name), bytes).unwrap();
+    }
+    let e = survey_io::load(&st, &[ob])
+        .and_then(|i| survey_io::reduce(&i))
+        .expect_err("must fail");
+    chain(&e).replace(&dir.path().display().to_string(), "DIR")
+}
+
+const GRID_ST: &str = "crs = \"EPSG:32633\"\n\n[[setup]]\nname = \"A\"\nstation = { e_m = 601234.5678, n_m = 5340123.4567, h_m = 180.123 }\ninstrument_height_m = 1.6\nbacksight_azimuth_deg = 10.0\n";
+
+#[test]
+fn frame_key_errors_name_the_line_and_the_key() {
+    let e = station_error(&GRID_ST.replace("EPSG:32633", "EPSG:4326"), &[]);
+    assert_eq!(
+        e,
+        "DIR/st.toml:1: field `crs`: crs `EPSG:4326`: not a projected (grid) system"
+    );
+    let e = station_error(&format!("height = \"orthometric\"\n{GRID_ST}"), &[]);
+    assert_eq!(
+        e,
+        "DIR/st.toml:1: field `height`: orthometric heights need geoid_undulation_m or geoid_grid"
+    );
+    let e = station_error(&format!("geoid_undulation_m = 45.0\n{GRID_ST}"), &[]);
+    assert!(
+        e.starts_with(
+            "DIR/st.toml:1: field `height`: a geoid is given but heights are ellipsoidal"
+        ),
+        "{e}"
+    );
+    let e = station_error(&GRID_ST.replace("crs = \"EPSG:32633\"", "helmert = { tx_m = 1.0, ty_m = 0.0, tz_m = 0.0, rx_arcsec = 0.0, ry_arcsec = 0.0, rz_arcsec = 0.0, ds_ppm = 0.0 }"), &[]);
+    assert!(
+        e.contains("field `helmert`: a Helmert shift needs a `crs`"),
+        "{e}"
+    );
+    let e = station_error(&GRID_ST.replace("crs = \"EPSG:32633\"\n", ""), &[]);
+    assert_eq!(e, "DIR/st.toml:2: setup `A`, field `station`: grid coordinates e_m, n_m need a file-level `crs`");
+    let e = station_error(
+        &format!("height = \"orthometric\"\ngeoid_grid = \"g.gtx\"\n{GRID_ST}"),
+        &[("g.gtx", b"short")],
+    );
+    assert!(e.starts_with("DIR/st.toml:2: field `geoid_grid`: DIR/g.gtx: geoid grid: 5 bytes, shorter than the 40-byte header"), "{e}");
+    // A grid that does not cover the station: the point and the extent are named.
+    let mut gtx = Vec::new();
+    for v in [10.0f64, 10.0, 1.0, 1.0] {
+        gtx.extend_from_slice(&v.to_be_bytes());
+    }
+    gtx.extend_from_slice(&2i32.to_be_bytes());
+    gtx.extend_from_slice(&2i32.to_be_bytes());
+    for _ in 0..4 {
+        gtx.extend_from_slice(&40.0f32.to_be_bytes());
+    }
+    let e = station_error(
+        &format!("height = \"orthometric\"\ngeoid_grid = \"g.gtx\"\n{GRID_ST}"),
+        &[("g.gtx", &gtx)],
+    );
+    assert!(e.contains("setup `A`, field `station`: lat 48.206"), "{e}");
+    assert!(
+        e.contains("is outside the geoid grid (lat 10 to 11 deg, lon 10 to 11 deg)"),
+        "{e}"
+    );
+    let e = station_error(
+        &format!(
+            "control = \"c.csv\"\n{}",
+            GRID_ST.replace("station = {", "station_id = \"X\"\n#")
+        ),
+        &[("c.csv", b"id,e_m,n_m,h_m\nA,1,2,3\n")],
+    );
+    assert_eq!(
+        e,
+        "DIR/st.toml:4: setup `A`, field `station_id`: no point `X` in DIR/c.csv"
+    );
+}
+
+#[test]
+fn gsi_observations_and_their_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("st.toml");
+    std::fs::write(&st, ST).unwrap();
+    let gsi = dir.path().join("obs.gsi");
+    let run = |text: &str| {
+        std::fs::write(&gsi, text).unwrap();
+        survey_io::load(&st, std::slice::from_ref(&gsi))
+            .and_then(|i| survey_io::reduce(&i))
+            .map_err(|e| chain(&e).replace(&dir.path().display().to_string(), "DIR"))
+    };
+    let good = "110001+000000T1 21.323+01000000 22.323+09000000 31..00+00005000 \n";
+    let t = run(good).unwrap();
+    assert_eq!(t.len(), 1);
+    assert_eq!(t[0].id, "T1");
+    // 5 m horizontal at azimuth 10 + 10 deg, 1.5 m up (instrument height).
+    let ned = ned_from_a(&t[0].ecef);
+    let az = 20.0_f64.to_radians();
+    assert!(
+        (ned - Vector3::new(5.0 * az.cos(), 5.0 * az.sin(), -1.5)).norm() < 1e-6,
+        "{ned}"
+    );
+    let e = run(&format!(
+        "{good}110002+000000T2 21.329+01000000 22.323+09000000 31..00+00005000 \n"
+    ))
+    .unwrap_err();
+    assert_eq!(e, "DIR/obs.gsi:2: word 2 `21.329+01000000`: unit digit `9` (position 6) is not an angle unit (2 gon, 3 deg, 4 DDD.MMSSS, 5 mil)");
+    let e = run(&format!(
+        "{good}\n110002+000000T2 21.323+01000000 22.323+09000000 31..00+0000x000 \n"
+    ))
+    .unwrap_err();
+    assert_eq!(
+        e,
+        "DIR/obs.gsi:3: word 4 `31..00+0000x000`: data `0000x000` is not digits"
+    );
+    let e = run("110001+000000T1 21.323+0100000 22.323+09000000 31..00+00005000\n").unwrap_err();
+    assert!(
+        e.starts_with("DIR/obs.gsi:1: word 2 `21.323+0100000 2`: no blank after the word"),
+        "{e}"
+    );
+    let e = run("110001+000000T1 21.323*01000000 22.323+09000000 31..00+00005000\n").unwrap_err();
+    assert_eq!(
+        e,
+        "DIR/obs.gsi:1: word 2 `21.323*01000000`: position 7 is not a sign (+ or -)"
+    );
+    let e = run("110001+000000T1 22.323+09000000 31..00+00005000\n").unwrap_err();
+    assert_eq!(
+        e,
+        "DIR/obs.gsi:1: the block has a distance but no word 21 (horizontal circle)"
+    );
+    let e = run("110001+000000T1 21.323+01000000 22.323+09000000 31..03+00005000\n").unwrap_err();
+    assert!(
+        e.contains("word 4 `31..03+00005000`: unit digit `3` (position 6) is not a length unit"),
+        "{e}"
+    );
+    // Angle-only blocks (no distance) give no position and are skipped.
+    let t = run(&format!(
+        "110009+000000BS 21.323+00000000 22.323+09000000 \n{good}"
+    ))
+    .unwrap();
+    assert_eq!(t.len(), 1);
 }

@@ -108,5 +108,9 @@ fn refused_definitions_say_why() {
     assert!(msg("UTM33").contains("give `EPSG:<code>`"));
     assert!(msg("+proj=tmerc +lon_0=9 +ellps=bessel").contains("no datum shift to WGS-84"));
     // US survey feet.
-    assert!(msg("EPSG:2263").contains("not metres"), "{}", msg("EPSG:2263"));
+    assert!(
+        msg("EPSG:2263").contains("not metres"),
+        "{}",
+        msg("EPSG:2263")
+    );
 }

@@ -16,7 +16,7 @@ pub use pipeline::{
 };
 pub use report::SOFTWARE;
 pub use scene::{Pushed, RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig, SceneStats};
-pub use site::{read_survey_csv, SiteFile, SurveyedTarget};
+pub use site::{read_survey_csv, read_survey_csv_in, SiteFile, SurveyedTarget};
 pub use stop::{
     solve_stop, NavRecord, PerformanceRecord, PosAccuracy, PosRecords, StopError, StopLimits,
     StopSolution, TimeSyncRecord,

@@ -1,15 +1,23 @@
 //! The calibration site: surveyed target coordinates (ECEF, WGS-84) from a site file (TOML) or
-//! from the CSV that `onesite survey` writes (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`), and the
-//! site's target geometry and limits.
+//! from a coordinate CSV (the one `onesite survey` writes, `id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`,
+//! or a total station's `id,e_m,n_m,h_m` export with a `# crs = "EPSG:..."` line; see
+//! `survey_io::coords`), and the site's target geometry and limits.
+//!
+//! A site file may give its targets in a grid and with orthometric heights through the frame
+//! keys of `survey_io::frame` (`crs`, `height`, `geoid_undulation_m` / `geoid_grid`,
+//! `helmert`); its `survey_csv` is read in that frame unless the CSV states its own.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use onesite_core::geodesy::Geodetic;
+use onesite_core::crs::InputFrame;
 use serde::{Deserialize, Serialize};
 
 use super::stop::StopLimits;
 use crate::extract::ExtractConfig;
+use crate::survey_io::coords::parse_coordinate_csv;
+use crate::survey_io::frame::{FrameKeys, HeightToml, HelmertToml};
+use crate::survey_io::SurveyFileError;
 
 /// Default standard deviation per coordinate of a surveyed target (m): total station, about
 /// 1 mm (method.md).
@@ -41,9 +49,16 @@ pub struct SiteTarget {
     /// Longitude (deg).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lon_deg: Option<f64>,
-    /// Ellipsoidal height (m).
+    /// Height (m): ellipsoidal, or orthometric with the site's `height = "orthometric"`;
+    /// with `lat_deg`, `lon_deg` or with `e_m`, `n_m`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub h_m: Option<f64>,
+    /// Grid easting (m) in the site's `crs`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_m: Option<f64>,
+    /// Grid northing (m) in the site's `crs`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_m: Option<f64>,
     /// Standard deviation per coordinate (m); the site's `survey_sigma_m` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_m: Option<f64>,
@@ -73,6 +88,21 @@ pub struct SiteFile {
     /// The targets.
     #[serde(default)]
     pub targets: Vec<SiteTarget>,
+    /// Projected grid of the targets' `e_m`, `n_m` (`EPSG:<code>` or a PROJ.4 string).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crs: Option<String>,
+    /// Meaning of `h_m`: ellipsoidal (default) or orthometric.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<HeightToml>,
+    /// Geoid undulation for orthometric heights (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geoid_undulation_m: Option<f64>,
+    /// Geoid grid (GTX, relative to the site file) for orthometric heights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geoid_grid: Option<PathBuf>,
+    /// Seven-parameter shift from the `crs` datum to WGS-84.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub helmert: Option<HelmertToml>,
 }
 
 fn default_sigma() -> f64 {
@@ -123,6 +153,29 @@ pub enum SiteError {
         /// The id.
         id: String,
     },
+    /// A coordinate file or frame key that cannot be read (names the file, line and field).
+    #[error(transparent)]
+    Survey(#[from] SurveyFileError),
+    /// A frame key of the site file that cannot be used.
+    #[error("{path}: field `{key}`: {message}")]
+    Frame {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A target whose coordinates cannot be taken to WGS-84.
+    #[error("{path}: target {id:?}: {error}")]
+    Point {
+        /// The file.
+        path: PathBuf,
+        /// The target.
+        id: String,
+        /// The error.
+        error: onesite_core::crs::CrsError,
+    },
     /// The file gives no target at all.
     #[error("{path}: no targets")]
     NoTargets {
@@ -131,35 +184,28 @@ pub enum SiteError {
     },
 }
 
-/// One row of the survey CSV.
-#[derive(Debug, Deserialize)]
-struct CsvRow {
-    id: String,
-    #[serde(default)]
-    x_m: Option<f64>,
-    #[serde(default)]
-    y_m: Option<f64>,
-    #[serde(default)]
-    z_m: Option<f64>,
-    #[serde(default)]
-    lat_deg: Option<f64>,
-    #[serde(default)]
-    lon_deg: Option<f64>,
-    #[serde(default)]
-    h_m: Option<f64>,
-    #[serde(default)]
-    sigma_m: Option<f64>,
-}
-
-fn resolve(
-    id: &str,
-    ecef: Option<[f64; 3]>,
-    geo: (Option<f64>, Option<f64>, Option<f64>),
-    path: &Path,
-) -> Result<Vector3<f64>, SiteError> {
-    let x = match (ecef, geo) {
-        (Some(e), _) => Vector3::from(e),
-        (None, (Some(lat), Some(lon), Some(h))) => Geodetic::from_deg(lat, lon, h).to_ecef().0,
+fn resolve(t: &SiteTarget, frame: &InputFrame, path: &Path) -> Result<Vector3<f64>, SiteError> {
+    let point_err = |error| SiteError::Point {
+        path: path.to_owned(),
+        id: t.id.clone(),
+        error,
+    };
+    let x = match (t.ecef_m, (t.lat_deg, t.lon_deg, t.h_m), (t.e_m, t.n_m)) {
+        (Some(e), _, _) => Vector3::from(e),
+        (None, (Some(lat), Some(lon), Some(h)), _) if (-90.0..=90.0).contains(&lat) => {
+            frame
+                .geodetic_of_latlon(lat, lon, h)
+                .map_err(point_err)?
+                .to_ecef()
+                .0
+        }
+        (None, (None, None, Some(h)), (Some(e), Some(n))) if frame.crs.is_some() => {
+            frame
+                .geodetic_of_grid(e, n, h)
+                .map_err(point_err)?
+                .to_ecef()
+                .0
+        }
         _ => Vector3::repeat(f64::NAN),
     };
     if x.iter().all(|v| v.is_finite()) {
@@ -167,40 +213,48 @@ fn resolve(
     } else {
         Err(SiteError::NoCoordinates {
             path: path.to_owned(),
-            id: id.to_owned(),
+            id: t.id.clone(),
         })
     }
 }
 
-/// Reads the survey CSV (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m[,sigma_m]`); ECEF columns win,
-/// geodetic ones are used when the ECEF ones are empty.
+/// Reads a coordinate CSV (`id` and `x_m,y_m,z_m`, `lat_deg,lon_deg,h_m` or `e_m,n_m,h_m`,
+/// optional `sigma_m`); ECEF columns win, then geodetic, then grid. The file's own frame
+/// directives apply, else WGS-84.
 pub fn read_survey_csv(
     path: &Path,
     default_sigma_m: f64,
 ) -> Result<Vec<SurveyedTarget>, SiteError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|error| SiteError::Csv {
-            path: path.to_owned(),
-            error,
-        })?;
+    read_survey_csv_in(path, default_sigma_m, None)
+}
+
+/// [`read_survey_csv`] with the frame of the file that names this one (used when the CSV
+/// states none).
+pub fn read_survey_csv_in(
+    path: &Path,
+    default_sigma_m: f64,
+    inherited: Option<&InputFrame>,
+) -> Result<Vec<SurveyedTarget>, SiteError> {
+    let text = std::fs::read_to_string(path).map_err(|error| SiteError::Io {
+        path: path.to_owned(),
+        error,
+    })?;
+    let file = parse_coordinate_csv(&text, path, inherited)?;
     let mut out: Vec<SurveyedTarget> = Vec::new();
-    for row in reader.deserialize::<CsvRow>() {
-        let row = row.map_err(|error| SiteError::Csv {
-            path: path.to_owned(),
-            error,
-        })?;
-        let ecef = match (row.x_m, row.y_m, row.z_m) {
-            (Some(x), Some(y), Some(z)) => Some([x, y, z]),
-            _ => None,
+    for row in &file.rows {
+        let x_e_m = match file.ecef_of(row)? {
+            Some(e) if e.0.iter().all(|v| v.is_finite()) => e.0,
+            _ => {
+                return Err(SiteError::NoCoordinates {
+                    path: path.to_owned(),
+                    id: row.id.clone(),
+                })
+            }
         };
-        let x_e_m = resolve(&row.id, ecef, (row.lat_deg, row.lon_deg, row.h_m), path)?;
         push_unique(
             &mut out,
             SurveyedTarget {
-                id: row.id,
+                id: row.id.clone(),
                 x_e_m,
                 sigma_m: row.sigma_m.unwrap_or(default_sigma_m),
             },
@@ -256,12 +310,30 @@ impl SiteFile {
         }
     }
 
+    /// The frame of the site's points (`crs`, `height`, geoid; relative to `site_path`).
+    pub fn frame(&self, site_path: &Path) -> Result<InputFrame, SiteError> {
+        let keys = FrameKeys {
+            crs: self.crs.clone(),
+            height: self.height,
+            geoid_undulation_m: self.geoid_undulation_m,
+            geoid_grid: self.geoid_grid.clone(),
+            helmert: self.helmert.clone(),
+        };
+        keys.resolve(site_path.parent().unwrap_or(Path::new(".")))
+            .map_err(|e| SiteError::Frame {
+                path: site_path.to_owned(),
+                key: e.key,
+                message: e.message,
+            })
+    }
+
     /// The surveyed targets: `[[targets]]`, then those of `survey_csv` (resolved relative to
     /// `site_path`'s folder).
     pub fn surveyed_targets(&self, site_path: &Path) -> Result<Vec<SurveyedTarget>, SiteError> {
+        let frame = self.frame(site_path)?;
         let mut out = Vec::new();
         for t in &self.targets {
-            let x_e_m = resolve(&t.id, t.ecef_m, (t.lat_deg, t.lon_deg, t.h_m), site_path)?;
+            let x_e_m = resolve(t, &frame, site_path)?;
             push_unique(
                 &mut out,
                 SurveyedTarget {
@@ -274,7 +346,7 @@ impl SiteFile {
         }
         if let Some(csv) = &self.survey_csv {
             let csv_path = site_path.parent().unwrap_or(Path::new(".")).join(csv);
-            for t in read_survey_csv(&csv_path, self.survey_sigma_m)? {
+            for t in read_survey_csv_in(&csv_path, self.survey_sigma_m, Some(&frame))? {
                 push_unique(&mut out, t, site_path)?;
             }
         }
@@ -295,7 +367,9 @@ mod tests {
     fn csv_with_ecef_or_geodetic_columns() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.csv");
-        let g = Geodetic::from_deg(30.5, 114.3, 25.0).to_ecef().0;
+        let g = onesite_core::geodesy::Geodetic::from_deg(30.5, 114.3, 25.0)
+            .to_ecef()
+            .0;
         std::fs::write(
             &path,
             format!(

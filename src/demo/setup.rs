@@ -52,6 +52,11 @@ pub fn prepare_site(scenario: &Scenario, seed: u64, dir: &Path) -> anyhow::Resul
         extract: ExtractConfig::default(),
         stop: Default::default(),
         targets: Vec::new(),
+        crs: None,
+        height: None,
+        geoid_undulation_m: None,
+        geoid_grid: None,
+        helmert: None,
     };
     let site_file = dir.join("site.toml");
     std::fs::write(&site_file, toml::to_string(&site)?)?;

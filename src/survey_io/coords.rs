@@ -26,7 +26,13 @@ use super::frame::{line_of_key, FrameKeys, HeightToml, HelmertToml};
 use super::SurveyFileError;
 
 /// The directive keys.
-const DIRECTIVES: [&str; 5] = ["crs", "height", "geoid_undulation_m", "geoid_grid", "helmert"];
+const DIRECTIVES: [&str; 5] = [
+    "crs",
+    "height",
+    "geoid_undulation_m",
+    "geoid_grid",
+    "helmert",
+];
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

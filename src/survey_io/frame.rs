@@ -148,8 +148,9 @@ impl FrameKeys {
             }
             (HeightToml::Orthometric, None, Some(file)) => {
                 let path = folder.join(file);
-                let bytes = std::fs::read(&path)
-                    .map_err(|e| err("geoid_grid", format!("cannot read {}: {e}", path.display())))?;
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    err("geoid_grid", format!("cannot read {}: {e}", path.display()))
+                })?;
                 let grid = GeoidGrid::from_gtx(&bytes)
                     .map_err(|e| err("geoid_grid", format!("{}: {e}", path.display())))?;
                 HeightKind::Orthometric(Geoid::Grid {

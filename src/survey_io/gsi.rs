@@ -44,10 +44,7 @@ pub fn is_gsi(text: &str, path: &Path) -> bool {
         return false;
     };
     let b = first.strip_prefix('*').unwrap_or(first).as_bytes();
-    b.len() >= 8
-        && b[0].is_ascii_digit()
-        && b[1].is_ascii_digit()
-        && matches!(b[6], b'+' | b'-')
+    b.len() >= 8 && b[0].is_ascii_digit() && b[1].is_ascii_digit() && matches!(b[6], b'+' | b'-')
 }
 
 struct Word<'a> {
@@ -85,7 +82,11 @@ impl Block<'_> {
             let pos = out.len() + 1;
             let end = (start + width).min(bytes.len());
             let text = body.get(start..end).ok_or_else(|| {
-                self.err(pos, &String::from_utf8_lossy(&bytes[start..end]), "not ASCII")
+                self.err(
+                    pos,
+                    &String::from_utf8_lossy(&bytes[start..end]),
+                    "not ASCII",
+                )
             })?;
             start = end;
             if text.trim().is_empty() {
@@ -210,10 +211,7 @@ pub fn parse_gsi(text: &str, path: &Path) -> Result<Vec<ObservationRow>, SurveyF
         if line.trim().is_empty() {
             continue;
         }
-        let block = Block {
-            path,
-            line: i + 1,
-        };
+        let block = Block { path, line: i + 1 };
         let (body, width) = match line.strip_prefix('*') {
             Some(b) => (b, 24),
             None => (line, 16),

@@ -138,9 +138,11 @@ impl PointToml {
                     .map(ControlPoint::Geodetic)
                     .map_err(|e| e.to_string())
             }
-            _ => Err("give either lat_deg, lon_deg and h_m, or x_m, y_m and z_m, or e_m, n_m \
+            _ => Err(
+                "give either lat_deg, lon_deg and h_m, or x_m, y_m and z_m, or e_m, n_m \
                       and h_m (with a `crs`)"
-                .into()),
+                    .into(),
+            ),
         }
     }
 }
@@ -264,7 +266,10 @@ pub fn parse_station_file(text: &str, path: &Path) -> Result<StationFile, Survey
         }
         let by_id = |field: &str, id: &str| -> Result<ControlPoint, SurveyFileError> {
             let Some(c) = &control else {
-                return Err(err(field, "needs a file-level `control` coordinate file".into()));
+                return Err(err(
+                    field,
+                    "needs a file-level `control` coordinate file".into(),
+                ));
             };
             let Some(row) = c.rows.iter().find(|r| r.id == id) else {
                 return Err(err(

@@ -163,7 +163,12 @@ impl GeoidGrid {
         );
         let (fy, fx) = (y - i as f64, x - j as f64);
         let node = |r: usize, c: usize| self.values_m[r * self.cols + c];
-        let corners = [node(i, j), node(i, j + 1), node(i + 1, j), node(i + 1, j + 1)];
+        let corners = [
+            node(i, j),
+            node(i, j + 1),
+            node(i + 1, j),
+            node(i + 1, j + 1),
+        ];
         if corners.iter().any(|&v| v == GTX_NULL || !v.is_finite()) {
             return Err(CrsError::GeoidGridGap { lat_deg, lon_deg });
         }
@@ -196,5 +201,70 @@ impl Geoid {
             Self::Constant { undulation_m } => Ok(*undulation_m),
             Self::Grid { grid, .. } => grid.undulation_m(lat_deg, lon_deg),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grid whose values are a bilinear function of latitude and longitude, which the
+    /// interpolation must reproduce exactly anywhere.
+    fn plane() -> (GeoidGrid, impl Fn(f64, f64) -> f64) {
+        let f = |lat: f64, lon: f64| 30.0 + 0.5 * lat - 0.25 * lon + 0.01 * lat * lon;
+        let (lat0, lon0, d) = (40.0, 10.0, 0.25);
+        let (rows, cols) = (9, 13);
+        let mut v = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                v.push(f(lat0 + d * r as f64, lon0 + d * c as f64) as f32);
+            }
+        }
+        (
+            GeoidGrid::new((lat0, lon0), (d, d), rows, cols, v).unwrap(),
+            f,
+        )
+    }
+
+    #[test]
+    fn bilinear_reproduces_a_bilinear_field_and_the_nodes() {
+        let (g, f) = plane();
+        for (lat, lon) in [(40.0, 10.0), (42.0, 13.0), (41.13, 11.77), (40.01, 12.99)] {
+            let n = g.undulation_m(lat, lon).unwrap();
+            // f32 storage: 1e-5 m.
+            assert!((n - f(lat, lon)).abs() < 1e-5, "{lat} {lon}: {n}");
+        }
+        // Longitude modulo 360.
+        let a = g.undulation_m(41.0, 11.0).unwrap();
+        assert_eq!(a, g.undulation_m(41.0, 371.0).unwrap());
+        assert_eq!(a, g.undulation_m(41.0, -349.0).unwrap());
+    }
+
+    #[test]
+    fn outside_gaps_and_bad_files_are_refused() {
+        let (g, _) = plane();
+        let e = g.undulation_m(39.9, 11.0).unwrap_err().to_string();
+        assert!(
+            e.starts_with("lat 39.9 deg, lon 11 deg is outside the geoid grid"),
+            "{e}"
+        );
+        assert!(g.undulation_m(41.0, 13.01).is_err());
+        let mut bytes = g.to_gtx();
+        assert_eq!(GeoidGrid::from_gtx(&bytes).unwrap(), g);
+        // Node (row 0, col 0) missing.
+        bytes[40..44].copy_from_slice(&GTX_NULL.to_be_bytes());
+        let holed = GeoidGrid::from_gtx(&bytes).unwrap();
+        assert!(matches!(
+            holed.undulation_m(40.1, 10.1),
+            Err(CrsError::GeoidGridGap { .. })
+        ));
+        assert!(holed.undulation_m(41.0, 12.0).is_ok());
+        let e = GeoidGrid::from_gtx(&bytes[..bytes.len() - 1]).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("9 rows x 13 columns need 508 bytes, the file has 507"),
+            "{e}"
+        );
+        assert!(GeoidGrid::from_gtx(&bytes[..39]).is_err());
     }
 }
