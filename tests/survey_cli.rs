@@ -657,3 +657,44 @@ fn gsi_observations_and_their_errors() {
     .unwrap();
     assert_eq!(t.len(), 1);
 }
+
+#[test]
+fn coordinate_exports_state_their_frame_and_name_bad_lines() {
+    use onesite::calib::read_survey_csv;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("c.csv");
+    let write = |t: &str| std::fs::write(&p, t).unwrap();
+    let err = |t: &str| {
+        write(t);
+        read_survey_csv(&p, 0.001)
+            .unwrap_err()
+            .to_string()
+            .replace(&dir.path().display().to_string(), "DIR")
+    };
+    // South hemisphere UTM with ellipsoidal heights: the export equals the geodetic point
+    // (grid values from PROJ).
+    write("# crs = \"EPSG:32756\"\nid,e_m,n_m,h_m\nS1,334368.6336,6250948.3454,58.0\n");
+    let t = read_survey_csv(&p, 0.001).unwrap();
+    let g = Geodetic::from_deg(-33.8688, 151.2093, 58.0).to_ecef();
+    assert!(
+        (t[0].x_e_m - g.0).norm() < 1e-3,
+        "{}",
+        (t[0].x_e_m - g.0).norm()
+    );
+    assert_eq!(
+        err("id,e_m,n_m,h_m\nS1,334368.6,6250948.3,58.0\n"),
+        "DIR/c.csv:1: header, column `e_m`: grid columns need a `# crs = \"EPSG:...\"` line in the file"
+    );
+    assert_eq!(
+        err("# note\n# crs = \"EPSG:99999\"\nid,e_m,n_m,h_m\n"),
+        "DIR/c.csv:2: `crs`: crs `EPSG:99999`: `99999` is not an EPSG code number"
+    );
+    assert_eq!(
+        err("# crs = \"EPSG:32755\"\nid,e_m,n_m,h_m\nS1,334368.6,6250948.3,58.0\nS2,33436B.6,6250948.3,58.0\n"),
+        "DIR/c.csv:4: field `e_m`, value `33436B.6`: not a number"
+    );
+    assert_eq!(
+        err("# crs = \"EPSG:32755\"\n# height = \"orthometric\"\nid,e_m,n_m,h_m\n"),
+        "DIR/c.csv:2: `height`: orthometric heights need geoid_undulation_m or geoid_grid"
+    );
+}
