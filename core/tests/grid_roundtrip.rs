@@ -104,7 +104,7 @@ fn constant_undulation_is_added() {
         height: HeightKind::Orthometric(Geoid::Constant { undulation_m: 45.9 }),
     };
     let g = frame
-        .geodetic_of_grid(601_234.5678, 5_340_123.4567, 180.123)
+        .geodetic_of_grid(601_234.567_8, 5_340_123.456_7, 180.123)
         .unwrap();
     assert!((g.h_m - 226.023).abs() < 1e-9, "{}", g.h_m);
     let plain = InputFrame {
@@ -112,7 +112,7 @@ fn constant_undulation_is_added() {
         height: HeightKind::Ellipsoidal,
     };
     let e = plain
-        .geodetic_of_grid(601_234.5678, 5_340_123.4567, 180.123)
+        .geodetic_of_grid(601_234.567_8, 5_340_123.456_7, 180.123)
         .unwrap();
     assert!((e.lat_rad - g.lat_rad).abs() < 1e-15 && (e.h_m - 180.123).abs() < 1e-9);
     let geo = InputFrame {

@@ -53,9 +53,9 @@ impl GeoidGrid {
         let (lat0, lon0) = (be_f64(bytes, 0), be_f64(bytes, 8));
         let (dlat, dlon) = (be_f64(bytes, 16), be_f64(bytes, 24));
         let (rows, cols) = (be_i32(bytes, 32), be_i32(bytes, 36));
-        if !(lat0.is_finite() && lon0.is_finite() && dlat > 0.0 && dlon > 0.0)
-            || !(dlat.is_finite() && dlon.is_finite())
-        {
+        let usable =
+            [lat0, lon0, dlat, dlon].iter().all(|v| v.is_finite()) && dlat > 0.0 && dlon > 0.0;
+        if !usable {
             return Err(bad(format!(
                 "header origin ({lat0}, {lon0}) deg or spacing ({dlat}, {dlon}) deg is not usable"
             )));
