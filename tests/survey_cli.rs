@@ -681,6 +681,10 @@ fn coordinate_exports_state_their_frame_and_name_bad_lines() {
         "{}",
         (t[0].x_e_m - g.0).norm()
     );
+    // The directive's value may be left unquoted.
+    write("# crs = EPSG:32756\nid,e_m,n_m,h_m\nS1,334368.6336,6250948.3454,58.0\n");
+    let u = read_survey_csv(&p, 0.001).unwrap();
+    assert_eq!(u[0].x_e_m, t[0].x_e_m);
     assert_eq!(
         err("id,e_m,n_m,h_m\nS1,334368.6,6250948.3,58.0\n"),
         "DIR/c.csv:1: header, column `e_m`: grid columns need a `# crs = \"EPSG:...\"` line in the file"

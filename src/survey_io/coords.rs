@@ -95,7 +95,7 @@ pub fn directives(text: &str, path: &Path) -> Result<FrameKeys, SurveyFileError>
                 .is_some_and(|r| r.trim_start().starts_with('='))
         });
         if is_directive {
-            toml_text.push_str(body);
+            toml_text.push_str(&quote_bare(body));
         }
         toml_text.push('\n');
     }
@@ -113,6 +113,20 @@ pub fn directives(text: &str, path: &Path) -> Result<FrameKeys, SurveyFileError>
         geoid_grid: d.geoid_grid,
         helmert: d.helmert,
     })
+}
+
+/// `crs = EPSG:32633` (a bare text value of a string key) as TOML: `crs = "EPSG:32633"`.
+fn quote_bare(body: &str) -> String {
+    let Some((key, value)) = body.split_once('=') else {
+        return body.to_string();
+    };
+    let v = value.trim();
+    let string_key = matches!(key.trim(), "crs" | "height" | "geoid_grid");
+    if string_key && !v.starts_with(['"', '\'']) && !v.is_empty() {
+        format!("{} = {:?}", key.trim(), v)
+    } else {
+        body.to_string()
+    }
 }
 
 /// Parses a coordinate file's text; `path` names it in errors and anchors a `geoid_grid`.
