@@ -29,7 +29,9 @@ pub struct CalibrateArgs {
     /// The POS LV recording covering the scans (raw `$GRP` stream).
     #[arg(long, value_name = "POS.bin")]
     pub pos: PathBuf,
-    /// Surveyed targets as written by `onesite survey` (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`).
+    /// Surveyed targets as written by `onesite survey` (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`), or
+    /// a coordinate export `id,e_m,n_m,h_m` with `# crs = "EPSG:..."` (and `# height = ...`)
+    /// lines.
     #[arg(long, value_name = "TARGETS.csv")]
     pub targets: Option<PathBuf>,
     /// A site file (targets, target radius, limits).

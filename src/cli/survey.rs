@@ -1,5 +1,6 @@
 //! `onesite survey`: total-station survey reduction of the targets to WGS-84 ECEF and geodetic
-//! coordinates. File formats: `crate::survey_io`; mathematics: `onesite_core::survey`.
+//! coordinates, and back to the station file's grid and heights when it gives them. File
+//! formats: `crate::survey_io`; mathematics: `onesite_core::survey` and `onesite_core::crs`.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -15,8 +16,9 @@ pub struct SurveyArgs {
     /// Station file (TOML): one `[[setup]]` table per instrument setup.
     #[arg(long, value_name = "STATION.toml")]
     pub station: PathBuf,
-    /// Observations file (CSV: id,hz_deg,zenith_deg,slant_m[,target_height_m][,setup]); may be
-    /// repeated, and may be left out when the setups name their own `obs` files.
+    /// Observations file: CSV (id,hz_deg,zenith_deg,slant_m[,target_height_m][,setup]) or
+    /// Leica GSI-8/GSI-16 (`.gsi`, words 11, 21, 22, 31/32, 87); may be repeated, and may be
+    /// left out when the setups name their own `obs` files.
     #[arg(long, value_name = "OBS.csv")]
     pub obs: Vec<PathBuf>,
     /// Output file (CSV); written whole or not at all. Default: standard output.
