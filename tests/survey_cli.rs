@@ -702,3 +702,40 @@ fn coordinate_exports_state_their_frame_and_name_bad_lines() {
         "DIR/c.csv:2: `height`: orthometric heights need geoid_undulation_m or geoid_grid"
     );
 }
+
+#[test]
+fn grid_bearing_orients_like_the_backsight_point() {
+    // A to B of grid_station.toml: grid bearing atan2(dE, dN) in the grid.
+    let bearing = (601_456.123_4_f64 - 601_234.567_8)
+        .atan2(5_340_333.222_2 - 5_340_123.456_7)
+        .to_degrees();
+    let by_point = survey_io::load(&config("grid_station.toml"), &[]).unwrap();
+    let text = std::fs::read_to_string(config("grid_station.toml"))
+        .unwrap()
+        .replacen(
+            "backsight = { e_m = 601456.1234, n_m = 5340333.2222, h_m = 181.0 }",
+            &format!("backsight_grid_bearing_deg = {bearing}"),
+            1,
+        );
+    let st = survey_io::parse_station_file(&text, &config("grid_station.toml")).unwrap();
+    let a = by_point.setups[0].setup.backsight_azimuth_rad();
+    let b = st.setups[0].setup.backsight_azimuth_rad();
+    // Equal up to the arc-to-chord correction of a 300 m line (< 0.1 arcsec); the meridian
+    // convergence here is about 1.0 deg.
+    assert!(
+        (a - b).abs() * 206_265.0 < 0.2,
+        "{} arcsec",
+        (a - b) * 206_265.0
+    );
+    assert!(
+        (a.to_degrees() - bearing - 1.0).abs() < 0.1,
+        "{} vs {bearing}",
+        a.to_degrees()
+    );
+    let e = survey_io::parse_station_file(
+        &text.replace("crs = \"EPSG:32633\"", ""),
+        Path::new("s.toml"),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("station"), "{e}");
+}

@@ -199,7 +199,17 @@ fn resolve(t: &SiteTarget, frame: &InputFrame, path: &Path) -> Result<Vector3<f6
                 .to_ecef()
                 .0
         }
-        (None, (None, None, Some(h)), (Some(e), Some(n))) if frame.crs.is_some() => {
+        (None, (None, None, Some(_)), (Some(_), Some(_))) if frame.crs.is_none() => {
+            return Err(SiteError::Frame {
+                path: path.to_owned(),
+                key: "crs",
+                message: format!(
+                    "target {:?} is given as grid e_m, n_m but the site file has no `crs`",
+                    t.id
+                ),
+            })
+        }
+        (None, (None, None, Some(h)), (Some(e), Some(n))) => {
             frame
                 .geodetic_of_grid(e, n, h)
                 .map_err(point_err)?
@@ -396,6 +406,34 @@ mod tests {
             read_survey_csv(&path, 0.001),
             Err(SiteError::DuplicateId { .. })
         ));
+    }
+
+    #[test]
+    fn site_targets_in_a_grid_with_orthometric_heights() {
+        let text = "name = \"g\"\ntarget_radius_m = 0.05\ncrs = \"EPSG:32633\"\nheight = \"orthometric\"\ngeoid_undulation_m = 45.9\n\
+                    [[targets]]\nid = \"A\"\ne_m = 601234.5678\nn_m = 5340123.4567\nh_m = 180.123\n\
+                    [[targets]]\nid = \"B\"\nlat_deg = 48.2\nlon_deg = 16.36\nh_m = 100.0\n";
+        let path = Path::new("s.toml");
+        let site = SiteFile::from_toml_str(text, path).unwrap();
+        let t = site.surveyed_targets(path).unwrap();
+        // Grid point: PROJ gives lat 48.20626311035227, lon 16.362567950685502 for it.
+        let g = onesite_core::geodesy::Geodetic::from_deg(
+            48.206_263_110_352_27,
+            16.362_567_950_685_5,
+            226.023,
+        );
+        assert!((t[0].x_e_m - g.to_ecef().0).norm() < 1e-3);
+        let b = onesite_core::geodesy::Geodetic::from_deg(48.2, 16.36, 145.9);
+        assert!((t[1].x_e_m - b.to_ecef().0).norm() < 1e-9);
+        let no_crs = text.replace("crs = \"EPSG:32633\"\n", "");
+        let e = SiteFile::from_toml_str(&no_crs, path)
+            .unwrap()
+            .surveyed_targets(path)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "s.toml: field `crs`: target \"A\" is given as grid e_m, n_m but the site file has no `crs`"
+        );
     }
 
     #[test]

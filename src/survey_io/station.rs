@@ -15,6 +15,8 @@
 //! backsight_azimuth_deg = 123.4567               # geodetic azimuth of the backsight, or:
 //! # backsight = { lat_deg = ..., lon_deg = ..., h_m = ... }       # or { x_m, y_m, z_m }, grid
 //! # backsight_id = "CP2"                         # or a point of the `control` file
+//! # backsight_grid_bearing_deg = 42.1            # or a grid bearing in the `crs` (meridian
+//! #                                              # convergence applied at the station)
 //! backsight_hz_deg = 0.0                         # optional: circle reading on the backsight
 //! deflection = { xi_arcsec = 3.2, eta_arcsec = -1.5 }             # optional
 //! obs = "obs_a.csv"                              # optional: this setup's observation file,
@@ -70,6 +72,8 @@ struct SetupToml {
     backsight: Option<PointToml>,
     #[serde(default)]
     backsight_id: Option<String>,
+    #[serde(default)]
+    backsight_grid_bearing_deg: Option<f64>,
     #[serde(default)]
     backsight_hz_deg: f64,
     #[serde(default)]
@@ -299,14 +303,35 @@ pub fn parse_station_file(text: &str, path: &Path) -> Result<StationFile, Survey
                 ))
             }
         };
-        let orientation = match (&s.backsight_azimuth_deg, &s.backsight, &s.backsight_id) {
-            (Some(az), None, None) => Orientation::BacksightAzimuth {
+        let grid_bearing = match s.backsight_grid_bearing_deg {
+            Some(b) => {
+                let Some(crs) = &frame.crs else {
+                    return Err(err(
+                        "backsight_grid_bearing_deg",
+                        "a grid bearing needs a file-level `crs`".into(),
+                    ));
+                };
+                let north = crs
+                    .north_bearing_rad(&station.geodetic())
+                    .map_err(|e| err("backsight_grid_bearing_deg", e.to_string()))?;
+                Some(b.to_radians() - north)
+            }
+            None => None,
+        };
+        let orientation = match (
+            &s.backsight_azimuth_deg,
+            &s.backsight,
+            &s.backsight_id,
+            grid_bearing,
+        ) {
+            (Some(az), None, None, None) => Orientation::BacksightAzimuth {
                 azimuth_rad: az.to_radians(),
             },
-            (None, Some(p), None) => Orientation::BacksightPoint {
+            (None, None, None, Some(azimuth_rad)) => Orientation::BacksightAzimuth { azimuth_rad },
+            (None, Some(p), None, None) => Orientation::BacksightPoint {
                 point: p.resolve(&frame).map_err(|m| err("backsight", m))?.ecef(),
             },
-            (None, None, Some(id)) => Orientation::BacksightPoint {
+            (None, None, Some(id), None) => Orientation::BacksightPoint {
                 point: by_id("backsight_id", id)?.ecef(),
             },
             _ => {

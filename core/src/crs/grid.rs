@@ -302,6 +302,21 @@ impl GridCrs {
     }
 }
 
+impl GridCrs {
+    /// The grid bearing (rad, clockwise from grid north) of geodetic north at a point: minus
+    /// the meridian convergence. A geodetic azimuth is the grid bearing minus this (for short
+    /// lines; the arc-to-chord correction is below 0.1 arcsec for a few hundred metres).
+    /// Found numerically from the point and one 1 m north of it along the meridian.
+    pub fn north_bearing_rad(&self, g: &Geodetic) -> Result<f64, CrsError> {
+        let a = self.from_wgs84(g)?;
+        let north = crate::geodesy::LocalLevel::at(*g)
+            .ecef_of_ned(&Vector3::new(1.0, 0.0, 0.0))
+            .to_geodetic();
+        let b = self.from_wgs84(&Geodetic::new(north.lat_rad, north.lon_rad, g.h_m))?;
+        Ok((b.e_m - a.e_m).atan2(b.n_m - a.n_m))
+    }
+}
+
 /// A WGS-84 point in a grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GridFromWgs84 {
