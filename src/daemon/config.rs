@@ -504,7 +504,7 @@ impl Config {
                 self.links.backoff_reset_after_s,
             ),
         ] {
-            if !(v.is_finite() && v >= 0.0 && v <= 1e6) {
+            if !(v.is_finite() && (0.0..=1e6).contains(&v)) {
                 return Err(invalid(
                     key,
                     v.to_string(),
