@@ -392,9 +392,10 @@ impl CalibrationFile {
         Self::from_toml_str(&text, path)
     }
 
-    /// Writes the file atomically at `path`; a file already there is first moved into
-    /// `history/` beside it (named by its `created` time, never overwriting). Returns where
-    /// the previous file went.
+    /// Writes the file atomically at `path`; a file already there is first linked (or copied)
+    /// into `history/` beside it (named by its `created` time, never overwriting), then the new
+    /// one is renamed over it: at every instant `path` holds the old or the new calibration,
+    /// whatever crash comes between. Returns where the previous file went.
     pub fn write_atomic(&self, path: &Path) -> Result<Option<PathBuf>, CalibFileError> {
         let text = self.to_toml_string()?;
         let dir = match path.parent() {
@@ -413,7 +414,7 @@ impl CalibrationFile {
             f.sync_all().map_err(io_err(&tmp))?;
         }
         let moved = if path.exists() {
-            Some(move_to_history(path, &dir)?)
+            Some(keep_in_history(path, &dir)?)
         } else {
             None
         };
@@ -426,9 +427,10 @@ impl CalibrationFile {
     }
 }
 
-/// Moves `path` into `dir/history/`, named `<stem>.<created>.toml` from its own `created`
-/// key (or `previous` when unreadable), with a counter when that name is taken.
-fn move_to_history(path: &Path, dir: &Path) -> Result<PathBuf, CalibFileError> {
+/// Keeps a copy of `path` in `dir/history/` (a hard link where the file system allows, else a
+/// copy, synced), named `<stem>.<created>.toml` from its own `created` key (or `previous`
+/// when unreadable), with a counter when that name is taken. `path` itself stays in place.
+fn keep_in_history(path: &Path, dir: &Path) -> Result<PathBuf, CalibFileError> {
     let history = dir.join("history");
     fs::create_dir_all(&history).map_err(io_err(&history))?;
     let stem = path
@@ -455,7 +457,12 @@ fn move_to_history(path: &Path, dir: &Path) -> Result<PathBuf, CalibFileError> {
         };
         let dest = history.join(name);
         if !dest.exists() {
-            fs::rename(path, &dest).map_err(io_err(&dest))?;
+            if fs::hard_link(path, &dest).is_err() {
+                fs::copy(path, &dest).map_err(io_err(&dest))?;
+                File::open(&dest)
+                    .and_then(|f| f.sync_all())
+                    .map_err(io_err(&dest))?;
+            }
             return Ok(dest);
         }
     }
