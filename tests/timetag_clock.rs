@@ -159,7 +159,7 @@ impl Scenario {
                     systime,
                     pps_ms,
                     is_false,
-                } => verdicts.push((is_false, tagger.on_pps_ms(systime, pps_ms))),
+                } => verdicts.push((is_false, tagger.on_pps_ms(systime, pps_ms.into()))),
             }
         }
         Outcome {

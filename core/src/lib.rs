@@ -9,4 +9,4 @@ pub mod solver;
 pub mod survey;
 pub mod time;
 
-pub use time::GpsTime;
+pub use time::{GpsTime, GpsTimeError};

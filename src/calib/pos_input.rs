@@ -4,7 +4,7 @@
 
 use bytes::BytesMut;
 use nalgebra::Vector3;
-use onesite_core::GpsTime;
+use onesite_core::{GpsTime, GpsTimeError};
 use onesite_poslv::{Frame, Framer, Group, TimeBase, TimeDistance};
 
 use super::stop::{NavRecord, PerformanceRecord, PosRecords, TimeSyncRecord};
@@ -29,20 +29,35 @@ pub enum PosInputError {
     /// No week was given and no Group 3 carried one.
     #[error("no GPS week: no Group 3 with a week number in the recording; give the week")]
     NoWeek,
+    /// The week (given or from Group 3) is outside the range GPS time is kept in.
+    #[error("GPS week {week} cannot be used: {source}")]
+    Week {
+        /// The week.
+        week: u32,
+        /// Why.
+        source: GpsTimeError,
+    },
 }
 
 /// The GPS time of a frame's time tags: Time 1 or Time 2 in GPS seconds of week, or in UTC
-/// seconds of week plus the GPS-UTC offset.
+/// seconds of week plus the GPS-UTC offset. A tag whose seconds are out of range (checked
+/// [`GpsTime::try_from_week_sow`]) counts as absent.
 fn frame_time(td: &TimeDistance, week: u32, gps_minus_utc_s: Option<f64>) -> Option<GpsTime> {
     for tag in [td.time1, td.time2] {
         let Some(s) = tag.seconds.filter(|s| s.is_finite()) else {
             continue;
         };
         match tag.base {
-            TimeBase::GpsSecondsOfWeek => return Some(GpsTime::from_week_sow(week, s)),
+            TimeBase::GpsSecondsOfWeek => {
+                if let Ok(t) = GpsTime::try_from_week_sow(week, s) {
+                    return Some(t);
+                }
+            }
             TimeBase::UtcSecondsOfWeek => {
-                if let Some(off) = gps_minus_utc_s {
-                    return Some(GpsTime::from_week_sow(week, s + off));
+                if let Some(t) =
+                    gps_minus_utc_s.and_then(|off| GpsTime::try_from_week_sow(week, s + off).ok())
+                {
+                    return Some(t);
                 }
             }
             _ => {}
@@ -85,6 +100,7 @@ pub fn pos_records_from_bytes(
         }
     }
     let week = week.or(g3_week).ok_or(PosInputError::NoWeek)?;
+    GpsTime::try_from_week_sow(week, 0.0).map_err(|source| PosInputError::Week { week, source })?;
     stats.week = Some(week);
 
     let mut out = PosRecords::default();
@@ -101,7 +117,13 @@ pub fn pos_records_from_bytes(
         };
         // Week rollover inside the recording: keep times near the previous one.
         if let Some(prev) = last {
-            t = GpsTime::nearest_with_sow(prev, t.sow_s());
+            match GpsTime::nearest_with_sow(prev, t.sow_s()) {
+                Ok(near) => t = near,
+                Err(_) => {
+                    stats.dropped += 1;
+                    continue;
+                }
+            }
         }
         last = Some(t);
         match &f.group {

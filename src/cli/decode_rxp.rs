@@ -299,6 +299,14 @@ impl Run {
             "pps records {} pulses accepted {} duplicates {} rejected {} reanchored {} drift {drift}",
             t.pps_records, c.accepted, c.duplicates, c.rejected, c.reanchored
         )?;
+        if c.out_of_range > 0 || self.decoder.gps_out_of_range() > 0 {
+            writeln!(
+                out,
+                "out of range: pps labels {} echo gps times {}",
+                c.out_of_range,
+                self.decoder.gps_out_of_range()
+            )?;
+        }
         if let Some(u) = t.last_utc {
             // GPS - UTC is not in pps_sync_ext; the table value is used (the UTC fields are
             // only trustworthy with the "leap seconds known" flag, reference §4.1).

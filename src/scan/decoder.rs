@@ -94,6 +94,7 @@ pub struct ScanDecoder {
     other_packets: u64,
     pending_packet: Option<ScanEvent>,
     decode_errors: u64,
+    gps_out_of_range: u64,
     finished: bool,
 }
 
@@ -112,6 +113,7 @@ impl ScanDecoder {
             other_packets: 0,
             pending_packet: None,
             decode_errors: 0,
+            gps_out_of_range: 0,
             finished: false,
         }
     }
@@ -150,6 +152,13 @@ impl ScanDecoder {
     /// Known packets that failed to decode.
     pub fn decode_errors(&self) -> u64 {
         self.decode_errors
+    }
+
+    /// Echoes left without GPS time because their label with the configured week or day was
+    /// outside the range of GPS time ([`crate::timetag::TimeTag::gps_error`]); such echoes are
+    /// [`crate::timetag::LockState::Unlocked`].
+    pub fn gps_out_of_range(&self) -> u64 {
+        self.gps_out_of_range
     }
 
     /// Changes the meaning of the PPS labels (e.g. once the GPS week is known from POS Group 3
@@ -270,10 +279,7 @@ impl ScanDecoder {
                 let verdict = if pps.source.is_hr() {
                     self.tagger.on_pps_hr_us(pps.systime, pps.pps)
                 } else {
-                    self.tagger.on_pps_ms(
-                        pps.systime as u32,
-                        u32::try_from(pps.pps).unwrap_or(u32::MAX),
-                    )
+                    self.tagger.on_pps_ms(pps.systime as u32, pps.pps)
                 };
                 if verdict != PpsVerdict::Duplicate {
                     self.before_pps = Some((pps.stream_offset, before));
@@ -314,6 +320,9 @@ impl ScanDecoder {
             _ => &self.tagger,
         };
         let tag = tagger.tag(ticks);
+        if tag.gps_error.is_some() {
+            self.gps_out_of_range += 1;
+        }
         let beam = self
             .beam
             .beam(e.line_angle_raw, e.line_angle_rad, e.frame_angle_rad);

@@ -14,7 +14,17 @@
 //! from the last interval), and bounds extrapolation after PPS loss: [`LockState::Holdover`] up
 //! to [`ClockConfig::holdover_s`], then no time at all.
 
+use onesite_core::time::MAX_CARRY_NS;
+
 use crate::timetag::counter::{Ticks, FINE_PER_TICK};
+
+/// Largest |label| (after unwrapping across label periods) the model accepts, ns: 250 GPS
+/// weeks ([`MAX_CARRY_NS`], about 4.8 years). A pulse whose label is beyond it (a 64-bit
+/// `pps_sync_hr` value from a bad peer, or wraps accumulated by false pulses) is rejected with
+/// [`Rejection::LabelOutOfRange`], so every later difference and sum stays inside `i64`, and
+/// [`super::TimeLabel::to_gps`] of any accepted label with a week up to
+/// [`onesite_core::time::MAX_WEEK`] fits.
+pub const MAX_LABEL_NS: i64 = MAX_CARRY_NS;
 
 /// Tolerances of the clock model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,6 +97,13 @@ pub enum Rejection {
         /// Drift of the previous interval, ppm.
         previous_ppm: f64,
     },
+    /// The label, unwrapped, is beyond ±[`MAX_LABEL_NS`] (or could not be unwrapped without
+    /// overflow). The pulse is not used at all: not a reference, not a candidate, and the
+    /// label unwrapping is left as it was.
+    LabelOutOfRange {
+        /// The label as carried, ns (saturated at `i64::MAX` when the wire value was larger).
+        label_ns: i64,
+    },
 }
 
 /// What the model did with a pulse.
@@ -119,6 +136,9 @@ pub struct ClockStats {
     pub rejected: u64,
     /// Restarts from a candidate pair.
     pub reanchored: u64,
+    /// Pulses rejected because their label was out of range ([`Rejection::LabelOutOfRange`];
+    /// also counted in `rejected`).
+    pub out_of_range: u64,
 }
 
 /// The PPS clock model (pure: time comes only from its inputs).
@@ -180,9 +200,16 @@ impl ClockModel {
             return PpsVerdict::Duplicate;
         }
         self.last_seen = Some(raw);
+        let Some(label_ns) = self.unwrap_label(raw.label_ns) else {
+            self.stats.rejected += 1;
+            self.stats.out_of_range += 1;
+            return PpsVerdict::Rejected(Rejection::LabelOutOfRange {
+                label_ns: raw.label_ns,
+            });
+        };
         let pulse = PpsPulse {
             counter: raw.counter,
-            label_ns: self.unwrap_label(raw.label_ns),
+            label_ns,
         };
         let Some(newest) = self.newest else {
             self.newest = Some(pulse);
@@ -222,7 +249,11 @@ impl ClockModel {
         let (Some(a), Some(b)) = (self.older, self.newest) else {
             return (None, LockState::Unlocked);
         };
-        let since = (t.0 - b.counter.0) as f64;
+        // Counters far apart (a restarted unwrapping) cannot be timed: no time.
+        let Some(since) = t.0.checked_sub(b.counter.0) else {
+            return (None, LockState::Unlocked);
+        };
+        let since = since as f64;
         let age_s = (since * self.nominal_ns_per_fine * 1e-9).abs();
         let lock = if age_s <= self.config.lock_timeout_s {
             LockState::Locked
@@ -231,30 +262,55 @@ impl ClockModel {
         } else {
             return (None, LockState::Unlocked);
         };
-        let rate = (b.label_ns - a.label_ns) as f64 / (b.counter.0 - a.counter.0) as f64;
-        (Some(b.label_ns + (since * rate).round() as i64), lock)
+        let rate = Self::rate(a, b);
+        // Accepted labels are within ±MAX_LABEL_NS and the age within the holdover bound, so
+        // this stays far inside i64; checked all the same (an absurd holdover setting).
+        let label = b.label_ns.checked_add((since * rate).round() as i64);
+        match label {
+            Some(l) if l.unsigned_abs() <= MAX_LABEL_NS as u64 => (Some(l), lock),
+            _ => (None, LockState::Unlocked),
+        }
     }
 
-    fn unwrap_label(&mut self, raw_ns: i64) -> i64 {
+    /// The label unwrapped across label periods; `None` (nothing changed) when it, or the
+    /// arithmetic, falls outside ±[`MAX_LABEL_NS`].
+    fn unwrap_label(&mut self, raw_ns: i64) -> Option<i64> {
+        if raw_ns.unsigned_abs() > MAX_LABEL_NS as u64 {
+            return None;
+        }
+        let half = self.period_ns / 2;
+        let mut offset = self.label_offset_ns;
         if let Some(last) = self.last_label_raw {
-            if raw_ns < last - self.period_ns / 2 {
-                self.label_offset_ns += self.period_ns;
-            } else if raw_ns > last + self.period_ns / 2 {
-                self.label_offset_ns -= self.period_ns;
+            // |last|, |raw| <= MAX_LABEL_NS and half <= i64::MAX / 2: no overflow.
+            if raw_ns < last - half {
+                offset = offset.checked_add(self.period_ns)?;
+            } else if raw_ns > last + half {
+                offset = offset.checked_sub(self.period_ns)?;
             }
         }
+        let label = raw_ns.checked_add(offset)?;
+        if label.unsigned_abs() > MAX_LABEL_NS as u64 {
+            return None;
+        }
+        self.label_offset_ns = offset;
         self.last_label_raw = Some(raw_ns);
-        raw_ns + self.label_offset_ns
+        Some(label)
+    }
+
+    /// Label ns per fine tick between two pulses (differences saturate: the pulses' labels are
+    /// bounded, the counters need not be).
+    fn rate(a: PpsPulse, b: PpsPulse) -> f64 {
+        b.label_ns.saturating_sub(a.label_ns) as f64
+            / b.counter.0.saturating_sub(a.counter.0) as f64
     }
 
     fn drift_of(&self, a: PpsPulse, b: PpsPulse) -> f64 {
-        let rate = (b.label_ns - a.label_ns) as f64 / (b.counter.0 - a.counter.0) as f64;
-        (rate / self.nominal_ns_per_fine - 1.0) * 1e6
+        (Self::rate(a, b) / self.nominal_ns_per_fine - 1.0) * 1e6
     }
 
     fn check(&self, a: PpsPulse, b: PpsPulse, previous_ppm: Option<f64>) -> Result<(), Rejection> {
-        let label_step_ns = b.label_ns - a.label_ns;
-        let counter_step = b.counter.0 - a.counter.0;
+        let label_step_ns = b.label_ns.saturating_sub(a.label_ns);
+        let counter_step = b.counter.0.saturating_sub(a.counter.0);
         if label_step_ns <= 0 || counter_step <= 0 {
             return Err(Rejection::NotLater {
                 label_step_ns,
@@ -275,5 +331,81 @@ impl ClockModel {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use onesite_core::time::NS_PER_WEEK;
+
+    /// A 1 s pulse train on a nominal 128 ns counter (fine ticks: 1 s = 1e9 / 128 * 65536).
+    const FINE_PER_S: i64 = 1_000_000_000 / 128 * FINE_PER_TICK;
+
+    fn model() -> ClockModel {
+        ClockModel::new(ClockConfig::default(), 128e-9, NS_PER_WEEK)
+    }
+
+    fn pulse(counter: i64, label_ns: i64) -> PpsPulse {
+        PpsPulse {
+            counter: Ticks(counter),
+            label_ns,
+        }
+    }
+
+    #[test]
+    fn labels_at_the_i64_extremes_are_rejected_and_counted() {
+        let mut m = model();
+        assert_eq!(m.on_pps(pulse(0, 1_000_000_000)), PpsVerdict::First);
+        for label in [i64::MAX, i64::MIN, MAX_LABEL_NS + 1, -MAX_LABEL_NS - 1] {
+            assert_eq!(
+                m.on_pps(pulse(FINE_PER_S, label)),
+                PpsVerdict::Rejected(Rejection::LabelOutOfRange { label_ns: label })
+            );
+        }
+        assert_eq!(m.stats().out_of_range, 4);
+        assert_eq!(m.stats().rejected, 4);
+        // The model is untouched: the next good pulse locks.
+        assert_eq!(
+            m.on_pps(pulse(FINE_PER_S, 2_000_000_000)),
+            PpsVerdict::Accepted
+        );
+        let (label, lock) = m.tag(Ticks(FINE_PER_S + FINE_PER_S / 2));
+        assert_eq!(lock, LockState::Locked);
+        assert_eq!(label, Some(2_500_000_000));
+    }
+
+    #[test]
+    fn label_wraps_cannot_accumulate_past_the_range() {
+        // Raw labels stepping by 0.4 of a period wrap forward every few pulses; the offset
+        // would grow by a week each time. It stops at MAX_LABEL_NS instead of overflowing.
+        let mut m = model();
+        let mut raw = 0_i64;
+        let mut last = None;
+        for i in 0..2_000_i64 {
+            raw = (raw + NS_PER_WEEK * 2 / 5) % NS_PER_WEEK;
+            if let PpsVerdict::Rejected(Rejection::LabelOutOfRange { .. }) =
+                m.on_pps(pulse(i * FINE_PER_S, raw))
+            {
+                last = Some(i);
+                break;
+            }
+        }
+        assert!(last.is_some(), "the offset never reached the bound");
+        assert_eq!(m.stats().out_of_range, 1);
+    }
+
+    #[test]
+    fn counters_far_apart_give_no_time_instead_of_overflowing() {
+        let mut m = model();
+        m.on_pps(pulse(i64::MAX - 2 * FINE_PER_S, 1_000_000_000));
+        m.on_pps(pulse(i64::MAX - FINE_PER_S, 2_000_000_000));
+        assert_eq!(m.tag(Ticks(i64::MIN)), (None, LockState::Unlocked));
+        assert_eq!(m.tag(Ticks(i64::MAX)).1, LockState::Locked);
+        // A pulse whose counter is i64::MIN away: not later, rejected.
+        assert!(matches!(
+            m.on_pps(pulse(i64::MIN, 3_000_000_000)),
+            PpsVerdict::Rejected(Rejection::NotLater { .. })
+        ));
     }
 }

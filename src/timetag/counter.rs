@@ -49,6 +49,7 @@ impl Ticks {
 pub struct CounterUnwrapper {
     last: Option<i64>,
     wraps: u64,
+    restarts: u64,
 }
 
 impl CounterUnwrapper {
@@ -73,21 +74,36 @@ impl CounterUnwrapper {
         self.wraps
     }
 
+    /// How many times the unwrapped count would have left `i64` (about 2^16 periods, 9
+    /// years of scanning, or a crafted stream stepping by half periods) and restarted from the
+    /// raw value; times across a restart are not comparable (the clock model re-anchors).
+    pub fn restarts(&self) -> u64 {
+        self.restarts
+    }
+
     fn unwrap_fine(&mut self, value: i64) -> Ticks {
         let unwrapped = match self.last {
             None => value,
             Some(last) => {
-                let step = (value - last).rem_euclid(COUNTER_MODULUS);
+                // `value` is in [0, modulus): reduce `last` first so nothing overflows.
+                let step = (value - last.rem_euclid(COUNTER_MODULUS)).rem_euclid(COUNTER_MODULUS);
                 let step = if step >= COUNTER_MODULUS / 2 {
                     step - COUNTER_MODULUS
                 } else {
                     step
                 };
-                let next = last + step;
-                if next.div_euclid(COUNTER_MODULUS) != last.div_euclid(COUNTER_MODULUS) {
-                    self.wraps += 1;
+                match last.checked_add(step) {
+                    Some(next) => {
+                        if next.div_euclid(COUNTER_MODULUS) != last.div_euclid(COUNTER_MODULUS) {
+                            self.wraps += 1;
+                        }
+                        next
+                    }
+                    None => {
+                        self.restarts += 1;
+                        value
+                    }
                 }
-                next
             }
         };
         self.last = Some(unwrapped);
@@ -131,6 +147,24 @@ mod tests {
             u.unwrap_hr((1u64 << 48) + (1_001u64 << 16)),
             Ticks::from_coarse(1_001)
         );
+    }
+
+    #[test]
+    fn unwrapping_restarts_instead_of_overflowing() {
+        // Backward half-period steps from 0 walk towards i64::MIN; forward ones towards MAX.
+        for dir in [1_i64, -1] {
+            let mut u = CounterUnwrapper::new();
+            let step = (COUNTER_MODULUS / 2 - 1) * dir;
+            let mut raw = 0_i64;
+            let mut last = u.unwrap_fine(0);
+            for _ in 0..100_000 {
+                raw = (raw + step).rem_euclid(COUNTER_MODULUS);
+                last = u.unwrap_fine(raw);
+            }
+            assert_eq!(u.restarts(), 1);
+            // Counting on from the restart, in the same direction.
+            assert_eq!(last.0.signum(), dir);
+        }
     }
 
     #[test]

@@ -4,8 +4,8 @@
 //! (`shared/reference/riegl-vz400-rxp.md` §3.3, §4.1): GPS seconds of week with the internal
 //! receiver (both sample files), UTC seconds of day with an external receiver sending GGA.
 
-use onesite_core::time::{leap_seconds_at_unix, GPS_EPOCH_UNIX_S, NS_PER_S, NS_PER_WEEK};
-use onesite_core::GpsTime;
+use onesite_core::time::{leap_seconds_at_unix, GPS_EPOCH_UNIX_S, MAX_WEEK, NS_PER_S, NS_PER_WEEK};
+use onesite_core::{GpsTime, GpsTimeError};
 
 /// Nanoseconds in a day.
 pub const NS_PER_DAY: i64 = 86_400 * NS_PER_S;
@@ -41,15 +41,24 @@ impl TimeLabel {
     }
 
     /// GPS time of a label value (ns since the start of the first pulse's period, may exceed
-    /// one period after a rollover).
-    pub fn to_gps(&self, label_ns: i64) -> GpsTime {
+    /// one period after a rollover), checked: an error when the week is above
+    /// [`MAX_WEEK`], the label beyond ±[`onesite_core::time::MAX_CARRY_NS`], or the result
+    /// outside the range of [`GpsTime::try_from_week_ns`] (the week and the day come from
+    /// POS Group 3, NMEA or `pps_sync_ext`: other peers' values).
+    pub fn to_gps(&self, label_ns: i64) -> Result<GpsTime, GpsTimeError> {
         match *self {
-            Self::GpsWeek { week } => GpsTime::from_ns(i64::from(week) * NS_PER_WEEK + label_ns),
+            Self::GpsWeek { week } => GpsTime::try_from_week_ns(week, label_ns),
             Self::UtcDay { unix_day, leap_s } => {
-                let unix_s = unix_day * 86_400 + label_ns.div_euclid(NS_PER_S);
-                let leap = leap_s.unwrap_or_else(|| leap_seconds_at_unix(unix_s));
-                GpsTime::from_ns(
-                    (unix_day * 86_400 - GPS_EPOCH_UNIX_S + i64::from(leap)) * NS_PER_S + label_ns,
+                // Exact in i128 for any day and label, then checked into range.
+                let day_s = i128::from(unix_day) * 86_400;
+                let unix_s = day_s + i128::from(label_ns.div_euclid(NS_PER_S));
+                let leap = leap_s.unwrap_or_else(|| {
+                    leap_seconds_at_unix(unix_s.clamp(i64::MIN.into(), i64::MAX.into()) as i64)
+                });
+                GpsTime::try_from_ns_wide(
+                    (day_s - i128::from(GPS_EPOCH_UNIX_S) + i128::from(leap))
+                        * i128::from(NS_PER_S)
+                        + i128::from(label_ns),
                 )
             }
         }
@@ -84,7 +93,8 @@ pub fn gps_week_of_utc(
     let unix_s = unix_day_from_civil(year, month, day) * 86_400 + i64::from(seconds_of_day);
     let leap = leap_s.unwrap_or_else(|| leap_seconds_at_unix(unix_s));
     let gps_s = unix_s - GPS_EPOCH_UNIX_S + i64::from(leap);
-    (gps_s >= 0).then_some((gps_s / 604_800) as u32)
+    let week = u32::try_from(gps_s / 604_800).ok()?;
+    (gps_s >= 0 && week <= MAX_WEEK).then_some(week)
 }
 
 #[cfg(test)]
@@ -113,12 +123,56 @@ mod tests {
             unix_day: day,
             leap_s: None,
         };
-        let g = label.to_gps(12 * 3600 * NS_PER_S);
+        let g = label.to_gps(12 * 3600 * NS_PER_S).unwrap();
         assert_eq!(g, GpsTime::from_unix_utc(day * 86_400 + 12 * 3600, 0));
         let reported = TimeLabel::UtcDay {
             unix_day: day,
             leap_s: Some(17),
         };
-        assert_eq!(reported.to_gps(0).ns() - label.to_gps(0).ns(), -NS_PER_S);
+        assert_eq!(
+            reported.to_gps(0).unwrap().ns() - label.to_gps(0).unwrap().ns(),
+            -NS_PER_S
+        );
+    }
+
+    #[test]
+    fn week_labels_refuse_weeks_and_labels_out_of_range() {
+        // Issue 16: week >= 15,251 overflowed `week * NS_PER_WEEK`.
+        for week in [15_251, u32::from(u16::MAX), u32::MAX] {
+            assert!(matches!(
+                TimeLabel::GpsWeek { week }.to_gps(0),
+                Err(GpsTimeError::WeekOutOfRange { .. })
+            ));
+        }
+        for label in [i64::MAX, i64::MIN] {
+            assert!(TimeLabel::GpsWeek { week: 2000 }.to_gps(label).is_err());
+        }
+        let t = TimeLabel::GpsWeek { week: MAX_WEEK }
+            .to_gps(NS_PER_WEEK - 1)
+            .unwrap();
+        assert_eq!(t.week(), MAX_WEEK);
+    }
+
+    #[test]
+    fn day_labels_refuse_days_and_labels_out_of_range() {
+        for (unix_day, label) in [(i64::MAX, 0), (i64::MIN, 0), (0, 0), (20_000, i64::MAX)] {
+            let l = TimeLabel::UtcDay {
+                unix_day,
+                leap_s: None,
+            };
+            assert!(l.to_gps(label).is_err(), "day {unix_day} label {label}");
+        }
+        let l = TimeLabel::UtcDay {
+            unix_day: 20_000,
+            leap_s: Some(i32::MIN),
+        };
+        assert!(l.to_gps(0).is_err());
+    }
+
+    #[test]
+    fn weeks_of_dates_beyond_the_range_are_unknown() {
+        assert_eq!(gps_week_of_utc(i32::MAX, 12, 31, 0, None), None);
+        assert_eq!(gps_week_of_utc(i32::MIN, 1, 1, 0, None), None);
+        assert_eq!(gps_week_of_utc(2013, 5, 1, 0, Some(i32::MIN)), None);
     }
 }

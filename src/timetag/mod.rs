@@ -14,7 +14,7 @@ pub mod clock;
 pub mod counter;
 pub mod label;
 
-use onesite_core::GpsTime;
+use onesite_core::{GpsTime, GpsTimeError};
 
 pub use clock::{ClockConfig, ClockModel, ClockStats, LockState, PpsPulse, PpsVerdict, Rejection};
 pub use counter::{CounterUnwrapper, Ticks};
@@ -36,6 +36,10 @@ pub struct TimeTag {
     pub gps: Option<GpsTime>,
     /// How trustworthy `gps` is.
     pub lock: LockState,
+    /// Why `gps` is `None` although the clock model gave a label: the label with the
+    /// [`TimeLabel`]'s week or day is outside the range of GPS time (a week from a bad POS
+    /// peer, say); `lock` is then [`LockState::Unlocked`]. Callers count these.
+    pub gps_error: Option<GpsTimeError>,
 }
 
 /// Unwrapper + clock model + label meaning, fed in stream order.
@@ -97,30 +101,69 @@ impl TimeTagger {
     }
 
     /// A `pps_sync` / `pps_sync_ext` record: counter at the edge (32-bit) and the edge's label
-    /// in ms.
-    pub fn on_pps_ms(&mut self, systime: u32, pps_ms: u32) -> PpsVerdict {
+    /// in ms (any 64-bit wire value: the ns label saturates at `i64::MAX`, which the clock
+    /// model rejects as [`Rejection::LabelOutOfRange`]).
+    pub fn on_pps_ms(&mut self, systime: u32, pps_ms: u64) -> PpsVerdict {
         let counter = self.counter(systime);
         self.clock.on_pps(PpsPulse {
             counter,
-            label_ns: i64::from(pps_ms) * NS_PER_MS,
+            label_ns: label_ns(pps_ms, NS_PER_MS),
         })
     }
 
-    /// A `pps_sync_hr` / `pps_sync_hr_ext` record: high-resolution counter and label in µs.
+    /// A `pps_sync_hr` / `pps_sync_hr_ext` record: high-resolution counter and label in µs
+    /// (saturating as in [`TimeTagger::on_pps_ms`]).
     pub fn on_pps_hr_us(&mut self, systime_hr: u64, pps_us: u64) -> PpsVerdict {
         let counter = self.counter_hr(systime_hr);
-        let label_ns = i64::try_from(pps_us).unwrap_or(i64::MAX / NS_PER_US) * NS_PER_US;
-        self.clock.on_pps(PpsPulse { counter, label_ns })
+        self.clock.on_pps(PpsPulse {
+            counter,
+            label_ns: label_ns(pps_us, NS_PER_US),
+        })
     }
 
     /// The time of a measurement at `ticks` (already unwrapped, in stream order).
     pub fn tag(&self, ticks: Ticks) -> TimeTag {
         let (label_ns, lock) = self.clock.tag(ticks);
-        TimeTag {
-            ticks,
-            internal_s: ticks.internal_s(self.time_unit_s),
-            gps: label_ns.map(|ns| self.label.to_gps(ns)),
-            lock,
+        let internal_s = ticks.internal_s(self.time_unit_s);
+        match label_ns.map(|ns| self.label.to_gps(ns)) {
+            Some(Err(e)) => TimeTag {
+                ticks,
+                internal_s,
+                gps: None,
+                lock: LockState::Unlocked,
+                gps_error: Some(e),
+            },
+            gps => TimeTag {
+                ticks,
+                internal_s,
+                gps: gps.and_then(Result::ok),
+                lock,
+                gps_error: None,
+            },
         }
+    }
+}
+
+/// A wire label in `unit_ns` units as ns, saturating at `i64::MAX` (out of the clock model's
+/// range, so rejected there and counted).
+fn label_ns(value: u64, unit_ns: i64) -> i64 {
+    i64::try_from(value)
+        .unwrap_or(i64::MAX)
+        .saturating_mul(unit_ns)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wire_labels_saturate_into_the_rejected_range() {
+        assert_eq!(label_ns(u64::MAX, NS_PER_US), i64::MAX);
+        assert_eq!(label_ns(1 << 62, NS_PER_US), i64::MAX);
+        assert_eq!(
+            label_ns(u64::from(u32::MAX), NS_PER_MS),
+            4_294_967_295_000_000
+        );
+        assert_eq!(label_ns(7, NS_PER_US), 7_000);
     }
 }
