@@ -292,4 +292,96 @@ mod tests {
             PosInputError::NoWeek
         );
     }
+
+    fn nav() -> NavSolution {
+        NavSolution {
+            latitude_deg: Some(30.0),
+            longitude_deg: Some(114.0),
+            altitude_m: Some(20.0),
+            roll_deg: Some(1.0),
+            pitch_deg: Some(-2.0),
+            heading_deg: Some(10.0),
+            alignment_status: Some(0),
+            ..NavSolution::default()
+        }
+    }
+
+    fn g3(week: u32, offset_s: f64) -> Vec<u8> {
+        g3_at(week, offset_s, 1.0)
+    }
+
+    fn g3_at(week: u32, offset_s: f64, sow: f64) -> Vec<u8> {
+        let g = PrimaryGnssStatus {
+            gps_utc_week: Some(week),
+            gps_utc_time_offset_s: Some(offset_s),
+            ..PrimaryGnssStatus::default()
+        };
+        encode_group(
+            &Group::PrimaryGnssStatus(g),
+            &td(sow, TimeBase::GpsSecondsOfWeek),
+        )
+        .unwrap()
+        .to_vec()
+    }
+
+    #[test]
+    fn a_wire_week_beyond_the_range_is_refused_with_its_number() {
+        // Issue 10/16: week >= 15,251 overflowed `week * NS_PER_WEEK`.
+        for week in [15_251, u32::from(u16::MAX), u32::MAX] {
+            let err = pos_records_from_bytes(&g3(week, 18.0), None).unwrap_err();
+            assert!(
+                matches!(err, PosInputError::Week { week: w, .. } if w == week),
+                "{err}"
+            );
+            assert!(err.to_string().contains(&week.to_string()));
+        }
+        // Given by the user: the same check.
+        assert!(matches!(
+            pos_records_from_bytes(&g3(2400, 18.0), Some(u32::MAX)),
+            Err(PosInputError::Week { .. })
+        ));
+    }
+
+    #[test]
+    fn huge_or_nan_seconds_drop_the_record_and_keep_the_rest() {
+        let mut bytes = g3(2400, f64::NAN);
+        for sow in [100.0, 1e300, f64::INFINITY, 101.0] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        // UTC-tagged with a NaN GPS-UTC offset: no time.
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::NavSolution(nav()),
+                &td(50.0, TimeBase::UtcSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        let (rec, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        let times: Vec<f64> = rec.nav.iter().map(|n| n.time.sow_s()).collect();
+        assert_eq!(times, vec![100.0, 101.0]);
+        assert_eq!(stats.dropped, 3);
+    }
+
+    #[test]
+    fn week_rollover_inside_a_recording_moves_to_the_next_week() {
+        let mut bytes = g3_at(2400, 18.0, 604_798.0);
+        for sow in [604_799.0, 0.5] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        let (rec, _) = pos_records_from_bytes(&bytes, None).unwrap();
+        assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
+        assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
+    }
 }

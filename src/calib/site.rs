@@ -129,6 +129,18 @@ pub enum SiteError {
         /// The file.
         path: PathBuf,
     },
+    /// A number is not finite (TOML allows `nan` and `inf`) or not positive where it must be.
+    #[error("{path}: `{key}` = {value} {reason}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
 }
 
 /// One row of the survey CSV.
@@ -197,12 +209,21 @@ pub fn read_survey_csv(
             _ => None,
         };
         let x_e_m = resolve(&row.id, ecef, (row.lat_deg, row.lon_deg, row.h_m), path)?;
+        let sigma_m = row.sigma_m.unwrap_or(default_sigma_m);
+        if !(sigma_m.is_finite() && sigma_m > 0.0) {
+            return Err(SiteError::Invalid {
+                path: path.to_owned(),
+                key: format!("sigma_m of target {:?}", row.id),
+                value: sigma_m,
+                reason: "must be a finite number above 0",
+            });
+        }
         push_unique(
             &mut out,
             SurveyedTarget {
                 id: row.id,
                 x_e_m,
-                sigma_m: row.sigma_m.unwrap_or(default_sigma_m),
+                sigma_m,
             },
             path,
         )?;
@@ -233,10 +254,63 @@ fn push_unique(
 impl SiteFile {
     /// Parses a site file's text (`path` names it in errors).
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, SiteError> {
-        toml::from_str(text).map_err(|error| SiteError::Toml {
+        let site: Self = toml::from_str(text).map_err(|error| SiteError::Toml {
             path: path.to_owned(),
             error,
-        })
+        })?;
+        site.check(path)?;
+        Ok(site)
+    }
+
+    /// Every number finite; radii, sigmas and tolerances positive.
+    fn check(&self, path: &Path) -> Result<(), SiteError> {
+        let e = &self.extract;
+        let l = &self.stop;
+        let positive: [(&str, f64); 6] = [
+            ("target_radius_m", self.target_radius_m),
+            ("survey_sigma_m", self.survey_sigma_m),
+            ("extract.cluster_tolerance_m", e.cluster_tolerance_m),
+            ("extract.radius_tolerance_m", e.radius_tolerance_m),
+            ("stop.max_position_deviation_m", l.max_position_deviation_m),
+            (
+                "stop.max_attitude_deviation_deg",
+                l.max_attitude_deviation_deg,
+            ),
+        ];
+        let finite: [(&str, f64); 6] = [
+            ("extract.max_plane_rms_m", e.max_plane_rms_m),
+            ("extract.max_roundness", e.max_roundness),
+            ("extract.max_elongation", e.max_elongation),
+            ("extract.angle_noise_rad", e.angle_noise_rad),
+            ("stop.max_speed_m_s", l.max_speed_m_s),
+            ("stop.status_margin_s", l.status_margin_s),
+        ];
+        let invalid = |key: &str, value, reason| SiteError::Invalid {
+            path: path.to_owned(),
+            key: key.to_owned(),
+            value,
+            reason,
+        };
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(key, v, "must be a finite number above 0"));
+            }
+        }
+        for (key, v) in finite {
+            if !v.is_finite() {
+                return Err(invalid(key, v, "must be a finite number"));
+            }
+        }
+        for t in &self.targets {
+            if let Some(v) = t.sigma_m.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(invalid(
+                    &format!("targets.{}.sigma_m", t.id),
+                    v,
+                    "must be a finite number above 0",
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Reads a site file.

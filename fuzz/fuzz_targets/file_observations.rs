@@ -1,0 +1,37 @@
+//! An observations CSV from text, reduced against the example station file.
+#![no_main]
+use std::path::{Path, PathBuf};
+
+use libfuzzer_sys::fuzz_target;
+use onesite::survey_io::{parse_observations_csv, parse_station_toml, reduce, SurveyInput};
+
+const STATION: &str = include_str!("../../config/survey/two_setups.toml");
+
+fuzz_target!(|data: &[u8]| {
+    let text = onesite_fuzz::text(data);
+    let rows = match parse_observations_csv(&text, Path::new("obs.csv")) {
+        Ok(rows) => rows,
+        Err(e) => {
+            let _ = e.to_string();
+            return;
+        }
+    };
+    let Ok(setups) = parse_station_toml(STATION, Path::new("station.toml")) else {
+        return;
+    };
+    let mut rows = rows;
+    for row in &mut rows {
+        if row.setup.is_none() {
+            row.setup = Some(setups[0].setup.name().to_string());
+        }
+    }
+    let input = SurveyInput {
+        station_path: PathBuf::from("station.toml"),
+        setups,
+        obs_paths: vec![PathBuf::from("obs.csv")],
+        rows,
+    };
+    if let Err(e) = reduce(&input) {
+        let _ = e.to_string();
+    }
+});

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# fuzz/run.sh SECONDS [TARGET...]: runs each fuzz target in turn (all when none is named) for
+# SECONDS of wall time, one at a time, and prints executions, executions per second and
+# findings (new files in fuzz/artifacts/<target>/) per target. Needs the nightly toolchain and
+# cargo-fuzz (`cargo install cargo-fuzz`). Builds the seed corpora first when absent
+# (fuzz/seed.sh). The corpus grows in fuzz/corpus/<target>/; logs in fuzz/logs/<target>.log.
+# Builds with -O and debug assertions (overflow checks on: an overflow is a finding).
+set -uo pipefail
+cd "$(dirname "$0")"
+secs=${1:?usage: fuzz/run.sh SECONDS [TARGET...]}
+shift
+if [ $# -gt 0 ]; then targets=("$@"); else mapfile -t targets < <(cargo +nightly fuzz list); fi
+[ -d seeds ] || ./seed.sh
+cargo +nightly fuzz build -O --debug-assertions >/dev/null 2>&1 || {
+    echo "fuzz build failed: cargo +nightly fuzz build -O --debug-assertions" >&2
+    exit 2
+}
+mkdir -p logs
+printf '%-20s %12s %9s %9s  %s\n' target executions exec/s findings artifacts
+total_findings=0
+for t in "${targets[@]}"; do
+    mkdir -p "corpus/$t" "artifacts/$t" "seeds/$t"
+    before=$(ls "artifacts/$t" | wc -l)
+    case $t in
+        rxp_*|scan_*|poslv_stream|poslv_datagram|nmea_framer) max_len=16384 ;;
+        *) max_len=8192 ;;
+    esac
+    cargo +nightly fuzz run -O --debug-assertions "$t" "corpus/$t" "seeds/$t" -- \
+        -max_total_time="$secs" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 \
+        -print_final_stats=1 >"logs/$t.log" 2>&1
+    execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
+    rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
+    after=$(ls "artifacts/$t" | wc -l)
+    found=$((after - before))
+    total_findings=$((total_findings + found))
+    new=$(ls -t "artifacts/$t" | head -n "$found" | tr '\n' ' ')
+    printf '%-20s %12s %9s %9s  %s\n' "$t" "${execs:-?}" "${rate:-?}" "$found" "$new"
+done
+echo "findings: $total_findings"
+[ "$total_findings" -eq 0 ]
