@@ -28,9 +28,9 @@ slices() {
     for k in $(seq 0 $((n - 1))); do
         local off=$(( k * step ))
         [ "$off" -ge "$size" ] && break
-        { printf '\x00'; tail -c +$((off + 1)) "$file" | head -c 8192; } > "$out/$target/$name-$k"
+        { printf '\x00'; { tail -c +$((off + 1)) "$file" | head -c 8192 || true; }; } > "$out/$target/$name-$k"
         # The same bytes cut in chunks of 1, 17 and 200 bytes.
-        { printf '\x03\x00\x10\xc7'; tail -c +$((off + 1)) "$file" | head -c 8192; } > "$out/$target/$name-$k-chunked"
+        { printf '\x03\x00\x10\xc7'; { tail -c +$((off + 1)) "$file" | head -c 8192 || true; }; } > "$out/$target/$name-$k-chunked"
     done
 }
 

@@ -15,7 +15,7 @@ fuzz_target!(|data: &[u8]| {
         NmeaFramer::new()
     };
     let mut buf = BytesMut::new();
-    let mut on_line = |line: onesite_nmea::NmeaLine| {
+    let on_line = |line: onesite_nmea::NmeaLine| {
         let _ = (line.address(), line.start_char());
         let _ = parse_time_sentence(line.as_str());
     };

@@ -186,6 +186,9 @@ pub fn generate(input: &ScanInput) -> Generated {
         next_edge: 0,
         pps_on: true,
     };
+    // Two edges before the first shot (t = 0 s and 1 s): shots in the next 1.5 s are locked.
+    clock.t_s = 1.0;
+    write_edges(&mut w, &mut clock);
     let mut controls = Vec::new();
     let mut out = BytesMut::new();
     let mut shots_left = MAX_SHOTS;

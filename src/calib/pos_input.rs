@@ -327,7 +327,8 @@ mod tests {
     #[test]
     fn a_wire_week_beyond_the_range_is_refused_with_its_number() {
         // Issue 10/16: week >= 15,251 overflowed `week * NS_PER_WEEK`.
-        for week in [15_251, u32::from(u16::MAX), u32::MAX] {
+        // (u32::MAX is the field's "not available" value: no week.)
+        for week in [15_251, u32::from(u16::MAX), u32::MAX - 1] {
             let err = pos_records_from_bytes(&g3(week, 18.0), None).unwrap_err();
             assert!(
                 matches!(err, PosInputError::Week { week: w, .. } if w == week),
