@@ -12,11 +12,35 @@ enum Event {
     /// A PPS edge `dt` ns after the previous event.
     Edge(u32),
     /// A ZDA with these fields `dt` ns later.
-    Zda { dt: u32, h: u8, m: u8, s: u8, cs: u8, day: u8, month: u8, year: u16 },
+    Zda {
+        dt: u32,
+        h: u8,
+        m: u8,
+        s: u8,
+        cs: u8,
+        day: u8,
+        month: u8,
+        year: u16,
+    },
     /// A GGA with this time and quality.
-    Gga { dt: u32, h: u8, m: u8, s: u8, quality: u8 },
+    Gga {
+        dt: u32,
+        h: u8,
+        m: u8,
+        s: u8,
+        quality: u8,
+    },
     /// An RMC with this time, date and status.
-    Rmc { dt: u32, h: u8, m: u8, s: u8, day: u8, month: u8, year: u8, valid: bool },
+    Rmc {
+        dt: u32,
+        h: u8,
+        m: u8,
+        s: u8,
+        day: u8,
+        month: u8,
+        year: u8,
+        valid: bool,
+    },
     /// A raw line.
     Raw { dt: u32, line: String },
     /// The host clock moves by this (either sign), no event.
@@ -82,12 +106,28 @@ fuzz_target!(|input: Input| {
                 host += i64::from(*dt);
                 model.on_pps_edge(host);
             }
-            Event::Zda { dt, h, m, s, cs, day, month, year } => {
+            Event::Zda {
+                dt,
+                h,
+                m,
+                s,
+                cs,
+                day,
+                month,
+                year,
+            } => {
                 host += i64::from(*dt);
-                let body = format!("GPZDA,{h:02}{m:02}{s:02}.{cs:02},{day:02},{month:02},{year:04},00,00");
+                let body =
+                    format!("GPZDA,{h:02}{m:02}{s:02}.{cs:02},{day:02},{month:02},{year:04},00,00");
                 feed_line(&mut model, &encode_sentence(&body), host);
             }
-            Event::Gga { dt, h, m, s, quality } => {
+            Event::Gga {
+                dt,
+                h,
+                m,
+                s,
+                quality,
+            } => {
                 host += i64::from(*dt);
                 let body = format!(
                     "GPGGA,{h:02}{m:02}{s:02}.00,4807.038,N,01131.000,E,{},08,0.9,545.4,M,46.9,M,,",
@@ -95,7 +135,16 @@ fuzz_target!(|input: Input| {
                 );
                 feed_line(&mut model, &encode_sentence(&body), host);
             }
-            Event::Rmc { dt, h, m, s, day, month, year, valid } => {
+            Event::Rmc {
+                dt,
+                h,
+                m,
+                s,
+                day,
+                month,
+                year,
+                valid,
+            } => {
                 host += i64::from(*dt);
                 let body = format!(
                     "GPRMC,{h:02}{m:02}{s:02}.00,{},4807.038,N,01131.000,E,022.4,084.4,{day:02}{month:02}{year:02},003.1,W",

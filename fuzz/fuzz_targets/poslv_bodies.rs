@@ -18,7 +18,11 @@ fuzz_target!(|data: &[u8]| {
     let any_id = u16::from_le_bytes([data[1], data[2]]);
     let body = bytes::Bytes::copy_from_slice(&data[3..]);
     let encoded = if data[0] & 1 == 0 {
-        let id = if data[0] & 2 == 0 { GROUPS[pick % GROUPS.len()] } else { any_id };
+        let id = if data[0] & 2 == 0 {
+            GROUPS[pick % GROUPS.len()]
+        } else {
+            any_id
+        };
         encode_group(
             &Group::Unknown {
                 id: GroupId(id),

@@ -19,7 +19,10 @@ fuzz_target!(|data: &[u8]| {
                 Err(_) => {}
             }
         }
-        assert!(buf.len() <= framer.max_frame_len() + 8, "buffered beyond the cap");
+        assert!(
+            buf.len() <= framer.max_frame_len() + 8,
+            "buffered beyond the cap"
+        );
     }
     // Drain: every call consumes or ends (a framer that does neither hangs: a finding).
     loop {

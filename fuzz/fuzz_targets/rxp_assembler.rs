@@ -9,7 +9,11 @@ use onesite_rxp::{Measurement, RxpReader};
 fuzz_target!(|input: ScanInput| {
     let g = generate(&input);
     let mut reader = RxpReader::new();
-    let lens: Vec<usize> = input.chunk_lens.iter().map(|&l| usize::from(l) + 1).collect();
+    let lens: Vec<usize> = input
+        .chunk_lens
+        .iter()
+        .map(|&l| usize::from(l) + 1)
+        .collect();
     let mut buf = BytesMut::new();
     let mut echoes = 0u64;
     for chunk in onesite_fuzz::chunks(&lens, &g.bytes) {

@@ -25,7 +25,11 @@ fuzz_target!(|input: ScanInput| {
         label: label(input.label),
         ..ScanConfig::default()
     });
-    let lens: Vec<usize> = input.chunk_lens.iter().map(|&l| usize::from(l) + 1).collect();
+    let lens: Vec<usize> = input
+        .chunk_lens
+        .iter()
+        .map(|&l| usize::from(l) + 1)
+        .collect();
     let mut buf = BytesMut::new();
     let (mut locked, mut echoes) = (0u64, 0u64);
     let mut count = |e: &ScanEvent| {

@@ -14,7 +14,10 @@ pub fn chunk_plan(data: &[u8]) -> (Vec<usize>, &[u8]) {
     };
     let n = usize::from(h % 8).min(rest.len());
     let scale = if h & 8 != 0 { 64 } else { 1 };
-    let lens = rest[..n].iter().map(|&b| (usize::from(b) + 1) * scale).collect();
+    let lens = rest[..n]
+        .iter()
+        .map(|&b| (usize::from(b) + 1) * scale)
+        .collect();
     (lens, &rest[n..])
 }
 
