@@ -4,7 +4,7 @@
 
 use bytes::BytesMut;
 use nalgebra::Vector3;
-use onesite_core::GpsTime;
+use onesite_core::{GpsTime, GpsTimeError};
 use onesite_poslv::{Frame, Framer, Group, TimeBase, TimeDistance};
 
 use super::stop::{NavRecord, PerformanceRecord, PosRecords, TimeSyncRecord};
@@ -29,20 +29,35 @@ pub enum PosInputError {
     /// No week was given and no Group 3 carried one.
     #[error("no GPS week: no Group 3 with a week number in the recording; give the week")]
     NoWeek,
+    /// The week (given or from Group 3) is outside the range GPS time is kept in.
+    #[error("GPS week {week} cannot be used: {source}")]
+    Week {
+        /// The week.
+        week: u32,
+        /// Why.
+        source: GpsTimeError,
+    },
 }
 
 /// The GPS time of a frame's time tags: Time 1 or Time 2 in GPS seconds of week, or in UTC
-/// seconds of week plus the GPS-UTC offset.
+/// seconds of week plus the GPS-UTC offset. A tag whose seconds are out of range (checked
+/// [`GpsTime::try_from_week_sow`]) counts as absent.
 fn frame_time(td: &TimeDistance, week: u32, gps_minus_utc_s: Option<f64>) -> Option<GpsTime> {
     for tag in [td.time1, td.time2] {
         let Some(s) = tag.seconds.filter(|s| s.is_finite()) else {
             continue;
         };
         match tag.base {
-            TimeBase::GpsSecondsOfWeek => return Some(GpsTime::from_week_sow(week, s)),
+            TimeBase::GpsSecondsOfWeek => {
+                if let Ok(t) = GpsTime::try_from_week_sow(week, s) {
+                    return Some(t);
+                }
+            }
             TimeBase::UtcSecondsOfWeek => {
-                if let Some(off) = gps_minus_utc_s {
-                    return Some(GpsTime::from_week_sow(week, s + off));
+                if let Some(t) =
+                    gps_minus_utc_s.and_then(|off| GpsTime::try_from_week_sow(week, s + off).ok())
+                {
+                    return Some(t);
                 }
             }
             _ => {}
@@ -85,6 +100,7 @@ pub fn pos_records_from_bytes(
         }
     }
     let week = week.or(g3_week).ok_or(PosInputError::NoWeek)?;
+    GpsTime::try_from_week_sow(week, 0.0).map_err(|source| PosInputError::Week { week, source })?;
     stats.week = Some(week);
 
     let mut out = PosRecords::default();
@@ -101,7 +117,13 @@ pub fn pos_records_from_bytes(
         };
         // Week rollover inside the recording: keep times near the previous one.
         if let Some(prev) = last {
-            t = GpsTime::nearest_with_sow(prev, t.sow_s());
+            match GpsTime::nearest_with_sow(prev, t.sow_s()) {
+                Ok(near) => t = near,
+                Err(_) => {
+                    stats.dropped += 1;
+                    continue;
+                }
+            }
         }
         last = Some(t);
         match &f.group {
@@ -269,5 +291,98 @@ mod tests {
             pos_records_from_bytes(&bytes[..0], None).unwrap_err(),
             PosInputError::NoWeek
         );
+    }
+
+    fn nav() -> NavSolution {
+        NavSolution {
+            latitude_deg: Some(30.0),
+            longitude_deg: Some(114.0),
+            altitude_m: Some(20.0),
+            roll_deg: Some(1.0),
+            pitch_deg: Some(-2.0),
+            heading_deg: Some(10.0),
+            alignment_status: Some(0),
+            ..NavSolution::default()
+        }
+    }
+
+    fn g3(week: u32, offset_s: f64) -> Vec<u8> {
+        g3_at(week, offset_s, 1.0)
+    }
+
+    fn g3_at(week: u32, offset_s: f64, sow: f64) -> Vec<u8> {
+        let g = PrimaryGnssStatus {
+            gps_utc_week: Some(week),
+            gps_utc_time_offset_s: Some(offset_s),
+            ..PrimaryGnssStatus::default()
+        };
+        encode_group(
+            &Group::PrimaryGnssStatus(g),
+            &td(sow, TimeBase::GpsSecondsOfWeek),
+        )
+        .unwrap()
+        .to_vec()
+    }
+
+    #[test]
+    fn a_wire_week_beyond_the_range_is_refused_with_its_number() {
+        // Issue 10/16: week >= 15,251 overflowed `week * NS_PER_WEEK`.
+        // (u32::MAX is the field's "not available" value: no week.)
+        for week in [15_251, u32::from(u16::MAX), u32::MAX - 1] {
+            let err = pos_records_from_bytes(&g3(week, 18.0), None).unwrap_err();
+            assert!(
+                matches!(err, PosInputError::Week { week: w, .. } if w == week),
+                "{err}"
+            );
+            assert!(err.to_string().contains(&week.to_string()));
+        }
+        // Given by the user: the same check.
+        assert!(matches!(
+            pos_records_from_bytes(&g3(2400, 18.0), Some(u32::MAX)),
+            Err(PosInputError::Week { .. })
+        ));
+    }
+
+    #[test]
+    fn huge_or_nan_seconds_drop_the_record_and_keep_the_rest() {
+        let mut bytes = g3(2400, f64::NAN);
+        for sow in [100.0, 1e300, f64::INFINITY, 101.0] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        // UTC-tagged with a NaN GPS-UTC offset: no time.
+        bytes.extend_from_slice(
+            &encode_group(
+                &Group::NavSolution(nav()),
+                &td(50.0, TimeBase::UtcSecondsOfWeek),
+            )
+            .unwrap(),
+        );
+        let (rec, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        let times: Vec<f64> = rec.nav.iter().map(|n| n.time.sow_s()).collect();
+        assert_eq!(times, vec![100.0, 101.0]);
+        assert_eq!(stats.dropped, 3);
+    }
+
+    #[test]
+    fn week_rollover_inside_a_recording_moves_to_the_next_week() {
+        let mut bytes = g3_at(2400, 18.0, 604_798.0);
+        for sow in [604_799.0, 0.5] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        let (rec, _) = pos_records_from_bytes(&bytes, None).unwrap();
+        assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
+        assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
     }
 }

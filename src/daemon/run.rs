@@ -473,7 +473,9 @@ impl Hub {
         let Frame::Group(g) = frame else { return };
         match &g.group {
             Group::PrimaryGnssStatus(s) => {
-                if let Some(w) = s.gps_utc_week.filter(|&w| w > 0) {
+                // A week the GPS time cannot hold is refused here, before any label uses it.
+                let valid = |w: &u32| (1..=onesite_core::time::MAX_WEEK).contains(w);
+                if let Some(w) = s.gps_utc_week.filter(valid) {
                     if self.week != Some(w) {
                         self.week = Some(w);
                         let _ = self.week_tx.send(Some(w));
@@ -962,9 +964,7 @@ fn frame_gps_time(g: &GroupFrame, week: u32) -> Option<GpsTime> {
     [g.time.time1, g.time.time2]
         .into_iter()
         .find_map(|t| match (t.base, t.seconds) {
-            (TimeBase::GpsSecondsOfWeek, Some(s)) if s.is_finite() => {
-                Some(GpsTime::from_week_sow(week, s))
-            }
+            (TimeBase::GpsSecondsOfWeek, Some(s)) => GpsTime::try_from_week_sow(week, s).ok(),
             _ => None,
         })
 }
