@@ -466,6 +466,24 @@ impl Config {
                 "must be 0.1 to 25 s to stay inside the POS's 30 s timeout",
             ));
         }
+        let p = &self.scanner.panorama;
+        for (key, v) in [
+            ("stop.speed_max_m_s", self.stop.speed_max_m_s),
+            ("stop.rate_max_deg_s", self.stop.rate_max_deg_s),
+            ("stop.settle_s", self.stop.settle_s),
+            ("stop.resume_speed_m_s", self.stop.resume_speed_m_s),
+            ("site.geofence_radius_m", self.site.geofence_radius_m),
+            ("scanner.panorama.theta_min_deg", p.theta_min_deg),
+            ("scanner.panorama.theta_max_deg", p.theta_max_deg),
+            ("scanner.panorama.theta_step_deg", p.theta_step_deg),
+            ("scanner.panorama.phi_min_deg", p.phi_min_deg),
+            ("scanner.panorama.phi_max_deg", p.phi_max_deg),
+            ("scanner.panorama.phi_step_deg", p.phi_step_deg),
+        ] {
+            if !v.is_finite() || v < -360.0 || v > 1e6 {
+                return Err(invalid(key, v.to_string(), "must be a finite number"));
+            }
+        }
         if self.stop.resume_speed_m_s <= self.stop.speed_max_m_s {
             return Err(invalid(
                 "stop.resume_speed_m_s",
@@ -473,7 +491,6 @@ impl Config {
                 "must exceed stop.speed_max_m_s (hysteresis)",
             ));
         }
-        let p = &self.scanner.panorama;
         if p.theta_step_deg <= 0.0 || p.phi_step_deg <= 0.0 || p.theta_max_deg <= p.theta_min_deg {
             return Err(invalid(
                 "scanner.panorama",
@@ -670,6 +687,33 @@ calibration_file = "calibration.toml"
                 err,
                 ConfigError::Invalid {
                     key: "deadlines.calibration_s",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn nan_thresholds_and_steps_are_refused() {
+        for (key, line) in [
+            ("stop.speed_max_m_s", "[stop]\nspeed_max_m_s = nan\nrate_max_deg_s = 0.5\nsettle_s = 3\nresume_speed_m_s = 0.5\n"),
+            ("stop.resume_speed_m_s", "[stop]\nspeed_max_m_s = 0.05\nrate_max_deg_s = 0.5\nsettle_s = 3\nresume_speed_m_s = nan\n"),
+        ] {
+            let text = format!("{GOOD}\n{line}");
+            let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+            assert!(matches!(&err, ConfigError::Invalid { key: k, .. } if *k == key), "{err}");
+        }
+        let text = GOOD.replace(
+            "data = { kind = \"tcp\", address = \"127.0.0.1:20001\" }",
+            "data = { kind = \"tcp\", address = \"127.0.0.1:20001\" }\npanorama = { theta_min_deg = 30.0, theta_max_deg = 130.0, theta_step_deg = nan, phi_min_deg = 0.0, phi_max_deg = 360.0, phi_step_deg = 0.1 }",
+        );
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert!(
+            matches!(
+                &err,
+                ConfigError::Invalid {
+                    key: "scanner.panorama.theta_step_deg",
                     ..
                 }
             ),
