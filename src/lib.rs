@@ -8,6 +8,7 @@ pub mod calib;
 pub mod cli;
 pub mod codec;
 pub mod daemon;
+#[cfg(feature = "demo")]
 pub mod demo;
 pub mod extract;
 pub mod scan;

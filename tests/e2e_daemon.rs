@@ -1,5 +1,6 @@
 //! End to end: the daemon against the three simulators over real loopback sockets and the GNSS
 //! pseudo-terminal, through the same code as `onesite run` and `onesite demo`.
+#![cfg(feature = "demo")]
 
 use std::path::Path;
 use std::sync::Arc;

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 pub mod calibrate;
 pub mod decode_poslv;
 pub mod decode_rxp;
+#[cfg(feature = "demo")]
 pub mod demo;
 pub mod fit;
 pub mod run_daemon;
@@ -39,6 +40,7 @@ pub enum Command {
     /// Print the last status of a running daemon from its session folder.
     Status(status::StatusArgs),
     /// The whole pipeline against the simulators on loopback, ending in a calibration file.
+    #[cfg(feature = "demo")]
     Demo(demo::DemoArgs),
 }
 
@@ -63,6 +65,7 @@ pub fn run() -> ExitCode {
         Command::Calibrate(args) => calibrate::run(args),
         Command::Run(args) => run_daemon::run(args),
         Command::Status(args) => status::run(args),
+        #[cfg(feature = "demo")]
         Command::Demo(args) => demo::run(args),
     };
     match result {
