@@ -48,8 +48,10 @@ impl ScanPlan {
     }
 }
 
-/// How long each phase may take before it is abandoned.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How long each phase may take before it is abandoned (the daemon configuration's
+/// `[deadlines]` table, snake_case keys, every one optional).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
 pub struct Deadlines {
     /// Instrument seconds per host second: 1 on a vehicle; the simulators' speed factor when
     /// they run faster than real time. Divides the scan's programmed duration.

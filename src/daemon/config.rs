@@ -81,65 +81,13 @@ pub struct Config {
     pub calibration: CalibrationSettings,
     /// Where sessions and calibration files go.
     pub output: OutputConfig,
-    /// How long each phase of a stop may take.
+    /// How long each phase of a stop may take (the scan: its programmed duration at
+    /// `scanner.measurement_rate_hz` plus the margins).
     #[serde(default)]
-    pub deadlines: DeadlineConfig,
+    pub deadlines: onesite_acquisition::Deadlines,
     /// Reconnection of the links.
     #[serde(default)]
     pub links: LinkConfig,
-}
-
-/// How long each phase of a stop may take before it is abandoned (`[deadlines]`).
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
-pub struct DeadlineConfig {
-    /// The scan's deadline is its programmed duration at `scanner.measurement_rate_hz`, plus
-    /// this fraction of it ...
-    pub scan_margin_fraction: f64,
-    /// ... plus this, s (connection, head positioning, start-up).
-    pub scan_margin_s: f64,
-    /// After the scanner reports the measurement finished, how long the data stream may take
-    /// to deliver the frame's end, s.
-    pub scene_drain_s: f64,
-    /// Longest silence of the POS navigation solution during a scan, s.
-    pub nav_silence_s: f64,
-    /// Longest calibration (extraction, adjustment), s.
-    pub calibration_s: f64,
-    /// Longest write of the calibration file, s.
-    pub write_s: f64,
-    /// Instrument seconds per host second: 1 on a vehicle (the demo sets its simulators'
-    /// speed factor).
-    pub time_scale: f64,
-}
-
-impl Default for DeadlineConfig {
-    fn default() -> Self {
-        let d = onesite_acquisition::Deadlines::default();
-        Self {
-            scan_margin_fraction: d.scan_margin_fraction,
-            scan_margin_s: d.scan_margin_s,
-            scene_drain_s: d.scene_drain_s,
-            nav_silence_s: d.nav_silence_s,
-            calibration_s: d.calibration_s,
-            write_s: d.write_s,
-            time_scale: d.time_scale,
-        }
-    }
-}
-
-impl DeadlineConfig {
-    /// The acquisition core's deadlines.
-    pub fn to_core(self) -> onesite_acquisition::Deadlines {
-        onesite_acquisition::Deadlines {
-            time_scale: self.time_scale,
-            scan_margin_fraction: self.scan_margin_fraction,
-            scan_margin_s: self.scan_margin_s,
-            scene_drain_s: self.scene_drain_s,
-            nav_silence_s: self.nav_silence_s,
-            calibration_s: self.calibration_s,
-            write_s: self.write_s,
-        }
-    }
 }
 
 /// Reconnection of the links (`[links]`).
@@ -480,7 +428,7 @@ impl Config {
             ("scanner.panorama.phi_max_deg", p.phi_max_deg),
             ("scanner.panorama.phi_step_deg", p.phi_step_deg),
         ] {
-            if !v.is_finite() || v < -360.0 || v > 1e6 {
+            if !v.is_finite() || !(-360.0..=1e6).contains(&v) {
                 return Err(invalid(key, v.to_string(), "must be a finite number"));
             }
         }

@@ -171,7 +171,7 @@ pub fn acquisition_config(
             shots: config.scanner.panorama.shots(),
             measurement_rate_hz: config.scanner.measurement_rate_hz,
         },
-        deadlines: config.deadlines.to_core(),
+        deadlines: config.deadlines,
         max_unlocked_fraction: calib.max_unlocked_fraction,
         session,
     }

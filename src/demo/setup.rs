@@ -11,8 +11,8 @@ use onesite_sim::survey_out::simulate_survey;
 
 use crate::calib::SiteFile;
 use crate::daemon::config::{
-    CalibrationSettings, Config, DeadlineConfig, LinkConfig, OutputConfig, PanoramaConfig,
-    PosConfig, PosDataPort, RxpSource, ScannerConfig, SiteConfig, StopConfig,
+    CalibrationSettings, Config, LinkConfig, OutputConfig, PanoramaConfig, PosConfig, PosDataPort,
+    RxpSource, ScannerConfig, SiteConfig, StopConfig,
 };
 use crate::extract::ExtractConfig;
 use crate::survey_io;
@@ -126,9 +126,9 @@ pub fn daemon_config(
             calibration_file: out.join("calibration.toml"),
         },
         // The simulators run `speed` times faster than real time: so do the deadlines.
-        deadlines: DeadlineConfig {
+        deadlines: onesite_acquisition::Deadlines {
             time_scale: speed,
-            ..DeadlineConfig::default()
+            ..Default::default()
         },
         links: LinkConfig::default(),
     })
