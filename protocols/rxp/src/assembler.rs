@@ -13,10 +13,16 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::f64::consts::TAU;
 
+use bytes::Bytes;
+
+use crate::bits::BitReader;
+use crate::error::DecodeError;
 use crate::id::PacketId;
 use crate::measurement::{Echo, EchoType, Measurement, Unwrap32};
+use crate::packet::packed::{echo_frame_delta, shot_frame_base, shot_frame_delta, shot_frame_len};
 use crate::packet::{
-    PackedEchoFrame, PackedShotFrame, Packet, RawEcho, ShotStep, ShotValues, Units,
+    EchoPacket, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot, Packet,
+    RawEcho, ShotDelta, ShotStep, ShotValues, Units,
 };
 
 /// Most distinct ids a per-id counter map holds (garbage can look like many ids).
@@ -66,7 +72,9 @@ struct PackedGroup {
     hr: bool,
     key: ShotValues,
     key_offset: u64,
-    frame: Option<(PackedShotFrame, ShotStep, u64)>,
+    /// The frame's base step and stream offset; its deltas are in
+    /// `MeasurementAssembler::frame_deltas`.
+    frame: Option<(ShotStep, u64)>,
     /// Index of the next shot to produce (0 = key).
     next: usize,
     last: ShotValues,
@@ -74,16 +82,18 @@ struct PackedGroup {
 }
 
 impl PackedGroup {
-    fn next_shot(&mut self) -> Option<(ShotValues, u64)> {
+    /// The next shot of the group; `deltas` are its frame's.
+    #[inline]
+    fn next_shot(&mut self, deltas: &[ShotDelta]) -> Option<(ShotValues, u64)> {
         let (shot, offset) = if self.next == 0 {
             (self.key, self.key_offset)
         } else {
-            let (frame, base, offset) = self.frame.as_ref()?;
+            let (base, offset) = self.frame.as_ref()?;
             let delta = match self.next {
                 1 => None,
-                k => Some(frame.delta(k - 2)?),
+                k => Some(deltas.get(k - 2)?),
             };
-            (self.last.step(self.hr, base, delta.as_ref()), *offset)
+            (self.last.step(self.hr, base, delta), *offset)
         };
         self.next += 1;
         self.last = shot;
@@ -120,6 +130,8 @@ pub struct MeasurementAssembler {
     /// Last echo of the open echo key, for the frame that may follow it.
     chain: Option<RawEcho>,
     plain_echoes: Vec<RawEcho>,
+    /// Deltas of the open group's shot frame (decoded when it arrives; reused).
+    frame_deltas: Vec<ShotDelta>,
     deferred: VecDeque<Measurement>,
     events: VecDeque<Measurement>,
     unwrap: Unwrap32,
@@ -142,6 +154,7 @@ impl MeasurementAssembler {
             cur: None,
             chain: None,
             plain_echoes: Vec::with_capacity(16),
+            frame_deltas: Vec::with_capacity(256),
             deferred: VecDeque::new(),
             events: VecDeque::with_capacity(512),
             unwrap: Unwrap32::new(),
@@ -174,25 +187,12 @@ impl MeasurementAssembler {
     /// Processes one packet; `offset` is the stream byte offset of its marker.
     pub fn push(&mut self, packet: Packet, offset: u64) {
         match packet {
-            Packet::PackedKeyShot(key) => {
-                self.close_group();
-                let values = key.values();
-                self.group = Group::Packed(PackedGroup {
-                    hr: key.hr,
-                    key: values,
-                    key_offset: offset,
-                    frame: None,
-                    next: 0,
-                    last: values,
-                    dealing: false,
-                });
+            Packet::PackedKeyShot(key) => self.key_shot(&key, offset),
+            Packet::PackedShotFrame(frame) => {
+                self.attach_shot_frame(frame.hr, &frame.payload, offset)
             }
-            Packet::PackedShotFrame(frame) => self.attach_shot_frame(frame, offset),
-            Packet::PackedKeyEcho(key) => {
-                self.chain = Some(key.echo);
-                self.take_echo(key.echo);
-            }
-            Packet::PackedEchoFrame(frame) => self.echo_frame(&frame),
+            Packet::PackedKeyEcho(key) => self.key_echo(&key),
+            Packet::PackedEchoFrame(frame) => self.echo_frame(frame.hr, &frame.payload),
             Packet::Echo(e) => self.take_echo(RawEcho {
                 range: e.range,
                 ampl: e.ampl,
@@ -280,6 +280,75 @@ impl MeasurementAssembler {
         }
     }
 
+    /// [`MeasurementAssembler::push`] for a packet still in its framed bytes (`payload` as
+    /// [`crate::RxpFramer::decode_slice`] hands it out): the shot and echo packets go straight
+    /// in (no [`Packet`], no allocation, no copy); other packets are decoded as by
+    /// [`Packet::decode`] (copying their payload) and pushed. Errors are those of
+    /// `Packet::decode`; the packet is then dropped.
+    pub fn push_ref(
+        &mut self,
+        id: PacketId,
+        payload: &[u8],
+        offset: u64,
+    ) -> Result<(), DecodeError> {
+        let r = BitReader::new(payload);
+        match id.main {
+            10 if id.sub >= 2 => {
+                let s = LaserShot2Angles::decode(&r)?;
+                self.plain_shot(
+                    false,
+                    u64::from(s.systime),
+                    s.line_angle,
+                    s.frame_angle,
+                    offset,
+                );
+            }
+            67 => {
+                let s = LaserShot2AnglesHr::decode(&r)?;
+                self.plain_shot(true, s.systime, s.line_angle, s.frame_angle, offset);
+            }
+            42 => {
+                let e = EchoPacket::decode(&r)?;
+                self.take_echo(RawEcho {
+                    range: e.range,
+                    ampl: e.ampl,
+                    refl: e.refl,
+                    flags: e.flags,
+                    dev: e.dev,
+                });
+            }
+            45 | 63 => self.key_shot(&PackedKeyShot::decode(id.main == 63, &r)?, offset),
+            46 | 64 => {
+                let hr = id.main == 64;
+                shot_frame_base(hr, payload)?;
+                self.attach_shot_frame(hr, payload, offset);
+            }
+            47 | 65 => self.key_echo(&PackedKeyEcho::decode(id.main == 65, &r)?),
+            48 | 66 => self.echo_frame(id.main == 66, payload),
+            _ => self.push(Packet::decode(id, &Bytes::copy_from_slice(payload))?, offset),
+        }
+        Ok(())
+    }
+
+    fn key_shot(&mut self, key: &PackedKeyShot, offset: u64) {
+        self.close_group();
+        let values = key.values();
+        self.group = Group::Packed(PackedGroup {
+            hr: key.hr,
+            key: values,
+            key_offset: offset,
+            frame: None,
+            next: 0,
+            last: values,
+            dealing: false,
+        });
+    }
+
+    fn key_echo(&mut self, key: &PackedKeyEcho) {
+        self.chain = Some(key.echo);
+        self.take_echo(key.echo);
+    }
+
     fn emit(&mut self, m: Measurement) {
         if matches!(self.group, Group::Plain) {
             self.deferred.push_back(m);
@@ -292,28 +361,36 @@ impl MeasurementAssembler {
         }
     }
 
-    fn attach_shot_frame(&mut self, frame: PackedShotFrame, offset: u64) {
+    fn attach_shot_frame(&mut self, hr: bool, payload: &[u8], offset: u64) {
         let Group::Packed(g) = &mut self.group else {
             self.stats.orphan_shot_frames += 1;
             return;
         };
-        if g.frame.is_some() || g.dealing || g.hr != frame.hr {
+        if g.frame.is_some() || g.dealing || g.hr != hr {
             self.stats.orphan_shot_frames += 1;
             return;
         }
-        match frame.base() {
-            Ok(base) => g.frame = Some((frame, base, offset)),
+        match shot_frame_base(hr, payload) {
+            Ok(base) => {
+                g.frame = Some((base, offset));
+                self.frame_deltas.clear();
+                let n = shot_frame_len(hr, payload);
+                self.frame_deltas
+                    .extend((0..n).map_while(|k| shot_frame_delta(hr, payload, k)));
+            }
             Err(_) => self.stats.orphan_shot_frames += 1,
         }
     }
 
-    fn echo_frame(&mut self, frame: &PackedEchoFrame) {
+    fn echo_frame(&mut self, hr: bool, payload: &[u8]) {
         let Some(mut last) = self.chain.take() else {
             self.stats.orphan_echo_frames += 1;
             return;
         };
-        for k in 0..frame.len() {
-            let Some(d) = frame.delta(k) else { break };
+        for k in 0..payload.len() / 8 {
+            let Some(d) = echo_frame_delta(hr, payload, k) else {
+                break;
+            };
             last = last.step(&d);
             self.take_echo(last);
         }
@@ -346,7 +423,7 @@ impl MeasurementAssembler {
                 return;
             };
             let hr = g.hr;
-            match g.next_shot() {
+            match g.next_shot(&self.frame_deltas) {
                 Some((shot, offset)) => self.begin_shot(shot, hr, offset),
                 None => {
                     self.stats.echoes_without_shot += 1;
@@ -458,7 +535,7 @@ impl MeasurementAssembler {
                     self.stats.missing_echoes +=
                         u64::from(c.shot.num_echoes.saturating_sub(c.dealt));
                 }
-                while let Some((shot, _)) = g.next_shot() {
+                while let Some((shot, _)) = g.next_shot(&self.frame_deltas) {
                     // Unwrap every shot, so that the counter is followed step by step.
                     self.unwrap.unwrap(ticks32(shot.systime, g.hr));
                     self.stats.shots += 1;

@@ -46,6 +46,86 @@ pub fn is_marker(word: u32) -> bool {
     word & ESCAPE_WORD == ESCAPE_WORD && word & 0xFF != 0
 }
 
+/// One framed packet borrowed from the caller's buffer (or, when it held escapes, from the
+/// framer's scratch space): [`RxpFramer::decode_slice`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PacketRef<'a> {
+    /// Packet id (short ids already resolved through the header's table).
+    pub id: PacketId,
+    /// Un-escaped payload, a whole number of 32-bit little-endian words.
+    pub payload: &'a [u8],
+    /// Stream byte offset of the packet's marker word (preamble included).
+    pub offset: u64,
+}
+
+/// The bytes the framer works on: a `BytesMut` it consumes, or a borrowed slice with a read
+/// position (the zero-copy path). Static dispatch: the framer is generic over it.
+trait Input {
+    /// The bytes not consumed yet.
+    fn bytes(&self) -> &[u8];
+    /// Consumes `n` bytes from the front.
+    fn advance(&mut self, n: usize);
+}
+
+impl Input for BytesMut {
+    #[inline]
+    fn bytes(&self) -> &[u8] {
+        self
+    }
+    #[inline]
+    fn advance(&mut self, n: usize) {
+        Buf::advance(self, n);
+    }
+}
+
+/// A borrowed slice read from `pos` on.
+struct SliceInput<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl Input for SliceInput<'_> {
+    #[inline]
+    fn bytes(&self) -> &[u8] {
+        &self.data[self.pos..]
+    }
+    #[inline]
+    fn advance(&mut self, n: usize) {
+        self.pos += n;
+    }
+}
+
+/// A packet found at the front of the input, not consumed yet.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    id: PacketId,
+    header_len: usize,
+    /// Marker + escaped payload, bytes.
+    len: usize,
+    escapes: usize,
+    /// Bytes after the packet to drop with it (a partial word at the end of the stream).
+    tail: usize,
+}
+
+/// What the framer knows of a short id: the id and its payload limits (cached here so that a
+/// packet costs no table search).
+#[derive(Debug, Clone, Copy)]
+struct ShortEntry {
+    id: PacketId,
+    fixed: Option<usize>,
+    max_words: Option<usize>,
+}
+
+impl ShortEntry {
+    fn of(id: PacketId) -> Self {
+        Self {
+            id,
+            fixed: id.fixed_payload_words(),
+            max_words: id.max_payload_words(),
+        }
+    }
+}
+
 /// One framed packet.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RawPacket {
@@ -112,13 +192,15 @@ enum State {
 #[derive(Debug, Clone)]
 pub struct RxpFramer {
     state: State,
-    short_ids: [Option<PacketId>; MAX_SHORT_ID as usize],
+    short_ids: [Option<ShortEntry>; MAX_SHORT_ID as usize],
     /// Number of short ids defined so far by `header` (+ `header_ext`).
     short_id_count: usize,
     max_payload_len: usize,
     /// Stream offset of `buf[0]`.
     consumed: u64,
     stats: FramerStats,
+    /// Un-escaped payload of the last escaped packet handed out by the slice path.
+    scratch: Vec<u8>,
 }
 
 impl Default for RxpFramer {
@@ -137,6 +219,7 @@ impl RxpFramer {
             max_payload_len: DEFAULT_MAX_PAYLOAD_LEN,
             consumed: 0,
             stats: FramerStats::default(),
+            scratch: Vec::new(),
         }
     }
 
@@ -153,6 +236,11 @@ impl RxpFramer {
 
     /// The id short id `short` (1..=252) stands for, per the last `header` (+ `header_ext`).
     pub fn short_id(&self, short: u8) -> Option<PacketId> {
+        self.short_entry(short).map(|e| e.id)
+    }
+
+    #[inline]
+    fn short_entry(&self, short: u8) -> Option<ShortEntry> {
         let i = usize::from(short).checked_sub(1)?;
         self.short_ids.get(i).copied().flatten()
     }
@@ -165,11 +253,126 @@ impl RxpFramer {
     /// Frames the next packet. `Ok(None)`: need more bytes (everything useful is kept in `buf`).
     /// `Err`: something was rejected and skipped; the error is not fatal, call again.
     pub fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<RawPacket>, FrameError> {
+        match self.frame(buf)? {
+            Some(span) => Ok(Some(self.cut(buf, span))),
+            None => Ok(None),
+        }
+    }
+
+    /// Like [`RxpFramer::decode`], for when the stream has ended: the packet still open is
+    /// complete at the last whole word. Returns `Ok(None)` once everything is drained (any
+    /// left-over bytes are counted and cleared).
+    pub fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<RawPacket>, FrameError> {
+        match self.frame_eof(buf)? {
+            Some(span) => Ok(Some(self.cut(buf, span))),
+            None => Ok(None),
+        }
+    }
+
+    /// The zero-copy form of [`RxpFramer::decode`]: frames the next packet from
+    /// `data[*pos..]`, which must start at [`RxpFramer::stream_offset`] (the bytes after those
+    /// consumed by earlier calls), and moves `*pos` past what it consumed. The payload borrows
+    /// `data` (or, for a packet that held escapes, the framer's scratch space, reused). Same
+    /// results, errors and statistics as `decode`: `Ok(None)` = need more bytes; keep
+    /// `data[*pos..]` and append to it.
+    pub fn decode_slice<'a>(
+        &'a mut self,
+        data: &'a [u8],
+        pos: &mut usize,
+    ) -> Result<Option<PacketRef<'a>>, FrameError> {
+        let mut input = SliceInput { data, pos: *pos };
+        let r = self.frame(&mut input);
+        *pos = input.pos;
+        match r? {
+            Some(span) => Ok(Some(self.cut_slice(data, pos, span))),
+            None => Ok(None),
+        }
+    }
+
+    /// The zero-copy form of [`RxpFramer::decode_eof`] (see [`RxpFramer::decode_slice`]).
+    pub fn decode_slice_eof<'a>(
+        &'a mut self,
+        data: &'a [u8],
+        pos: &mut usize,
+    ) -> Result<Option<PacketRef<'a>>, FrameError> {
+        let mut input = SliceInput { data, pos: *pos };
+        let r = self.frame_eof(&mut input);
+        *pos = input.pos;
+        match r? {
+            Some(span) => Ok(Some(self.cut_slice(data, pos, span))),
+            None => Ok(None),
+        }
+    }
+
+    /// Cuts `span` out of `buf`, un-escapes it and updates the id table.
+    fn cut(&mut self, buf: &mut BytesMut, span: Span) -> RawPacket {
+        let offset = self.consumed;
+        let mut raw = buf.split_to(span.len);
+        self.consumed += span.len as u64;
+        Buf::advance(&mut raw, span.header_len);
+        if span.tail > 0 {
+            self.consume(buf, span.tail);
+        }
+        if span.escapes > 0 {
+            unescape_in_place(&mut raw);
+        }
+        let payload = raw.freeze();
+        self.framed(span, &payload);
+        RawPacket {
+            id: span.id,
+            payload,
+            offset,
+        }
+    }
+
+    /// Like [`RxpFramer::cut`], borrowing the payload.
+    fn cut_slice<'a>(&'a mut self, data: &'a [u8], pos: &mut usize, span: Span) -> PacketRef<'a> {
+        let offset = self.consumed;
+        let raw = &data[*pos + span.header_len..*pos + span.len];
+        *pos += span.len + span.tail;
+        self.consumed += (span.len + span.tail) as u64;
+        if span.escapes > 0 {
+            self.scratch.clear();
+            self.scratch.extend_from_slice(raw);
+            unescape_vec(&mut self.scratch);
+            let mut scratch = std::mem::take(&mut self.scratch);
+            self.framed(span, &scratch);
+            std::mem::swap(&mut self.scratch, &mut scratch);
+            return PacketRef {
+                id: span.id,
+                payload: &self.scratch,
+                offset,
+            };
+        }
+        self.framed(span, raw);
+        PacketRef {
+            id: span.id,
+            payload: raw,
+            offset,
+        }
+    }
+
+    /// Statistics and the short-id table for a packet handed out.
+    fn framed(&mut self, span: Span, payload: &[u8]) {
+        self.stats.escapes += span.escapes as u64;
+        if span.id == PacketId::HEADER {
+            self.short_id_count = 0;
+            self.short_ids = [None; MAX_SHORT_ID as usize];
+            self.add_short_ids(payload.get(48..).unwrap_or(&[]));
+        } else if span.id == PacketId::HEADER_EXT {
+            self.add_short_ids(payload);
+        }
+        self.stats.packets += 1;
+    }
+
+    /// Finds the next packet at the front of `buf` (consuming what comes before it).
+    fn frame<I: Input>(&mut self, buf: &mut I) -> Result<Option<Span>, FrameError> {
         loop {
             match self.state {
                 State::Start => {
-                    let n = buf.len().min(PREAMBLE.len());
-                    if buf[..n] != PREAMBLE[..n] {
+                    let b = buf.bytes();
+                    let n = b.len().min(PREAMBLE.len());
+                    if b[..n] != PREAMBLE[..n] {
                         self.state = State::Hunting { synced: false };
                     } else if n < PREAMBLE.len() {
                         return Ok(None);
@@ -180,14 +383,14 @@ impl RxpFramer {
                     }
                 }
                 State::Hunting { synced: true } => {
-                    if buf.len() < 4 {
+                    if buf.bytes().len() < 4 {
                         return Ok(None);
                     }
                     if !self.begin_packet(buf)? {
                         return Ok(None);
                     }
                 }
-                State::Hunting { synced: false } => match self.find_plausible_marker(buf) {
+                State::Hunting { synced: false } => match self.find_plausible_marker(buf.bytes()) {
                     Hunt::Found(p) => {
                         self.skip_garbage(buf, p);
                         if !self.begin_packet(buf)? {
@@ -208,8 +411,8 @@ impl RxpFramer {
                         }
                         Scan::Complete { at_marker } => {
                             self.state = State::Hunting { synced: at_marker };
-                            if let Some(packet) = self.complete(buf, &p) {
-                                return Ok(Some(packet));
+                            if let Some(span) = self.complete(buf, &p) {
+                                return Ok(Some(span));
                             }
                         }
                         Scan::Failed(e) => return Err(e),
@@ -219,39 +422,41 @@ impl RxpFramer {
         }
     }
 
-    /// Like [`RxpFramer::decode`], for when the stream has ended: the packet still open is
-    /// complete at the last whole word. Returns `Ok(None)` once everything is drained (any
-    /// left-over bytes are counted and cleared).
-    pub fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<RawPacket>, FrameError> {
-        if let Some(packet) = self.decode(buf)? {
-            return Ok(Some(packet));
+    /// [`RxpFramer::frame`] at the end of the stream.
+    fn frame_eof<I: Input>(&mut self, buf: &mut I) -> Result<Option<Span>, FrameError> {
+        if let Some(span) = self.frame(buf)? {
+            return Ok(Some(span));
         }
+        let len = buf.bytes().len();
         match self.state {
             State::InPacket(p) => {
                 self.state = State::Hunting { synced: false };
-                if buf.len() >= p.scan + 4 {
+                if len >= p.scan + 4 {
                     // Only an escape word can stop the scan with a whole word left.
                     let offset = self.consumed + p.scan as u64;
                     let id = p.id;
                     self.stats.bad_escapes += 1;
-                    self.stats.bad_escape_bytes += buf.len() as u64;
-                    let n = buf.len();
-                    self.consume(buf, n);
+                    self.stats.bad_escape_bytes += len as u64;
+                    self.consume(buf, len);
                     return Err(FrameError::BadEscape {
                         id,
                         offset,
                         next: None,
                     });
                 }
-                let tail = buf.len() - p.scan;
-                let packet = self.complete(buf, &p);
+                let tail = len - p.scan;
                 self.stats.truncated_tail_bytes += tail as u64;
-                self.consume(buf, tail);
-                Ok(packet)
+                match self.complete(buf, &p) {
+                    // The tail sits behind the packet's bytes: dropped after the cut.
+                    Some(span) => Ok(Some(Span { tail, ..span })),
+                    None => {
+                        self.consume(buf, tail);
+                        Ok(None)
+                    }
+                }
             }
             State::Start | State::Hunting { .. } => {
-                let n = buf.len();
-                self.skip_garbage(buf, n);
+                self.skip_garbage(buf, len);
                 self.state = State::Hunting { synced: false };
                 Ok(None)
             }
@@ -298,24 +503,27 @@ impl RxpFramer {
         Hunt::NeedMore(buf.len().saturating_sub(3))
     }
 
-    fn consume(&mut self, buf: &mut BytesMut, n: usize) {
+    #[inline]
+    fn consume<I: Input>(&mut self, buf: &mut I, n: usize) {
         buf.advance(n);
         self.consumed += n as u64;
     }
 
-    fn skip_garbage(&mut self, buf: &mut BytesMut, n: usize) {
+    fn skip_garbage<I: Input>(&mut self, buf: &mut I, n: usize) {
         self.stats.garbage_bytes += n as u64;
         self.consume(buf, n);
     }
 
     /// `buf[0..4]` is a marker: reads the id and opens the packet. `Ok(false)`: need more bytes.
-    fn begin_packet(&mut self, buf: &mut BytesMut) -> Result<bool, FrameError> {
-        let (id, header_len) = match buf[0] {
+    #[inline]
+    fn begin_packet<I: Input>(&mut self, buf: &mut I) -> Result<bool, FrameError> {
+        let b = buf.bytes();
+        let (entry, header_len) = match b[0] {
             MARKER_LONG_ID => {
-                if buf.len() < 8 {
+                if b.len() < 8 {
                     return Ok(false);
                 }
-                let word = word_at(buf, 4);
+                let word = word_at(b, 4);
                 if word & ESCAPE_WORD == ESCAPE_WORD {
                     let offset = self.consumed;
                     self.stats.bad_long_ids += 1;
@@ -323,43 +531,45 @@ impl RxpFramer {
                     self.state = State::Hunting { synced: false };
                     return Err(FrameError::BadLongId { offset, word });
                 }
-                (Some(PacketId::from_word(word)), 8)
+                (Some(ShortEntry::of(PacketId::from_word(word))), 8)
             }
-            MARKER_VOID => (Some(PacketId::VOID_DATA), 4),
-            MARKER_CRC32 => (Some(PacketId::CRC32_CHECK), 4),
-            short => (self.short_id(short), 4),
+            MARKER_VOID => (Some(ShortEntry::of(PacketId::VOID_DATA)), 4),
+            MARKER_CRC32 => (Some(ShortEntry::of(PacketId::CRC32_CHECK)), 4),
+            short => (self.short_entry(short), 4),
         };
         self.state = State::InPacket(Pending {
-            id,
+            id: entry.map(|e| e.id),
             header_len,
             scan: header_len,
             words: 0,
             escapes: 0,
-            fixed: id.and_then(PacketId::fixed_payload_words),
-            max_len: id
-                .and_then(PacketId::max_payload_words)
+            fixed: entry.and_then(|e| e.fixed),
+            max_len: entry
+                .and_then(|e| e.max_words)
                 .map_or(self.max_payload_len, |w| (4 * w).min(self.max_payload_len)),
         });
         Ok(true)
     }
 
-    fn scan_packet(&mut self, buf: &mut BytesMut, p: &mut Pending) -> Scan {
+    #[inline]
+    fn scan_packet<I: Input>(&mut self, buf: &mut I, p: &mut Pending) -> Scan {
         loop {
+            let b = buf.bytes();
             if p.fixed == Some(p.words) {
                 return Scan::Complete { at_marker: false };
             }
-            if p.scan + 4 > buf.len() {
+            if p.scan + 4 > b.len() {
                 return Scan::NeedMore;
             }
-            let word = word_at(buf, p.scan);
+            let word = word_at(b, p.scan);
             if is_marker(word) {
                 return Scan::Complete { at_marker: true };
             }
             if word == ESCAPE_WORD {
-                if p.scan + 8 > buf.len() {
+                if p.scan + 8 > b.len() {
                     return Scan::NeedMore;
                 }
-                let next = word_at(buf, p.scan + 4);
+                let next = word_at(b, p.scan + 4);
                 if next > 0xFF {
                     let offset = self.consumed + p.scan as u64;
                     let id = p.id;
@@ -396,33 +606,20 @@ impl RxpFramer {
         }
     }
 
-    /// Cuts the scanned packet out of `buf`, un-escapes it and updates the id table.
-    fn complete(&mut self, buf: &mut BytesMut, p: &Pending) -> Option<RawPacket> {
-        let offset = self.consumed;
-        let mut raw = buf.split_to(p.scan);
-        self.consumed += p.scan as u64;
-        raw.advance(p.header_len);
-        if p.escapes > 0 {
-            unescape_in_place(&mut raw);
-            self.stats.escapes += p.escapes as u64;
-        }
+    /// The scanned packet as a span; an unresolved short id is consumed and counted instead.
+    fn complete<I: Input>(&mut self, buf: &mut I, p: &Pending) -> Option<Span> {
         let Some(id) = p.id else {
+            self.consume(buf, p.scan);
+            self.stats.escapes += p.escapes as u64;
             self.stats.unresolved_short_ids += 1;
             return None;
         };
-        let payload = raw.freeze();
-        if id == PacketId::HEADER {
-            self.short_id_count = 0;
-            self.short_ids = [None; MAX_SHORT_ID as usize];
-            self.add_short_ids(payload.get(48..).unwrap_or(&[]));
-        } else if id == PacketId::HEADER_EXT {
-            self.add_short_ids(&payload);
-        }
-        self.stats.packets += 1;
-        Some(RawPacket {
+        Some(Span {
             id,
-            payload,
-            offset,
+            header_len: p.header_len,
+            len: p.scan,
+            escapes: p.escapes,
+            tail: 0,
         })
     }
 
@@ -432,7 +629,7 @@ impl RxpFramer {
                 return;
             };
             let word = u32::from_le_bytes([entry[0], entry[1], entry[2], entry[3]]);
-            *slot = Some(PacketId::from_word(word));
+            *slot = Some(ShortEntry::of(PacketId::from_word(word)));
             self.short_id_count += 1;
         }
     }
@@ -469,8 +666,20 @@ fn word_at(buf: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
 }
 
+/// [`unescape_in_place`] over a `Vec`.
+fn unescape_vec(raw: &mut Vec<u8>) {
+    let n = unescape_words(raw);
+    raw.truncate(n);
+}
+
 /// Replaces each escape pair `0xFFFFFF00, ~W` by `W`, compacting the words in place.
 fn unescape_in_place(raw: &mut BytesMut) {
+    let n = unescape_words(raw);
+    raw.truncate(n);
+}
+
+/// Compacts the words of `raw` in place, escape pairs replaced; returns the new length.
+fn unescape_words(raw: &mut [u8]) -> usize {
     let mut read = 0;
     let mut write = 0;
     while read + 4 <= raw.len() {
@@ -483,5 +692,5 @@ fn unescape_in_place(raw: &mut BytesMut) {
         raw[write..write + 4].copy_from_slice(&word.to_le_bytes());
         write += 4;
     }
-    raw.truncate(write);
+    write
 }

@@ -180,14 +180,6 @@ pub struct PackedShotFrame {
 }
 
 impl PackedShotFrame {
-    fn layout(&self) -> (usize, usize) {
-        if self.hr {
-            (64, 32)
-        } else {
-            (48, 16)
-        }
-    }
-
     fn packet_id(&self) -> PacketId {
         if self.hr {
             PacketId::PACKED_FRAME_SHOT_HR
@@ -203,29 +195,12 @@ impl PackedShotFrame {
 
     /// The base step.
     pub fn base(&self) -> Result<ShotStep, DecodeError> {
-        let r = BitReader::new(&self.payload);
-        let id = self.packet_id();
-        Ok(if self.hr {
-            ShotStep {
-                systime_diff: read(&r, id, "systime_diff", 0, 28)?,
-                num_echoes: read(&r, id, "num_echoes", 28, 4)?,
-                line_angle_diff: read(&r, id, "line_angle_diff", 32, 16)?,
-                frame_angle_diff: read(&r, id, "frame_angle_diff", 48, 16)?,
-            }
-        } else {
-            ShotStep {
-                systime_diff: read(&r, id, "systime_diff", 0, 8)?,
-                num_echoes: read(&r, id, "num_echoes", 8, 8)?,
-                line_angle_diff: read(&r, id, "line_angle_diff", 16, 16)?,
-                frame_angle_diff: read(&r, id, "frame_angle_diff", 32, 16)?,
-            }
-        })
+        shot_frame_base(self.hr, &self.payload)
     }
 
     /// Number of delta elements (the frame carries `1 + len()` shots after the key).
     pub fn len(&self) -> usize {
-        let (base, elem) = self.layout();
-        (self.payload.len() * 8).saturating_sub(base) / elem
+        shot_frame_len(self.hr, &self.payload)
     }
 
     /// Whether the frame holds no delta elements.
@@ -235,24 +210,7 @@ impl PackedShotFrame {
 
     /// Delta element `k` (`None` past the end).
     pub fn delta(&self, k: usize) -> Option<ShotDelta> {
-        let (base, elem) = self.layout();
-        let r = BitReader::new(&self.payload);
-        let o = base + k * elem;
-        Some(if self.hr {
-            ShotDelta {
-                systime: r.int(o, 18)? as i32,
-                line_angle: r.int(o + 18, 5)? as i8,
-                frame_angle: r.int(o + 23, 5)? as i8,
-                num_echoes: r.uint(o + 28, 4)? as u8,
-            }
-        } else {
-            ShotDelta {
-                systime: r.int(o, 2)? as i32,
-                line_angle: r.int(o + 2, 5)? as i8,
-                frame_angle: r.int(o + 7, 5)? as i8,
-                num_echoes: r.uint(o + 12, 4)? as u8,
-            }
-        })
+        shot_frame_delta(self.hr, &self.payload, k)
     }
 
     /// A frame from its parts (fields truncated to their widths).
@@ -264,6 +222,75 @@ impl PackedShotFrame {
             payload: words_to_bytes(w.words()),
         }
     }
+}
+
+/// The base step of a shot frame payload (46/0, or 64/0 with `hr`): [`PackedShotFrame::base`]
+/// over a borrowed payload.
+pub fn shot_frame_base(hr: bool, payload: &[u8]) -> Result<ShotStep, DecodeError> {
+    let r = BitReader::new(payload);
+    Ok(if hr {
+        let id = PacketId::PACKED_FRAME_SHOT_HR;
+        ShotStep {
+            systime_diff: read(&r, id, "systime_diff", 0, 28)?,
+            num_echoes: read(&r, id, "num_echoes", 28, 4)?,
+            line_angle_diff: read(&r, id, "line_angle_diff", 32, 16)?,
+            frame_angle_diff: read(&r, id, "frame_angle_diff", 48, 16)?,
+        }
+    } else {
+        let id = PacketId::PACKED_FRAME_SHOT;
+        ShotStep {
+            systime_diff: read(&r, id, "systime_diff", 0, 8)?,
+            num_echoes: read(&r, id, "num_echoes", 8, 8)?,
+            line_angle_diff: read(&r, id, "line_angle_diff", 16, 16)?,
+            frame_angle_diff: read(&r, id, "frame_angle_diff", 32, 16)?,
+        }
+    })
+}
+
+/// Number of delta elements of a shot frame payload ([`PackedShotFrame::len`]).
+#[inline]
+pub fn shot_frame_len(hr: bool, payload: &[u8]) -> usize {
+    let (base, elem) = if hr { (64, 32) } else { (48, 16) };
+    (payload.len() * 8).saturating_sub(base) / elem
+}
+
+/// Delta element `k` of a shot frame payload ([`PackedShotFrame::delta`]).
+#[inline]
+pub fn shot_frame_delta(hr: bool, payload: &[u8], k: usize) -> Option<ShotDelta> {
+    let r = BitReader::new(payload);
+    Some(if hr {
+        let o = 64 + k * 32;
+        ShotDelta {
+            systime: r.int(o, 18)? as i32,
+            line_angle: r.int(o + 18, 5)? as i8,
+            frame_angle: r.int(o + 23, 5)? as i8,
+            num_echoes: r.uint(o + 28, 4)? as u8,
+        }
+    } else {
+        let o = 48 + k * 16;
+        ShotDelta {
+            systime: r.int(o, 2)? as i32,
+            line_angle: r.int(o + 2, 5)? as i8,
+            frame_angle: r.int(o + 7, 5)? as i8,
+            num_echoes: r.uint(o + 12, 4)? as u8,
+        }
+    })
+}
+
+/// Delta element `k` of an echo frame payload (48/0, or 66/0 with `hr`):
+/// [`PackedEchoFrame::delta`] over a borrowed payload.
+#[inline]
+pub fn echo_frame_delta(hr: bool, payload: &[u8], k: usize) -> Option<EchoDelta> {
+    let r = BitReader::new(payload);
+    let l = PackedEchoFrame::layout(hr);
+    let o = 64 * k;
+    Some(EchoDelta {
+        range: r.int(o + l[0].0, l[0].1)? as i32,
+        ampl: r.int(o + l[1].0, l[1].1)? as i16,
+        refl: r.int(o + l[2].0, l[2].1)? as i16,
+        flags: r.uint(o + l[3].0, l[3].1)? as u8,
+        dev: r.int(o + l[4].0, l[4].1)? as i16,
+    })
 }
 
 impl Body for PackedShotFrame {
@@ -434,16 +461,7 @@ impl PackedEchoFrame {
 
     /// Delta element `k` (`None` past the end).
     pub fn delta(&self, k: usize) -> Option<EchoDelta> {
-        let r = BitReader::new(&self.payload);
-        let l = Self::layout(self.hr);
-        let o = 64 * k;
-        Some(EchoDelta {
-            range: r.int(o + l[0].0, l[0].1)? as i32,
-            ampl: r.int(o + l[1].0, l[1].1)? as i16,
-            refl: r.int(o + l[2].0, l[2].1)? as i16,
-            flags: r.uint(o + l[3].0, l[3].1)? as u8,
-            dev: r.int(o + l[4].0, l[4].1)? as i16,
-        })
+        echo_frame_delta(self.hr, &self.payload, k)
     }
 
     /// A frame from its elements (fields truncated to their widths).
