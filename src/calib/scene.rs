@@ -9,6 +9,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use nalgebra::Vector3;
 use onesite_core::GpsTime;
 use serde::{Deserialize, Serialize};
 
@@ -158,25 +159,45 @@ impl SceneBuffer {
 
     /// Offers one echo; `pps_locked` tells whether its time was locked to the PPS.
     pub fn push(&mut self, point: ScenePoint, pps_locked: bool) -> Pushed {
+        let range = point.xyz_l_m.norm();
+        self.push_lazy(
+            point.time,
+            pps_locked,
+            range,
+            point.reflectance_db,
+            point.amplitude_db,
+            || point.xyz_l_m,
+        )
+    }
+
+    /// [`SceneBuffer::push`] with the SOCS position computed by `xyz_l_m` only for an echo
+    /// that is kept (passes the threshold, buffer not full): the decoder's fast path
+    /// ([`crate::calib::scene_rxp::push_tagged_echo`]). `range_m`: the echo's range for
+    /// [`SceneStats::max_range_m`], m (its distance from the beam's origin).
+    pub fn push_lazy(
+        &mut self,
+        time: GpsTime,
+        pps_locked: bool,
+        range_m: f64,
+        reflectance_db: f32,
+        amplitude_db: f32,
+        xyz_l_m: impl FnOnce() -> Vector3<f64>,
+    ) -> Pushed {
         let s = &mut self.stats;
         s.echoes_seen += 1;
         if !pps_locked {
             s.echoes_not_pps_locked += 1;
         }
-        s.first_time = Some(s.first_time.map_or(point.time, |t| t.min(point.time)));
-        s.last_time = Some(s.last_time.map_or(point.time, |t| t.max(point.time)));
-        let range = point.xyz_l_m.norm();
+        s.first_time = Some(s.first_time.map_or(time, |t| t.min(time)));
+        s.last_time = Some(s.last_time.map_or(time, |t| t.max(time)));
+        let range = range_m.abs();
         if range.is_finite() {
             s.max_range_m = s.max_range_m.max(range);
         }
-        if !point.reflectance_db.is_nan() {
-            s.reflectance_histogram[histogram_bin(point.reflectance_db)] += 1;
+        if !reflectance_db.is_nan() {
+            s.reflectance_histogram[histogram_bin(reflectance_db)] += 1;
         }
-        if !self
-            .config
-            .threshold
-            .keeps(point.reflectance_db, point.amplitude_db)
-        {
+        if !self.config.threshold.keeps(reflectance_db, amplitude_db) {
             return Pushed::Below;
         }
         if self.points.len() >= self.config.max_kept_points {
@@ -191,7 +212,12 @@ impl SceneBuffer {
             return Pushed::OverCap;
         }
         s.echoes_kept += 1;
-        self.points.push(point);
+        self.points.push(ScenePoint {
+            time,
+            xyz_l_m: xyz_l_m(),
+            reflectance_db,
+            amplitude_db,
+        });
         Pushed::Kept
     }
 

@@ -6,12 +6,13 @@
 use std::io::{self, Read};
 use std::path::Path;
 
-use bytes::BytesMut;
 use nalgebra::Vector3;
+use onesite_rxp::RxpError;
 
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
 use crate::extract::ScenePoint;
-use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent};
+use crate::scan::feed::{read_ahead, SliceFeeder};
+use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
 /// Offers one time-tagged echo to the buffer: echoes without GPS time are only counted;
@@ -31,13 +32,51 @@ pub fn push_echo_record(buffer: &mut SceneBuffer, rec: &EchoRecord) {
     }
 }
 
+/// [`push_echo_record`] for an echo of the decoder's fast path: the threshold is applied
+/// before the SOCS position is computed (only kept echoes pay for it).
+#[inline]
+pub fn push_tagged_echo(buffer: &mut SceneBuffer, echo: &TaggedEcho<'_>) {
+    match echo.tag.gps {
+        Some(time) => {
+            let e = echo.echo;
+            buffer.push_lazy(
+                time,
+                echo.tag.lock == LockState::Locked,
+                e.range_m,
+                e.reflectance_db,
+                e.amplitude_db,
+                || Vector3::from(echo.xyz_socs_m()),
+            );
+        }
+        None => buffer.push_untimed(),
+    }
+}
+
+/// The decoder's echoes into a scene buffer, rejected packets counted.
+struct BufferSink<'a> {
+    buffer: &'a mut SceneBuffer,
+    errors: &'a mut u64,
+}
+
+impl ScanSink for BufferSink<'_> {
+    #[inline]
+    fn echo(&mut self, echo: &TaggedEcho<'_>) {
+        push_tagged_echo(self.buffer, echo);
+    }
+
+    fn error(&mut self, _error: RxpError, _decoder: &ScanDecoder) {
+        *self.errors += 1;
+    }
+}
+
 /// A scene being received.
 #[derive(Debug)]
 pub struct LiveScene {
     recorder: Option<RawSceneRecorder>,
     decoder: ScanDecoder,
     buffer: SceneBuffer,
-    pending: BytesMut,
+    /// Stream bytes not decoded yet (the end of an earlier `feed`).
+    feeder: SliceFeeder,
     decode_errors: u64,
 }
 
@@ -53,7 +92,7 @@ impl LiveScene {
             recorder: raw_path.map(RawSceneRecorder::create).transpose()?,
             decoder: ScanDecoder::new(scan),
             buffer: SceneBuffer::new(buffer),
-            pending: BytesMut::new(),
+            feeder: SliceFeeder::new(),
             decode_errors: 0,
         })
     }
@@ -64,22 +103,16 @@ impl LiveScene {
             rec.write(bytes)?;
         }
         self.buffer.note_raw_bytes(bytes.len() as u64);
-        self.pending.extend_from_slice(bytes);
-        loop {
-            let before = self.pending.len();
-            match self.decoder.decode(&mut self.pending) {
-                Ok(Some(ScanEvent::Echo(rec))) => push_echo_record(&mut self.buffer, &rec),
-                Ok(Some(_)) => {}
-                Ok(None) => break,
-                Err(_) => {
-                    self.decode_errors += 1;
-                    // The decoder consumes the bad packet; never spin on one that it did not.
-                    if self.pending.len() == before {
-                        break;
-                    }
-                }
-            }
-        }
+        let mut sink = BufferSink {
+            buffer: &mut self.buffer,
+            errors: &mut self.decode_errors,
+        };
+        let decoder = &mut self.decoder;
+        self.feeder.feed(bytes, |data| {
+            let mut pos = 0;
+            decoder.decode_slice(data, &mut pos, false, &mut sink);
+            pos
+        });
         Ok(())
     }
 
@@ -95,20 +128,16 @@ impl LiveScene {
 
     /// Ends the stream: drains the decoder, finishes the raw file; returns the scene.
     pub fn finish(mut self) -> io::Result<Scene> {
-        loop {
-            let before = self.pending.len();
-            match self.decoder.decode_eof(&mut self.pending) {
-                Ok(Some(ScanEvent::Echo(rec))) => push_echo_record(&mut self.buffer, &rec),
-                Ok(Some(_)) => {}
-                Ok(None) => break,
-                Err(_) => {
-                    self.decode_errors += 1;
-                    if self.pending.is_empty() || self.pending.len() == before {
-                        break;
-                    }
-                }
-            }
-        }
+        let mut sink = BufferSink {
+            buffer: &mut self.buffer,
+            errors: &mut self.decode_errors,
+        };
+        let decoder = &mut self.decoder;
+        self.feeder.finish(|data| {
+            let mut pos = 0;
+            decoder.decode_slice(data, &mut pos, true, &mut sink);
+            pos
+        });
         if let Some(rec) = self.recorder.take() {
             rec.finish()?;
         }
@@ -116,27 +145,28 @@ impl LiveScene {
     }
 }
 
-/// Reads a recorded RXP stream into a scene in 1 MiB chunks; `progress` gets the bytes read
-/// so far after each chunk.
-pub fn read_scene<R: Read>(
-    mut input: R,
+/// Reads a recorded RXP stream into a scene in 4 MiB reads on a second thread (overlapped
+/// with the decoding, [`read_ahead`]); `progress` gets the bytes read so far after each.
+pub fn read_scene<R: Read + Send>(
+    input: R,
     scan: ScanConfig,
     buffer: SceneBufferConfig,
     mut progress: impl FnMut(u64),
 ) -> io::Result<(Scene, u64)> {
     let mut live = LiveScene::new(scan, buffer, None)?;
-    let mut chunk = vec![0u8; 1 << 20];
     let mut total = 0u64;
-    loop {
-        let n = match input.read(&mut chunk) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
-        };
-        live.feed(&chunk[..n])?;
-        total += n as u64;
+    let mut failed = None;
+    read_ahead(input, 4 << 20, |piece| {
+        if failed.is_none() {
+            if let Err(e) = live.feed(piece) {
+                failed = Some(e);
+            }
+        }
+        total += piece.len() as u64;
         progress(total);
+    })?;
+    if let Some(e) = failed {
+        return Err(e);
     }
     let errors = live.decode_errors();
     Ok((live.finish()?, errors))

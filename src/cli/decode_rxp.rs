@@ -8,16 +8,18 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, ErrorKind, Read, Write};
+use std::io::{BufWriter, ErrorKind, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use bytes::BytesMut;
 use onesite_rxp::packet::PpsUtc;
-use onesite_rxp::{Packet, PacketId};
+use onesite_rxp::{Packet, PacketId, RxpError};
 
-use crate::scan::{echo_type_name, lock_name, EchoRecord, ScanConfig, ScanDecoder, ScanEvent};
+use crate::scan::feed::{read_ahead, SliceFeeder};
+use crate::scan::{
+    echo_type_name, lock_name, EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho,
+};
 use crate::timetag::{gps_week_of_utc, unix_day_from_civil, ClockConfig, LockState, TimeLabel};
 
 /// Arguments of `onesite decode rxp`.
@@ -52,8 +54,9 @@ pub struct DecodeRxpArgs {
 
 /// Damage reports printed individually on stderr before only counting them.
 const MAX_REPORTED: u64 = 20;
-/// Read size, bytes.
-const CHUNK: usize = 1 << 20;
+/// Read size, bytes: each read is decoded where it lies (no copy) while the next is read on a
+/// second thread; large reads keep the system calls few.
+const READ_BUFFER: usize = 4 << 20;
 
 /// What is written to stdout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,42 +101,48 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
     let stdout = std::io::stdout();
     let mut out = BufWriter::with_capacity(1 << 16, stdout.lock());
     let mut run = Run {
-        decoder: ScanDecoder::new(config),
         mode,
         require_pps: args.require_pps,
         week_given: args.week.is_some() || args.utc_date.is_some(),
         tally: Tally::default(),
         line: String::with_capacity(512),
     };
-    let mut buf = BytesMut::with_capacity(CHUNK * 2);
-    let mut chunk = vec![0u8; CHUNK];
-    let mut read_total = 0u64;
-    let written = (|| -> std::io::Result<()> {
-        loop {
-            let n = match file.read(&mut chunk) {
-                Ok(n) => n,
-                Err(e) if e.kind() == ErrorKind::Interrupted => continue,
-                Err(e) => return Err(e),
-            };
-            if n == 0 {
-                break;
-            }
-            read_total += n as u64;
-            buf.extend_from_slice(&chunk[..n]);
-            run.drain(&mut buf, false, &mut out)?;
+    let mut decoder = ScanDecoder::new(config);
+    let mut feeder = SliceFeeder::new();
+    let mut failed = None;
+    let mut decode = |run: &mut Run, data: &[u8], eof: bool| -> usize {
+        let mut pos = 0;
+        let mut sink = Sink {
+            run,
+            out: &mut out,
+            failed: None,
+        };
+        decoder.decode_slice(data, &mut pos, eof, &mut sink);
+        if let Some(e) = sink.failed {
+            failed.get_or_insert(e);
         }
-        run.drain(&mut buf, true, &mut out)?;
+        pos
+    };
+    let read = read_ahead(&mut file, READ_BUFFER, |piece| {
+        feeder.feed(piece, |data| decode(&mut run, data, false));
+    });
+    feeder.finish(|data| decode(&mut run, data, true));
+    let written = (|| -> std::io::Result<()> {
+        if let Some(e) = failed {
+            return Err(e);
+        }
         if mode == Mode::Summary {
-            run.write_summary(&mut out)?;
+            run.write_summary(&decoder, &mut out)?;
         }
         out.flush()
     })();
+    let read_total = read.with_context(|| format!("cannot read {name}"))?;
     match written {
         Ok(()) => {}
         Err(e) if e.kind() == ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
         Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
     }
-    eprintln!("{}", run.report(&name, read_total));
+    eprintln!("{}", run.report(&decoder, &name, read_total));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -151,7 +160,6 @@ struct Tally {
 }
 
 struct Run {
-    decoder: ScanDecoder,
     mode: Mode,
     require_pps: bool,
     week_given: bool,
@@ -159,51 +167,61 @@ struct Run {
     line: String,
 }
 
-impl Run {
-    fn drain(
-        &mut self,
-        buf: &mut BytesMut,
-        eof: bool,
-        out: &mut impl Write,
-    ) -> std::io::Result<()> {
-        loop {
-            let r = if eof {
-                self.decoder.decode_eof(buf)
-            } else {
-                self.decoder.decode(buf)
-            };
-            self.note_garbage();
-            self.note_inconsistency();
-            match r {
-                Ok(Some(event)) => self.event(event, out)?,
-                Ok(None) => return Ok(()),
-                Err(e) => {
-                    self.tally.errors += 1;
-                    self.damage(format!(
-                        "damaged at byte offset {}: {e}",
-                        self.decoder.framer().stream_offset()
-                    ));
-                }
+/// The decoder's output into a [`Run`] and stdout; the first write error stops the writing.
+struct Sink<'a, W: Write> {
+    run: &'a mut Run,
+    out: &'a mut W,
+    failed: Option<std::io::Error>,
+}
+
+impl<W: Write> ScanSink for Sink<'_, W> {
+    fn echo(&mut self, echo: &TaggedEcho<'_>) {
+        if self.failed.is_none() {
+            if let Err(e) = self.run.echo(echo, self.out) {
+                self.failed = Some(e);
             }
         }
     }
 
-    fn note_garbage(&mut self) {
-        let garbage = self.decoder.framer().stats().garbage_bytes;
+    fn event(&mut self, event: ScanEvent) {
+        if self.failed.is_none() {
+            if let Err(e) = self.run.event(event, self.out) {
+                self.failed = Some(e);
+            }
+        }
+    }
+
+    fn error(&mut self, error: RxpError, decoder: &ScanDecoder) {
+        self.run.tally.errors += 1;
+        self.run.damage(format!(
+            "damaged at byte offset {}: {error}",
+            decoder.framer().stream_offset()
+        ));
+    }
+
+    fn after_packet(&mut self, decoder: &ScanDecoder) {
+        self.run.note_garbage(decoder);
+        self.run.note_inconsistency(decoder);
+    }
+}
+
+impl Run {
+    fn note_garbage(&mut self, decoder: &ScanDecoder) {
+        let garbage = decoder.framer().stats().garbage_bytes;
         if garbage > self.tally.garbage_seen {
             let n = garbage - self.tally.garbage_seen;
             self.tally.garbage_seen = garbage;
             self.damage(format!(
                 "skipped {n} bytes that are not RXP packets, resynchronised before byte offset {}",
-                self.decoder.framer().stream_offset()
+                decoder.framer().stream_offset()
             ));
         }
     }
 
     /// Damage inside packet payloads is invisible to the framer (a packet runs to the next
     /// marker); it shows as shots and echoes that do not add up.
-    fn note_inconsistency(&mut self) {
-        let a = self.decoder.assembler().stats();
+    fn note_inconsistency(&mut self, decoder: &ScanDecoder) {
+        let a = decoder.assembler().stats();
         let bad =
             a.echoes_without_shot + a.missing_echoes + a.orphan_shot_frames + a.orphan_echo_frames;
         if bad > self.tally.inconsistent_seen {
@@ -211,7 +229,7 @@ impl Run {
             self.tally.inconsistent_seen = bad;
             self.damage(format!(
                 "{n} shots/echoes do not add up (damaged payload?) before byte offset {}",
-                self.decoder.framer().stream_offset()
+                decoder.framer().stream_offset()
             ));
         }
     }
@@ -223,21 +241,25 @@ impl Run {
         self.tally.damage.push(text);
     }
 
+    /// One echo: counted by lock state; in points mode written with its SOCS position (the
+    /// summary never computes positions).
+    fn echo(&mut self, e: &TaggedEcho<'_>, out: &mut impl Write) -> std::io::Result<()> {
+        self.tally.echoes += 1;
+        self.tally.by_lock[lock_index(e.tag.lock)] += 1;
+        if self.require_pps && e.tag.lock != LockState::Locked {
+            return Ok(());
+        }
+        self.tally.emitted += 1;
+        if self.mode == Mode::Points {
+            self.line.clear();
+            echo_json(&mut self.line, &e.record(), self.week_given);
+            out.write_all(self.line.as_bytes())?;
+        }
+        Ok(())
+    }
+
     fn event(&mut self, event: ScanEvent, out: &mut impl Write) -> std::io::Result<()> {
         match event {
-            ScanEvent::Echo(e) => {
-                self.tally.echoes += 1;
-                self.tally.by_lock[lock_index(e.lock)] += 1;
-                if self.require_pps && e.lock != LockState::Locked {
-                    return Ok(());
-                }
-                self.tally.emitted += 1;
-                if self.mode == Mode::Points {
-                    self.line.clear();
-                    echo_json(&mut self.line, &e, self.week_given);
-                    out.write_all(self.line.as_bytes())?;
-                }
-            }
             ScanEvent::Pps { pps, .. } => {
                 self.tally.pps_records += 1;
                 if pps.utc.is_some() {
@@ -259,8 +281,8 @@ impl Run {
         Ok(())
     }
 
-    fn write_summary(&self, out: &mut impl Write) -> std::io::Result<()> {
-        let counts = self.decoder.packet_counts();
+    fn write_summary(&self, decoder: &ScanDecoder, out: &mut impl Write) -> std::io::Result<()> {
+        let counts = decoder.packet_counts();
         let (known, unknown): (BTreeMap<PacketId, u64>, BTreeMap<PacketId, u64>) =
             counts.iter().partition(|(id, _)| id.name().is_some());
         writeln!(out, "packets by type (main/sub name count):")?;
@@ -277,19 +299,19 @@ impl Run {
         for (id, n) in &unknown {
             writeln!(out, "  {}/{} {n}", id.main, id.sub)?;
         }
-        if self.decoder.other_packets() > 0 {
-            writeln!(out, "  (more ids) {}", self.decoder.other_packets())?;
+        if decoder.other_packets() > 0 {
+            writeln!(out, "  (more ids) {}", decoder.other_packets())?;
         }
-        let total: u64 = counts.values().sum::<u64>() + self.decoder.other_packets();
+        let total: u64 = counts.values().sum::<u64>() + decoder.other_packets();
         writeln!(out, "packets {total}")?;
-        let asm = self.decoder.assembler().stats();
+        let asm = decoder.assembler().stats();
         let t = &self.tally;
         writeln!(
             out,
             "shots {} echoes {} locked {} holdover {} unlocked {} emitted {}",
             asm.shots, t.echoes, t.by_lock[0], t.by_lock[1], t.by_lock[2], t.emitted
         )?;
-        let clock = self.decoder.tagger().clock();
+        let clock = decoder.tagger().clock();
         let c = clock.stats();
         let drift = clock
             .drift_ppm()
@@ -331,8 +353,8 @@ impl Run {
         Ok(())
     }
 
-    fn report(&self, name: &str, read_total: u64) -> String {
-        let fs = self.decoder.framer().stats();
+    fn report(&self, decoder: &ScanDecoder, name: &str, read_total: u64) -> String {
+        let fs = decoder.framer().stats();
         let t = &self.tally;
         let mut s = format!(
             "onesite: rxp: {name}: {read_total} bytes, {} packets, {} echoes ({} emitted), {} errors",
@@ -354,10 +376,10 @@ impl Run {
                 fs.truncated_tail_bytes
             ));
         }
-        if self.decoder.tagger().clock().stats().rejected > 0 {
+        if decoder.tagger().clock().stats().rejected > 0 {
             s.push_str(&format!(
                 ", {} PPS pulses rejected",
-                self.decoder.tagger().clock().stats().rejected
+                decoder.tagger().clock().stats().rejected
             ));
         }
         s

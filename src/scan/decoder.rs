@@ -11,16 +11,16 @@
 
 use std::collections::BTreeMap;
 
-use bytes::BytesMut;
-use onesite_rxp::assembler::MAX_COUNTED_IDS;
+use bytes::{Bytes, BytesMut};
 use onesite_rxp::packet::PpsSync;
 use onesite_rxp::{
     Echo, Measurement, MeasurementAssembler, Packet, PacketId, RawPacket, RxpError, RxpFramer,
 };
 
-use crate::scan::geometry::{BeamModel, DeviceGeometry};
+use crate::scan::counts::PacketCounts;
+use crate::scan::geometry::{BeamModel, DeviceGeometry, Vec3};
 use crate::scan::record::EchoRecord;
-use crate::timetag::{ClockConfig, PpsVerdict, TimeLabel, TimeTagger};
+use crate::timetag::{ClockConfig, PpsVerdict, TimeLabel, TimeTag, TimeTagger};
 
 /// `device_geometry` 4/0.
 pub const DEVICE_GEOMETRY: PacketId = PacketId::new(4, 0);
@@ -78,8 +78,66 @@ pub enum ScanEvent {
     },
 }
 
+/// A time-tagged echo whose SOCS position is not computed yet (see [`ScanSink`]): the
+/// position costs two `sin_cos` (polar) or a mirror reflection, so a consumer that keeps only
+/// some echoes (a threshold) asks for it after its test.
+#[derive(Debug, Clone, Copy)]
+pub struct TaggedEcho<'a> {
+    /// The assembled echo (physical units, raw fields).
+    pub echo: &'a Echo,
+    /// Its time.
+    pub tag: TimeTag,
+    beam: &'a BeamModel,
+}
+
+impl TaggedEcho<'_> {
+    /// Position in SOCS (frame `l`), m, from the stream's beam model.
+    pub fn xyz_socs_m(&self) -> Vec3 {
+        let e = self.echo;
+        self.beam
+            .beam(e.line_angle_raw, e.line_angle_rad, e.frame_angle_rad)
+            .at(e.range_m)
+    }
+
+    /// The full record, as [`ScanEvent::Echo`] carries it.
+    pub fn record(&self) -> EchoRecord {
+        let e = self.echo;
+        EchoRecord {
+            ticks: self.tag.ticks,
+            internal_s: self.tag.internal_s,
+            gps: self.tag.gps,
+            lock: self.tag.lock,
+            range_m: e.range_m,
+            amplitude_db: e.amplitude_db,
+            reflectance_db: e.reflectance_db,
+            deviation: e.deviation,
+            echo_type: e.echo_type,
+            return_number: e.return_number,
+            num_returns: e.num_returns,
+            line_angle_rad: e.line_angle_rad,
+            frame_angle_rad: e.frame_angle_rad,
+            xyz_socs_m: self.xyz_socs_m(),
+            shot_index: e.shot_index,
+        }
+    }
+}
+
+/// Receives what [`ScanDecoder::decode_slice`] produces, in stream order (static dispatch:
+/// the decoder's loop is compiled for each sink).
+pub trait ScanSink {
+    /// A time-tagged echo.
+    fn echo(&mut self, echo: &TaggedEcho<'_>);
+    /// Any other event ([`ScanEvent::Pps`], [`ScanEvent::Other`], [`ScanEvent::Packet`]).
+    fn event(&mut self, _event: ScanEvent) {}
+    /// A packet was rejected (the error `decode` would have returned); decoding goes on.
+    fn error(&mut self, _error: RxpError, _decoder: &ScanDecoder) {}
+    /// Called after each packet with the decoder (stats, stream offset).
+    fn after_packet(&mut self, _decoder: &ScanDecoder) {}
+}
+
 /// Bytes in, [`ScanEvent`]s out (`decode(buf)`, `Ok(None)` = need more bytes). Errors cost the
-/// bad packet only; call again to continue.
+/// bad packet only; call again to continue. [`ScanDecoder::decode_slice`] is the same over a
+/// borrowed buffer, into a [`ScanSink`], without copying the stream.
 #[derive(Debug, Clone)]
 pub struct ScanDecoder {
     config: ScanConfig,
@@ -90,8 +148,7 @@ pub struct ScanDecoder {
     before_pps: Option<(u64, TimeTagger)>,
     beam: BeamModel,
     geometry: Option<DeviceGeometry>,
-    packet_counts: BTreeMap<PacketId, u64>,
-    other_packets: u64,
+    counts: PacketCounts,
     pending_packet: Option<ScanEvent>,
     decode_errors: u64,
     finished: bool,
@@ -108,8 +165,7 @@ impl ScanDecoder {
             before_pps: None,
             beam: BeamModel::Polar,
             geometry: None,
-            packet_counts: BTreeMap::new(),
-            other_packets: 0,
+            counts: PacketCounts::default(),
             pending_packet: None,
             decode_errors: 0,
             finished: false,
@@ -136,15 +192,16 @@ impl ScanDecoder {
         &self.beam
     }
 
-    /// Packets framed so far, by id (unknown ids included; at most [`MAX_COUNTED_IDS`] ids,
-    /// the rest in [`ScanDecoder::other_packets`]).
-    pub fn packet_counts(&self) -> &BTreeMap<PacketId, u64> {
-        &self.packet_counts
+    /// Packets framed so far, by id (unknown ids included; at most
+    /// [`onesite_rxp::assembler::MAX_COUNTED_IDS`] ids, the rest in
+    /// [`ScanDecoder::other_packets`]).
+    pub fn packet_counts(&self) -> BTreeMap<PacketId, u64> {
+        self.counts.map()
     }
 
     /// Packets framed whose id did not fit in [`ScanDecoder::packet_counts`] any more.
     pub fn other_packets(&self) -> u64 {
-        self.other_packets
+        self.counts.other()
     }
 
     /// Known packets that failed to decode.
@@ -221,14 +278,105 @@ impl ScanDecoder {
         }
     }
 
-    fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
-        if let Some(n) = self.packet_counts.get_mut(&raw.id) {
-            *n += 1;
-        } else if self.packet_counts.len() < MAX_COUNTED_IDS {
-            self.packet_counts.insert(raw.id, 1);
-        } else {
-            self.other_packets += 1;
+    /// Decodes `data[*pos..]` (which must start at [`RxpFramer::stream_offset`]: the bytes
+    /// after those consumed by earlier calls) into `sink`, moving `*pos` past what it consumed;
+    /// keep `data[*pos..]` and append the next bytes to it. `eof`: the stream ends with `data`
+    /// (the open packet and shot are closed). The same events, in the same order, as
+    /// [`ScanDecoder::decode`] / [`ScanDecoder::decode_eof`], with the echoes handed out before
+    /// their SOCS position is computed; errors go to [`ScanSink::error`].
+    pub fn decode_slice<S: ScanSink>(
+        &mut self,
+        data: &[u8],
+        pos: &mut usize,
+        eof: bool,
+        sink: &mut S,
+    ) {
+        self.drain_into(sink);
+        loop {
+            let framed = if eof {
+                self.framer.decode_slice_eof(data, pos)
+            } else {
+                self.framer.decode_slice(data, pos)
+            };
+            let pushed = match framed {
+                Err(e) => Err(RxpError::from(e)),
+                Ok(None) if eof && !self.finished => {
+                    self.finished = true;
+                    self.assembler.finish();
+                    Ok(())
+                }
+                Ok(None) => return,
+                Ok(Some(p)) => {
+                    self.counts.add(p.id);
+                    let geometry = (p.id.main == DEVICE_GEOMETRY.main)
+                        .then(|| DeviceGeometry::decode(p.payload));
+                    let r = if self.config.emit_packets {
+                        let payload = Bytes::copy_from_slice(p.payload);
+                        match Packet::decode(p.id, &payload) {
+                            Ok(packet) => {
+                                sink.event(ScanEvent::Packet {
+                                    offset: p.offset,
+                                    id: p.id,
+                                    payload_len: payload.len(),
+                                    packet: Box::new(packet.clone()),
+                                });
+                                self.assembler.push(packet, p.offset);
+                                Ok(())
+                            }
+                            Err(e) => Err(e),
+                        }
+                    } else {
+                        self.assembler.push_ref(p.id, p.payload, p.offset)
+                    };
+                    match r {
+                        Ok(()) => {
+                            if let Some(g) = geometry {
+                                self.geometry = g;
+                                self.update_beam();
+                            }
+                            Ok(())
+                        }
+                        Err(e) => {
+                            self.decode_errors += 1;
+                            Err(RxpError::from(e))
+                        }
+                    }
+                }
+            };
+            if let Err(e) = pushed {
+                sink.error(e, self);
+            }
+            self.drain_into(sink);
+            sink.after_packet(self);
         }
+    }
+
+    /// Hands the events ready so far to `sink`.
+    fn drain_into<S: ScanSink>(&mut self, sink: &mut S) {
+        if let Some(p) = self.pending_packet.take() {
+            sink.event(p);
+        }
+        while let Some(m) = self.assembler.next_event() {
+            match m {
+                Measurement::Echo(e) => {
+                    let tag = self.tag_of(&e);
+                    sink.echo(&TaggedEcho {
+                        echo: &e,
+                        tag,
+                        beam: &self.beam,
+                    });
+                }
+                other => {
+                    if let Some(ev) = self.handle(other) {
+                        sink.event(ev);
+                    }
+                }
+            }
+        }
+    }
+
+    fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
+        self.counts.add(raw.id);
         let packet = match Packet::decode(raw.id, &raw.payload) {
             Ok(p) => p,
             Err(e) => {
@@ -303,7 +451,9 @@ impl ScanDecoder {
         }
     }
 
-    fn tag_echo(&mut self, e: &Echo) -> EchoRecord {
+    /// The time of an echo's shot (advances the counter unwrapper).
+    #[inline]
+    fn tag_of(&mut self, e: &Echo) -> TimeTag {
         let ticks = if e.systime_hr {
             self.tagger.counter_hr(e.systime)
         } else {
@@ -313,26 +463,16 @@ impl ScanDecoder {
             Some((offset, before)) if e.shot_offset < *offset => before,
             _ => &self.tagger,
         };
-        let tag = tagger.tag(ticks);
-        let beam = self
-            .beam
-            .beam(e.line_angle_raw, e.line_angle_rad, e.frame_angle_rad);
-        EchoRecord {
-            ticks,
-            internal_s: tag.internal_s,
-            gps: tag.gps,
-            lock: tag.lock,
-            range_m: e.range_m,
-            amplitude_db: e.amplitude_db,
-            reflectance_db: e.reflectance_db,
-            deviation: e.deviation,
-            echo_type: e.echo_type,
-            return_number: e.return_number,
-            num_returns: e.num_returns,
-            line_angle_rad: e.line_angle_rad,
-            frame_angle_rad: e.frame_angle_rad,
-            xyz_socs_m: beam.at(e.range_m),
-            shot_index: e.shot_index,
+        tagger.tag(ticks)
+    }
+
+    fn tag_echo(&mut self, e: &Echo) -> EchoRecord {
+        let tag = self.tag_of(e);
+        TaggedEcho {
+            echo: e,
+            tag,
+            beam: &self.beam,
         }
+        .record()
     }
 }

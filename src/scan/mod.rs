@@ -3,12 +3,16 @@
 //!
 //! - [`ScanDecoder`]: bytes to [`ScanEvent`]s (echo records, PPS verdicts, other events);
 //! - [`EchoRecord`]: one echo;
+//! - [`ScanDecoder::decode_slice`] + [`ScanSink`]: the zero-copy path (echoes handed out
+//!   before their SOCS position, so a threshold can skip it); [`feed`] drives it from reads;
 //! - [`geometry`]: the beam models (polar, mirror from `device_geometry`).
 
+pub mod counts;
 pub mod decoder;
+pub mod feed;
 pub mod geometry;
 pub mod record;
 
-pub use decoder::{ScanConfig, ScanDecoder, ScanEvent, DEVICE_GEOMETRY};
+pub use decoder::{ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho, DEVICE_GEOMETRY};
 pub use geometry::{Beam, BeamModel, DeviceGeometry};
 pub use record::{echo_type_name, lock_name, EchoRecord};

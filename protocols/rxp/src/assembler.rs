@@ -19,10 +19,12 @@ use crate::bits::BitReader;
 use crate::error::DecodeError;
 use crate::id::PacketId;
 use crate::measurement::{Echo, EchoType, Measurement, Unwrap32};
-use crate::packet::packed::{echo_frame_delta, shot_frame_base, shot_frame_delta, shot_frame_len};
+#[cfg(test)]
+use crate::packet::packed::{echo_frame_delta, shot_frame_delta};
+use crate::packet::packed::{shot_frame_base, shot_frame_len};
 use crate::packet::{
-    EchoPacket, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot, Packet,
-    RawEcho, ShotDelta, ShotStep, ShotValues, Units,
+    EchoDelta, EchoPacket, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot,
+    Packet, RawEcho, ShotDelta, ShotStep, ShotValues, Units,
 };
 
 /// Most distinct ids a per-id counter map holds (garbage can look like many ids).
@@ -293,30 +295,46 @@ impl MeasurementAssembler {
     ) -> Result<(), DecodeError> {
         let r = BitReader::new(payload);
         match id.main {
-            10 if id.sub >= 2 => {
-                let s = LaserShot2Angles::decode(&r)?;
-                self.plain_shot(
+            // The three packets of a plain stream, fields read straight from their bytes
+            // (all byte-aligned); a short payload goes through the layout's decode for its
+            // error.
+            10 if id.sub >= 2 => match *payload {
+                [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => self.plain_shot(
                     false,
-                    u64::from(s.systime),
-                    s.line_angle,
-                    s.frame_angle,
+                    u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
+                    u32::from_le_bytes([l0, l1, l2, l3]),
+                    u32::from_le_bytes([f0, f1, f2, f3]),
                     offset,
-                );
-            }
-            67 => {
-                let s = LaserShot2AnglesHr::decode(&r)?;
-                self.plain_shot(true, s.systime, s.line_angle, s.frame_angle, offset);
-            }
-            42 => {
-                let e = EchoPacket::decode(&r)?;
-                self.take_echo(RawEcho {
-                    range: e.range,
-                    ampl: e.ampl,
-                    refl: e.refl,
-                    flags: e.flags,
-                    dev: e.dev,
-                });
-            }
+                ),
+                _ => {
+                    LaserShot2Angles::decode(&r)?;
+                }
+            },
+            67 => match *payload {
+                [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => self
+                    .plain_shot(
+                        true,
+                        u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
+                        u32::from_le_bytes([l0, l1, l2, 0]),
+                        u32::from_le_bytes([f0, f1, f2, f3]),
+                        offset,
+                    ),
+                _ => {
+                    LaserShot2AnglesHr::decode(&r)?;
+                }
+            },
+            42 => match *payload {
+                [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => self.take_echo(RawEcho {
+                    range: i32::from_le_bytes([r0, r1, r2, r3]),
+                    ampl: u16::from_le_bytes([a0, a1]),
+                    refl: i16::from_le_bytes([e0, e1]),
+                    flags: u16::from_le_bytes([f0, f1]),
+                    dev: i16::from_le_bytes([d0, d1]),
+                }),
+                _ => {
+                    EchoPacket::decode(&r)?;
+                }
+            },
             45 | 63 => self.key_shot(&PackedKeyShot::decode(id.main == 63, &r)?, offset),
             46 | 64 => {
                 let hr = id.main == 64;
@@ -325,7 +343,10 @@ impl MeasurementAssembler {
             }
             47 | 65 => self.key_echo(&PackedKeyEcho::decode(id.main == 65, &r)?),
             48 | 66 => self.echo_frame(id.main == 66, payload),
-            _ => self.push(Packet::decode(id, &Bytes::copy_from_slice(payload))?, offset),
+            _ => self.push(
+                Packet::decode(id, &Bytes::copy_from_slice(payload))?,
+                offset,
+            ),
         }
         Ok(())
     }
@@ -373,10 +394,7 @@ impl MeasurementAssembler {
         match shot_frame_base(hr, payload) {
             Ok(base) => {
                 g.frame = Some((base, offset));
-                self.frame_deltas.clear();
-                let n = shot_frame_len(hr, payload);
-                self.frame_deltas
-                    .extend((0..n).map_while(|k| shot_frame_delta(hr, payload, k)));
+                decode_shot_deltas(hr, payload, &mut self.frame_deltas);
             }
             Err(_) => self.stats.orphan_shot_frames += 1,
         }
@@ -387,11 +405,10 @@ impl MeasurementAssembler {
             self.stats.orphan_echo_frames += 1;
             return;
         };
-        for k in 0..payload.len() / 8 {
-            let Some(d) = echo_frame_delta(hr, payload, k) else {
-                break;
-            };
-            last = last.step(&d);
+        for element in payload.chunks_exact(8) {
+            let mut eight = [0u8; 8];
+            eight.copy_from_slice(element);
+            last = last.step(&echo_delta_of(hr, u64::from_le_bytes(eight)));
             self.take_echo(last);
         }
     }
@@ -520,7 +537,9 @@ impl MeasurementAssembler {
             self.plain_echoes = echoes;
         }
         self.plain_echoes.clear();
-        self.events.append(&mut self.deferred);
+        if !self.deferred.is_empty() {
+            self.events.append(&mut self.deferred);
+        }
     }
 
     /// Closes the open group (plain or packed), accounting for announced echoes never seen.
@@ -550,11 +569,107 @@ impl MeasurementAssembler {
     }
 }
 
+/// Sign-extends the low `width` bits of `v`.
+#[inline]
+fn sext(v: u64, width: u32) -> i64 {
+    let unused = 64 - width;
+    ((v << unused) as i64) >> unused
+}
+
+/// Decodes every delta of a shot frame payload into `out` (cleared first): the layouts of
+/// [`shot_frame_delta`], read element by element from the bytes (32-bit hr elements from byte
+/// 8, 16-bit ones from byte 6).
+fn decode_shot_deltas(hr: bool, payload: &[u8], out: &mut Vec<ShotDelta>) {
+    out.clear();
+    if hr {
+        let elements = payload.get(8..).unwrap_or(&[]).chunks_exact(4);
+        out.extend(elements.map(|c| {
+            let w = u64::from(u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+            ShotDelta {
+                systime: sext(w & 0x3_FFFF, 18) as i32,
+                line_angle: sext((w >> 18) & 0x1F, 5) as i8,
+                frame_angle: sext((w >> 23) & 0x1F, 5) as i8,
+                num_echoes: (w >> 28) as u8,
+            }
+        }));
+    } else {
+        let elements = payload.get(6..).unwrap_or(&[]).chunks_exact(2);
+        out.extend(elements.map(|c| {
+            let w = u64::from(u16::from_le_bytes([c[0], c[1]]));
+            ShotDelta {
+                systime: sext(w & 0x3, 2) as i32,
+                line_angle: sext((w >> 2) & 0x1F, 5) as i8,
+                frame_angle: sext((w >> 7) & 0x1F, 5) as i8,
+                num_echoes: (w >> 12) as u8,
+            }
+        }));
+    }
+    debug_assert_eq!(out.len(), shot_frame_len(hr, payload));
+}
+
+/// One 64-bit echo frame element (the layouts of [`echo_frame_delta`]).
+#[inline]
+fn echo_delta_of(hr: bool, w: u64) -> EchoDelta {
+    let field = |offset: u32, width: u32| (w >> offset) & ((1u64 << width) - 1);
+    if hr {
+        EchoDelta {
+            range: sext(field(0, 25), 25) as i32,
+            ampl: sext(field(25, 12), 12) as i16,
+            refl: sext(field(37, 12), 12) as i16,
+            flags: field(49, 4) as u8,
+            dev: sext(field(53, 11), 11) as i16,
+        }
+    } else {
+        EchoDelta {
+            range: sext(field(0, 23), 23) as i32,
+            ampl: sext(field(23, 14), 14) as i16,
+            refl: sext(field(37, 14), 14) as i16,
+            flags: field(51, 4) as u8,
+            dev: sext(field(55, 9), 9) as i16,
+        }
+    }
+}
+
 /// A shot counter in LSB of `time_unit`, truncated to 32 bits (hr: fraction dropped).
 fn ticks32(systime: u64, hr: bool) -> u32 {
     if hr {
         (systime >> 16) as u32
     } else {
         systime as u32
+    }
+}
+
+#[cfg(test)]
+mod fast_decode_tests {
+    use super::*;
+
+    /// The byte-wise element decoders agree with the bit-field layouts on every bit pattern
+    /// of a field (each element word walks through patterns that set every field's sign bit).
+    #[test]
+    fn element_decoders_match_the_layouts() {
+        for hr in [false, true] {
+            let mut payload = vec![0u8; 8];
+            let mut x = 0x9E37_79B9_7F4A_7C15u64;
+            for _ in 0..300 {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                payload.extend_from_slice(&x.to_le_bytes());
+            }
+            let mut got = Vec::new();
+            decode_shot_deltas(hr, &payload, &mut got);
+            let n = shot_frame_len(hr, &payload);
+            let want: Vec<ShotDelta> = (0..n)
+                .map(|k| shot_frame_delta(hr, &payload, k).unwrap())
+                .collect();
+            assert_eq!(got, want);
+            for (k, c) in payload.chunks_exact(8).enumerate() {
+                let w = u64::from_le_bytes(c.try_into().unwrap());
+                assert_eq!(
+                    Some(echo_delta_of(hr, w)),
+                    echo_frame_delta(hr, &payload, k)
+                );
+            }
+        }
     }
 }

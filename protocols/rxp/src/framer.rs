@@ -31,6 +31,9 @@ pub const DEFAULT_MAX_PAYLOAD_LEN: usize = 256 * 1024;
 /// Payload word `0xFFFFFF00`: the next word is the complement of an original marker-like word.
 pub const ESCAPE_WORD: u32 = 0xFFFF_FF00;
 
+/// Slots of the framer's long-id cache.
+const LONG_CACHE: usize = 32;
+
 /// Marker low byte of a long-id packet (the id word follows the marker).
 pub const MARKER_LONG_ID: u8 = 0xFF;
 /// Marker low byte of the hard-wired `void_data` packet.
@@ -193,6 +196,8 @@ enum State {
 pub struct RxpFramer {
     state: State,
     short_ids: [Option<ShortEntry>; MAX_SHORT_ID as usize],
+    /// Entries of long ids met so far, direct-mapped (a stream repeats a few ids).
+    long_ids: [Option<ShortEntry>; LONG_CACHE],
     /// Number of short ids defined so far by `header` (+ `header_ext`).
     short_id_count: usize,
     max_payload_len: usize,
@@ -215,6 +220,7 @@ impl RxpFramer {
         Self {
             state: State::Start,
             short_ids: [None; MAX_SHORT_ID as usize],
+            long_ids: [None; LONG_CACHE],
             short_id_count: 0,
             max_payload_len: DEFAULT_MAX_PAYLOAD_LEN,
             consumed: 0,
@@ -237,6 +243,20 @@ impl RxpFramer {
     /// The id short id `short` (1..=252) stands for, per the last `header` (+ `header_ext`).
     pub fn short_id(&self, short: u8) -> Option<PacketId> {
         self.short_entry(short).map(|e| e.id)
+    }
+
+    /// The entry of a long id (cached: the id table is searched once per id and slot).
+    #[inline]
+    fn long_entry(&mut self, id: PacketId) -> ShortEntry {
+        let slot = (usize::from(id.main) * 7 + usize::from(id.sub)) % LONG_CACHE;
+        match self.long_ids[slot] {
+            Some(e) if e.id == id => e,
+            _ => {
+                let e = ShortEntry::of(id);
+                self.long_ids[slot] = Some(e);
+                e
+            }
+        }
     }
 
     #[inline]
@@ -366,7 +386,57 @@ impl RxpFramer {
     }
 
     /// Finds the next packet at the front of `buf` (consuming what comes before it).
+    #[inline]
     fn frame<I: Input>(&mut self, buf: &mut I) -> Result<Option<Span>, FrameError> {
+        if let Some(span) = self.fixed_at_front(buf.bytes()) {
+            return Ok(Some(span));
+        }
+        self.frame_slow(buf)
+    }
+
+    /// The common case in one step: at a packet boundary, a marker the hunt would accept at
+    /// offset 0 (a plausible long id or a defined short id) of a fixed-length packet whose
+    /// payload is all there and holds no marker-like word. The state machine of
+    /// [`RxpFramer::frame_slow`] gives the same span for it.
+    #[inline]
+    fn fixed_at_front(&mut self, b: &[u8]) -> Option<Span> {
+        if !matches!(self.state, State::Hunting { .. }) || b.len() < 8 {
+            return None;
+        }
+        let marker = word_at(b, 0);
+        let (entry, header_len) = if marker == 0xFFFF_FFFF {
+            if plausible_long_id(b, 0) != Some(true) {
+                return None;
+            }
+            (self.long_entry(PacketId::from_word(word_at(b, 4))), 8)
+        } else if is_marker(marker) && (marker as u8) <= MAX_SHORT_ID {
+            (self.short_entry(marker as u8)?, 4)
+        } else {
+            return None;
+        };
+        let words = entry.fixed?;
+        let end = header_len + 4 * words;
+        if 4 * words > self.max_payload_len || b.len() < end {
+            return None;
+        }
+        let payload = &b[header_len..end];
+        if payload
+            .chunks_exact(4)
+            .any(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) & ESCAPE_WORD == ESCAPE_WORD)
+        {
+            return None;
+        }
+        self.state = State::Hunting { synced: false };
+        Some(Span {
+            id: entry.id,
+            header_len,
+            len: end,
+            escapes: 0,
+            tail: 0,
+        })
+    }
+
+    fn frame_slow<I: Input>(&mut self, buf: &mut I) -> Result<Option<Span>, FrameError> {
         loop {
             match self.state {
                 State::Start => {
@@ -531,7 +601,7 @@ impl RxpFramer {
                     self.state = State::Hunting { synced: false };
                     return Err(FrameError::BadLongId { offset, word });
                 }
-                (Some(ShortEntry::of(PacketId::from_word(word))), 8)
+                (Some(self.long_entry(PacketId::from_word(word))), 8)
             }
             MARKER_VOID => (Some(ShortEntry::of(PacketId::VOID_DATA)), 4),
             MARKER_CRC32 => (Some(ShortEntry::of(PacketId::CRC32_CHECK)), 4),
@@ -553,6 +623,17 @@ impl RxpFramer {
 
     #[inline]
     fn scan_packet<I: Input>(&mut self, buf: &mut I, p: &mut Pending) -> Scan {
+        // Fast over plain payload words (neither marker nor escape), as far as neither the
+        // fixed length nor the cap can be reached; the loop below does the rest.
+        let b = buf.bytes();
+        let limit = p.fixed.unwrap_or(usize::MAX).min(p.max_len / 4);
+        while p.words < limit && p.scan + 4 <= b.len() {
+            if word_at(b, p.scan) & ESCAPE_WORD == ESCAPE_WORD {
+                break;
+            }
+            p.scan += 4;
+            p.words += 1;
+        }
         loop {
             let b = buf.bytes();
             if p.fixed == Some(p.words) {

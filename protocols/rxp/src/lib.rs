@@ -59,7 +59,7 @@ pub mod writer;
 pub use assembler::{AssemblerStats, MeasurementAssembler};
 pub use bits::{BitReader, BitWriter};
 pub use error::{DecodeError, FrameError, RxpError};
-pub use framer::{FramerStats, RawPacket, RxpFramer, DEFAULT_MAX_PAYLOAD_LEN, PREAMBLE};
+pub use framer::{FramerStats, PacketRef, RawPacket, RxpFramer, DEFAULT_MAX_PAYLOAD_LEN, PREAMBLE};
 pub use id::PacketId;
 pub use measurement::{Echo, EchoType, Measurement, Unwrap32};
 pub use packet::{Body, Packet, ScanDirection};

@@ -96,6 +96,43 @@ impl RxpReader {
         }
     }
 
+    /// The zero-copy form of [`RxpReader::decode`] / [`RxpReader::decode_eof`] (`eof`): reads
+    /// from `data[*pos..]`, which must start at the framer's
+    /// [`RxpFramer::stream_offset`], and moves `*pos` past what it consumed (see
+    /// [`RxpFramer::decode_slice`]). Shot and echo packets go to the assembler without a
+    /// [`Packet`] ([`MeasurementAssembler::push_ref`]).
+    pub fn decode_slice(
+        &mut self,
+        data: &[u8],
+        pos: &mut usize,
+        eof: bool,
+    ) -> Result<Option<Measurement>, RxpError> {
+        loop {
+            if let Some(m) = self.assembler.next_event() {
+                return Ok(Some(m));
+            }
+            let framed = if eof {
+                self.framer.decode_slice_eof(data, pos)?
+            } else {
+                self.framer.decode_slice(data, pos)?
+            };
+            match framed {
+                Some(p) => {
+                    count_id(&mut self.packet_counts, &mut self.other_packets, p.id);
+                    if let Err(e) = self.assembler.push_ref(p.id, p.payload, p.offset) {
+                        self.decode_errors += 1;
+                        return Err(e.into());
+                    }
+                }
+                None if eof && !self.finished => {
+                    self.finished = true;
+                    self.assembler.finish();
+                }
+                None => return Ok(None),
+            }
+        }
+    }
+
     fn feed(&mut self, raw: RawPacket) -> Result<(), RxpError> {
         count_id(&mut self.packet_counts, &mut self.other_packets, raw.id);
         match Packet::decode(raw.id, &raw.payload) {

@@ -323,7 +323,32 @@ fn read_echoes(bytes: &[u8], chunk: usize) -> (Vec<Echo>, RxpReader) {
             out.push(e);
         }
     }
+    assert_eq!(read_echoes_slice(bytes, chunk), out, "decode_slice differs");
     (out, reader)
+}
+
+/// [`read_echoes`] through the zero-copy path.
+fn read_echoes_slice(bytes: &[u8], chunk: usize) -> Vec<Echo> {
+    let mut reader = RxpReader::new();
+    let mut buf: Vec<u8> = Vec::new();
+    let mut out = Vec::new();
+    for piece in bytes.chunks(chunk.max(1)) {
+        buf.extend_from_slice(piece);
+        let mut pos = 0;
+        while let Some(m) = reader.decode_slice(&buf, &mut pos, false).unwrap() {
+            if let Measurement::Echo(e) = m {
+                out.push(e);
+            }
+        }
+        buf.drain(..pos);
+    }
+    let mut pos = 0;
+    while let Some(m) = reader.decode_slice(&buf, &mut pos, true).unwrap() {
+        if let Measurement::Echo(e) = m {
+            out.push(e);
+        }
+    }
+    out
 }
 
 /// Expected (shot index, shot, echo, return number, returns) when `echoes` are dealt to `shots`.

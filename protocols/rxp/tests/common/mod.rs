@@ -90,8 +90,51 @@ pub struct Outcome {
     pub stats: FramerStats,
 }
 
-/// Feeds `chunks` in order, draining after each, then finishes with `decode_eof`.
-pub fn run_chunks<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outcome {
+/// Feeds `chunks` in order, draining after each, then finishes with `decode_eof`; checks that
+/// the zero-copy path (`decode_slice`) gives exactly the same outcome.
+pub fn run_chunks<'a>(chunks: impl IntoIterator<Item = &'a [u8]> + Clone) -> Outcome {
+    let out = run_chunks_bytes(chunks.clone());
+    assert_eq!(
+        run_chunks_slice(chunks),
+        out,
+        "decode_slice differs from decode"
+    );
+    out
+}
+
+/// [`run_chunks`] through `decode_slice` / `decode_slice_eof` over a buffer that keeps the
+/// undecoded rest at its front.
+pub fn run_chunks_slice<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outcome {
+    let mut framer = RxpFramer::new().with_max_payload_len(4096);
+    let mut buf: Vec<u8> = Vec::new();
+    let mut out = Outcome::default();
+    let record = |r: Result<Option<onesite_rxp::framer::PacketRef<'_>>, FrameError>,
+                  out: &mut Outcome| match r {
+        Ok(Some(p)) => {
+            out.packets.push((p.id, p.payload.to_vec()));
+            true
+        }
+        Ok(None) => false,
+        Err(e) => {
+            out.errors.push(e);
+            true
+        }
+    };
+    for chunk in chunks {
+        buf.extend_from_slice(chunk);
+        let mut pos = 0;
+        while record(framer.decode_slice(&buf, &mut pos), &mut out) {}
+        buf.drain(..pos);
+    }
+    let mut pos = 0;
+    while record(framer.decode_slice_eof(&buf, &mut pos), &mut out) {}
+    assert_eq!(pos, buf.len(), "decode_slice_eof left bytes");
+    out.stats = framer.stats().clone();
+    out
+}
+
+/// [`run_chunks`] through `decode` / `decode_eof` only.
+pub fn run_chunks_bytes<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outcome {
     let mut framer = RxpFramer::new().with_max_payload_len(4096);
     let mut buf = BytesMut::new();
     let mut out = Outcome::default();

@@ -1,0 +1,90 @@
+//! Per-id packet counters cheap enough to update for every packet of a 19-million-packet scan.
+
+use std::collections::BTreeMap;
+
+use onesite_rxp::assembler::MAX_COUNTED_IDS;
+use onesite_rxp::PacketId;
+
+/// Slots of the direct-mapped table (a stream uses a few dozen ids).
+const SLOTS: usize = 64;
+
+/// Packets counted by id: a direct-mapped table for the ids a stream repeats, a map for ids
+/// that collide in it; at most [`MAX_COUNTED_IDS`] distinct ids, the rest counted together.
+#[derive(Debug, Clone)]
+pub struct PacketCounts {
+    /// (id, count); count 0 = empty slot.
+    slots: [(PacketId, u64); SLOTS],
+    spill: BTreeMap<PacketId, u64>,
+    distinct: usize,
+    other: u64,
+}
+
+impl Default for PacketCounts {
+    fn default() -> Self {
+        Self {
+            slots: [(PacketId::new(0, 0), 0); SLOTS],
+            spill: BTreeMap::new(),
+            distinct: 0,
+            other: 0,
+        }
+    }
+}
+
+impl PacketCounts {
+    /// Counts one packet of `id`.
+    #[inline]
+    pub fn add(&mut self, id: PacketId) {
+        let h = (usize::from(id.main) * 7 + usize::from(id.sub)) % SLOTS;
+        let slot = &mut self.slots[h];
+        if slot.1 > 0 && slot.0 == id {
+            slot.1 += 1;
+        } else if let Some(n) = self.spill.get_mut(&id) {
+            *n += 1;
+        } else if self.distinct >= MAX_COUNTED_IDS {
+            self.other += 1;
+        } else if slot.1 == 0 {
+            *slot = (id, 1);
+            self.distinct += 1;
+        } else {
+            self.spill.insert(id, 1);
+            self.distinct += 1;
+        }
+    }
+
+    /// Counts by id.
+    pub fn map(&self) -> BTreeMap<PacketId, u64> {
+        let mut m = self.spill.clone();
+        m.extend(self.slots.iter().filter(|s| s.1 > 0).copied());
+        m
+    }
+
+    /// Packets whose id did not fit in the table any more.
+    pub fn other(&self) -> u64 {
+        self.other
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_collisions_and_the_overflow() {
+        let mut c = PacketCounts::default();
+        // 10/2 and 3/51 share a slot (7 * main + sub mod 64 = 72 mod 64 = 8).
+        let (a, b) = (PacketId::new(10, 2), PacketId::new(3, 51));
+        for _ in 0..3 {
+            c.add(a);
+        }
+        c.add(b);
+        c.add(b);
+        let m = c.map();
+        assert_eq!(m.get(&a), Some(&3));
+        assert_eq!(m.get(&b), Some(&2));
+        for k in 0..MAX_COUNTED_IDS as u16 + 10 {
+            c.add(PacketId::new(1000 + k, 7));
+        }
+        assert_eq!(c.map().len(), MAX_COUNTED_IDS);
+        assert_eq!(c.other(), 12);
+    }
+}
