@@ -6,7 +6,14 @@ use onesite_rxp::assembler::MAX_COUNTED_IDS;
 use onesite_rxp::PacketId;
 
 /// Slots of the direct-mapped table (a stream uses a few dozen ids).
-const SLOTS: usize = 64;
+const SLOTS: usize = 256;
+
+/// Slot of `id` (multiplicative hashing of the id word: ids that differ in a few bits spread).
+#[inline]
+fn slot_of(id: PacketId) -> usize {
+    let word = (u32::from(id.main) << 16) | u32::from(id.sub);
+    (word.wrapping_mul(0x9E37_79B1) >> 24) as usize
+}
 
 /// Packets counted by id: a direct-mapped table for the ids a stream repeats, a map for ids
 /// that collide in it; at most [`MAX_COUNTED_IDS`] distinct ids, the rest counted together.
@@ -34,8 +41,7 @@ impl PacketCounts {
     /// Counts one packet of `id`.
     #[inline]
     pub fn add(&mut self, id: PacketId) {
-        let h = (usize::from(id.main) * 7 + usize::from(id.sub)) % SLOTS;
-        let slot = &mut self.slots[h];
+        let slot = &mut self.slots[slot_of(id)];
         if slot.1 > 0 && slot.0 == id {
             slot.1 += 1;
         } else if let Some(n) = self.spill.get_mut(&id) {
@@ -71,8 +77,12 @@ mod tests {
     #[test]
     fn counts_collisions_and_the_overflow() {
         let mut c = PacketCounts::default();
-        // 10/2 and 3/51 share a slot (7 * main + sub mod 64 = 72 mod 64 = 8).
-        let (a, b) = (PacketId::new(10, 2), PacketId::new(3, 51));
+        // Two ids that share a slot.
+        let a = PacketId::new(10, 2);
+        let b = (0..u16::MAX)
+            .map(|sub| PacketId::new(77, sub))
+            .find(|&b| slot_of(b) == slot_of(a))
+            .unwrap();
         for _ in 0..3 {
             c.add(a);
         }

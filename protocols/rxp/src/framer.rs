@@ -400,30 +400,37 @@ impl RxpFramer {
     /// [`RxpFramer::frame_slow`] gives the same span for it.
     #[inline]
     fn fixed_at_front(&mut self, b: &[u8]) -> Option<Span> {
-        if !matches!(self.state, State::Hunting { .. }) || b.len() < 8 {
+        if !matches!(self.state, State::Hunting { .. }) {
             return None;
         }
-        let marker = word_at(b, 0);
-        let (entry, header_len) = if marker == 0xFFFF_FFFF {
-            if plausible_long_id(b, 0) != Some(true) {
+        // A marker word is the bytes `xx FF FF FF`.
+        let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
+            return None;
+        };
+        if m1 & m2 & m3 != 0xFF {
+            return None;
+        }
+        let (entry, header_len) = if m0 == MARKER_LONG_ID {
+            // `plausible_long_id`, inline.
+            let word = u32::from_le_bytes([i0, i1, i2, i3]);
+            let (main, sub) = (word >> 16, word & 0xFFFF);
+            if word & ESCAPE_WORD == ESCAPE_WORD || main == 0 || main == 0xFFFF || sub >= 0xFF {
                 return None;
             }
-            (self.long_entry(PacketId::from_word(word_at(b, 4))), 8)
-        } else if is_marker(marker) && (marker as u8) <= MAX_SHORT_ID {
-            (self.short_entry(marker as u8)?, 4)
+            (self.long_entry(PacketId::from_word(word)), 8)
+        } else if m0 != 0 && m0 <= MAX_SHORT_ID {
+            (self.short_entry(m0)?, 4)
         } else {
             return None;
         };
         let words = entry.fixed?;
         let end = header_len + 4 * words;
-        if 4 * words > self.max_payload_len || b.len() < end {
+        if 4 * words > self.max_payload_len {
             return None;
         }
-        let payload = &b[header_len..end];
-        if payload
-            .chunks_exact(4)
-            .any(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) & ESCAPE_WORD == ESCAPE_WORD)
-        {
+        let payload = b.get(header_len..end)?;
+        // No marker-like word (`.. FF FF FF`) in the payload.
+        if payload.chunks_exact(4).any(|w| w[1] & w[2] & w[3] == 0xFF) {
             return None;
         }
         self.state = State::Hunting { synced: false };
