@@ -253,25 +253,27 @@ pub struct Mounting {
 
 /// The way shots and echoes are written in the RXP stream.
 ///
-/// The default is [`ShotEncoding::Packed`] (`_hr` key/frame pairs 63/0, 64/0, 65/0, 66/0),
-/// because that is what a real stream of the VZ-400's generation carries as far as public
-/// evidence goes (`shared/reference/riegl-vz400-rxp.md`): shot and echo packets are internal,
-/// undocumented packets (§2.3); the V-Line sample of that generation (VZ-6000, firmware of
-/// December 2012, §6) holds its shots and echoes only as those `_hr` pairs, on which the shot
-/// delta rule was verified (§2.3), and the 2017 VZ-4000 sample uses another packed form
-/// (86/0); no public sample holds `laser_shot_2angles` 10/2 or `echo` 42/0. What a VZ-400
-/// itself sends is not public: the `_hr` pairs are the best-supported guess, and a daemon
-/// tested on them is tested on the form it will meet. The cost: the echo delta rule is
-/// inferred, not verified (§2.3), and §8 notes that the plain forms avoid the undocumented
-/// delta coding if a stream is ever fed to RiVLib. [`ShotEncoding::Plain`] stays supported
-/// and tested (one packet per shot and per echo, about 4x the bytes).
+/// The default (and the shipped configs' setting) is [`ShotEncoding::Plain`]:
+/// `laser_shot_2angles` 10/2 + `echo` 42/0, one packet per shot and per echo. Why, in terms of
+/// `shared/reference/riegl-vz400-rxp.md`: the shot and echo packets are internal, undocumented
+/// packets (§2.3); the plain forms' layouts are flat fields, while the packed forms rest on a
+/// delta coding that is partly inferred (the echo delta rule is not verified, §2.3), and §8
+/// recommends the plain forms for a simulator writer for that reason. What a real VZ-400 most
+/// likely sends is the other one: the V-Line sample of its generation (VZ-6000, firmware of
+/// December 2012, §6) holds its shots and echoes only as the `_hr` key/frame pairs 63/0, 64/0,
+/// 65/0, 66/0 ([`ShotEncoding::Packed`], whose shot rule was verified on it, §2.3); no public
+/// sample holds the plain forms. So `packed` is what to test the daemon with as it will meet a
+/// real stream; it is not the default yet because this simulator cuts packed groups at its
+/// time-step boundaries, so the packed bytes depend on how simulated time is stepped (the
+/// determinism test `chunking_of_simulated_time_does_not_change_the_bytes` holds for plain
+/// only).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ShotEncoding {
     /// Unpacked `laser_shot_2angles` + `echo` packets.
+    #[default]
     Plain,
     /// Delta-coded `packed_key/frame_*_hr` packets.
-    #[default]
     Packed,
 }
 
