@@ -13,10 +13,18 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::f64::consts::TAU;
 
+use bytes::Bytes;
+
+use crate::bits::BitReader;
+use crate::error::DecodeError;
 use crate::id::PacketId;
 use crate::measurement::{Echo, EchoType, Measurement, Unwrap32};
+#[cfg(test)]
+use crate::packet::packed::{echo_frame_delta, shot_frame_delta};
+use crate::packet::packed::{shot_frame_base, shot_frame_len};
 use crate::packet::{
-    PackedEchoFrame, PackedShotFrame, Packet, RawEcho, ShotStep, ShotValues, Units,
+    EchoDelta, EchoPacket, LaserShot2Angles, LaserShot2AnglesHr, PackedKeyEcho, PackedKeyShot,
+    Packet, RawEcho, ShotDelta, ShotStep, ShotValues, Units,
 };
 
 /// Most distinct ids a per-id counter map holds (garbage can look like many ids).
@@ -66,7 +74,9 @@ struct PackedGroup {
     hr: bool,
     key: ShotValues,
     key_offset: u64,
-    frame: Option<(PackedShotFrame, ShotStep, u64)>,
+    /// The frame's base step and stream offset; its deltas are in
+    /// `MeasurementAssembler::frame_deltas`.
+    frame: Option<(ShotStep, u64)>,
     /// Index of the next shot to produce (0 = key).
     next: usize,
     last: ShotValues,
@@ -74,16 +84,18 @@ struct PackedGroup {
 }
 
 impl PackedGroup {
-    fn next_shot(&mut self) -> Option<(ShotValues, u64)> {
+    /// The next shot of the group; `deltas` are its frame's.
+    #[inline]
+    fn next_shot(&mut self, deltas: &[ShotDelta]) -> Option<(ShotValues, u64)> {
         let (shot, offset) = if self.next == 0 {
             (self.key, self.key_offset)
         } else {
-            let (frame, base, offset) = self.frame.as_ref()?;
+            let (base, offset) = self.frame.as_ref()?;
             let delta = match self.next {
                 1 => None,
-                k => Some(frame.delta(k - 2)?),
+                k => Some(deltas.get(k - 2)?),
             };
-            (self.last.step(self.hr, base, delta.as_ref()), *offset)
+            (self.last.step(self.hr, base, delta), *offset)
         };
         self.next += 1;
         self.last = shot;
@@ -120,6 +132,8 @@ pub struct MeasurementAssembler {
     /// Last echo of the open echo key, for the frame that may follow it.
     chain: Option<RawEcho>,
     plain_echoes: Vec<RawEcho>,
+    /// Deltas of the open group's shot frame (decoded when it arrives; reused).
+    frame_deltas: Vec<ShotDelta>,
     deferred: VecDeque<Measurement>,
     events: VecDeque<Measurement>,
     unwrap: Unwrap32,
@@ -142,6 +156,7 @@ impl MeasurementAssembler {
             cur: None,
             chain: None,
             plain_echoes: Vec::with_capacity(16),
+            frame_deltas: Vec::with_capacity(256),
             deferred: VecDeque::new(),
             events: VecDeque::with_capacity(512),
             unwrap: Unwrap32::new(),
@@ -174,25 +189,12 @@ impl MeasurementAssembler {
     /// Processes one packet; `offset` is the stream byte offset of its marker.
     pub fn push(&mut self, packet: Packet, offset: u64) {
         match packet {
-            Packet::PackedKeyShot(key) => {
-                self.close_group();
-                let values = key.values();
-                self.group = Group::Packed(PackedGroup {
-                    hr: key.hr,
-                    key: values,
-                    key_offset: offset,
-                    frame: None,
-                    next: 0,
-                    last: values,
-                    dealing: false,
-                });
+            Packet::PackedKeyShot(key) => self.key_shot(&key, offset),
+            Packet::PackedShotFrame(frame) => {
+                self.attach_shot_frame(frame.hr, &frame.payload, offset)
             }
-            Packet::PackedShotFrame(frame) => self.attach_shot_frame(frame, offset),
-            Packet::PackedKeyEcho(key) => {
-                self.chain = Some(key.echo);
-                self.take_echo(key.echo);
-            }
-            Packet::PackedEchoFrame(frame) => self.echo_frame(&frame),
+            Packet::PackedKeyEcho(key) => self.key_echo(&key),
+            Packet::PackedEchoFrame(frame) => self.echo_frame(frame.hr, &frame.payload),
             Packet::Echo(e) => self.take_echo(RawEcho {
                 range: e.range,
                 ampl: e.ampl,
@@ -280,6 +282,94 @@ impl MeasurementAssembler {
         }
     }
 
+    /// [`MeasurementAssembler::push`] for a packet still in its framed bytes (`payload` as
+    /// [`crate::RxpFramer::decode_slice`] hands it out): the shot and echo packets go straight
+    /// in (no [`Packet`], no allocation, no copy); other packets are decoded as by
+    /// [`Packet::decode`] (copying their payload) and pushed. Errors are those of
+    /// `Packet::decode`; the packet is then dropped.
+    pub fn push_ref(
+        &mut self,
+        id: PacketId,
+        payload: &[u8],
+        offset: u64,
+    ) -> Result<(), DecodeError> {
+        let r = BitReader::new(payload);
+        match id.main {
+            // The three packets of a plain stream, fields read straight from their bytes
+            // (all byte-aligned); a short payload goes through the layout's decode for its
+            // error.
+            10 if id.sub >= 2 => match *payload {
+                [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => self.plain_shot(
+                    false,
+                    u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
+                    u32::from_le_bytes([l0, l1, l2, l3]),
+                    u32::from_le_bytes([f0, f1, f2, f3]),
+                    offset,
+                ),
+                _ => {
+                    LaserShot2Angles::decode(&r)?;
+                }
+            },
+            67 => match *payload {
+                [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => self
+                    .plain_shot(
+                        true,
+                        u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
+                        u32::from_le_bytes([l0, l1, l2, 0]),
+                        u32::from_le_bytes([f0, f1, f2, f3]),
+                        offset,
+                    ),
+                _ => {
+                    LaserShot2AnglesHr::decode(&r)?;
+                }
+            },
+            42 => match *payload {
+                [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => self.take_echo(RawEcho {
+                    range: i32::from_le_bytes([r0, r1, r2, r3]),
+                    ampl: u16::from_le_bytes([a0, a1]),
+                    refl: i16::from_le_bytes([e0, e1]),
+                    flags: u16::from_le_bytes([f0, f1]),
+                    dev: i16::from_le_bytes([d0, d1]),
+                }),
+                _ => {
+                    EchoPacket::decode(&r)?;
+                }
+            },
+            45 | 63 => self.key_shot(&PackedKeyShot::decode(id.main == 63, &r)?, offset),
+            46 | 64 => {
+                let hr = id.main == 64;
+                shot_frame_base(hr, payload)?;
+                self.attach_shot_frame(hr, payload, offset);
+            }
+            47 | 65 => self.key_echo(&PackedKeyEcho::decode(id.main == 65, &r)?),
+            48 | 66 => self.echo_frame(id.main == 66, payload),
+            _ => self.push(
+                Packet::decode(id, &Bytes::copy_from_slice(payload))?,
+                offset,
+            ),
+        }
+        Ok(())
+    }
+
+    fn key_shot(&mut self, key: &PackedKeyShot, offset: u64) {
+        self.close_group();
+        let values = key.values();
+        self.group = Group::Packed(PackedGroup {
+            hr: key.hr,
+            key: values,
+            key_offset: offset,
+            frame: None,
+            next: 0,
+            last: values,
+            dealing: false,
+        });
+    }
+
+    fn key_echo(&mut self, key: &PackedKeyEcho) {
+        self.chain = Some(key.echo);
+        self.take_echo(key.echo);
+    }
+
     fn emit(&mut self, m: Measurement) {
         if matches!(self.group, Group::Plain) {
             self.deferred.push_back(m);
@@ -292,29 +382,33 @@ impl MeasurementAssembler {
         }
     }
 
-    fn attach_shot_frame(&mut self, frame: PackedShotFrame, offset: u64) {
+    fn attach_shot_frame(&mut self, hr: bool, payload: &[u8], offset: u64) {
         let Group::Packed(g) = &mut self.group else {
             self.stats.orphan_shot_frames += 1;
             return;
         };
-        if g.frame.is_some() || g.dealing || g.hr != frame.hr {
+        if g.frame.is_some() || g.dealing || g.hr != hr {
             self.stats.orphan_shot_frames += 1;
             return;
         }
-        match frame.base() {
-            Ok(base) => g.frame = Some((frame, base, offset)),
+        match shot_frame_base(hr, payload) {
+            Ok(base) => {
+                g.frame = Some((base, offset));
+                decode_shot_deltas(hr, payload, &mut self.frame_deltas);
+            }
             Err(_) => self.stats.orphan_shot_frames += 1,
         }
     }
 
-    fn echo_frame(&mut self, frame: &PackedEchoFrame) {
+    fn echo_frame(&mut self, hr: bool, payload: &[u8]) {
         let Some(mut last) = self.chain.take() else {
             self.stats.orphan_echo_frames += 1;
             return;
         };
-        for k in 0..frame.len() {
-            let Some(d) = frame.delta(k) else { break };
-            last = last.step(&d);
+        for element in payload.chunks_exact(8) {
+            let mut eight = [0u8; 8];
+            eight.copy_from_slice(element);
+            last = last.step(&echo_delta_of(hr, u64::from_le_bytes(eight)));
             self.take_echo(last);
         }
     }
@@ -346,7 +440,7 @@ impl MeasurementAssembler {
                 return;
             };
             let hr = g.hr;
-            match g.next_shot() {
+            match g.next_shot(&self.frame_deltas) {
                 Some((shot, offset)) => self.begin_shot(shot, hr, offset),
                 None => {
                     self.stats.echoes_without_shot += 1;
@@ -443,7 +537,9 @@ impl MeasurementAssembler {
             self.plain_echoes = echoes;
         }
         self.plain_echoes.clear();
-        self.events.append(&mut self.deferred);
+        if !self.deferred.is_empty() {
+            self.events.append(&mut self.deferred);
+        }
     }
 
     /// Closes the open group (plain or packed), accounting for announced echoes never seen.
@@ -458,7 +554,7 @@ impl MeasurementAssembler {
                     self.stats.missing_echoes +=
                         u64::from(c.shot.num_echoes.saturating_sub(c.dealt));
                 }
-                while let Some((shot, _)) = g.next_shot() {
+                while let Some((shot, _)) = g.next_shot(&self.frame_deltas) {
                     // Unwrap every shot, so that the counter is followed step by step.
                     self.unwrap.unwrap(ticks32(shot.systime, g.hr));
                     self.stats.shots += 1;
@@ -473,11 +569,107 @@ impl MeasurementAssembler {
     }
 }
 
+/// Sign-extends the low `width` bits of `v`.
+#[inline]
+fn sext(v: u64, width: u32) -> i64 {
+    let unused = 64 - width;
+    ((v << unused) as i64) >> unused
+}
+
+/// Decodes every delta of a shot frame payload into `out` (cleared first): the layouts of
+/// [`shot_frame_delta`], read element by element from the bytes (32-bit hr elements from byte
+/// 8, 16-bit ones from byte 6).
+fn decode_shot_deltas(hr: bool, payload: &[u8], out: &mut Vec<ShotDelta>) {
+    out.clear();
+    if hr {
+        let elements = payload.get(8..).unwrap_or(&[]).chunks_exact(4);
+        out.extend(elements.map(|c| {
+            let w = u64::from(u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+            ShotDelta {
+                systime: sext(w & 0x3_FFFF, 18) as i32,
+                line_angle: sext((w >> 18) & 0x1F, 5) as i8,
+                frame_angle: sext((w >> 23) & 0x1F, 5) as i8,
+                num_echoes: (w >> 28) as u8,
+            }
+        }));
+    } else {
+        let elements = payload.get(6..).unwrap_or(&[]).chunks_exact(2);
+        out.extend(elements.map(|c| {
+            let w = u64::from(u16::from_le_bytes([c[0], c[1]]));
+            ShotDelta {
+                systime: sext(w & 0x3, 2) as i32,
+                line_angle: sext((w >> 2) & 0x1F, 5) as i8,
+                frame_angle: sext((w >> 7) & 0x1F, 5) as i8,
+                num_echoes: (w >> 12) as u8,
+            }
+        }));
+    }
+    debug_assert_eq!(out.len(), shot_frame_len(hr, payload));
+}
+
+/// One 64-bit echo frame element (the layouts of [`echo_frame_delta`]).
+#[inline]
+fn echo_delta_of(hr: bool, w: u64) -> EchoDelta {
+    let field = |offset: u32, width: u32| (w >> offset) & ((1u64 << width) - 1);
+    if hr {
+        EchoDelta {
+            range: sext(field(0, 25), 25) as i32,
+            ampl: sext(field(25, 12), 12) as i16,
+            refl: sext(field(37, 12), 12) as i16,
+            flags: field(49, 4) as u8,
+            dev: sext(field(53, 11), 11) as i16,
+        }
+    } else {
+        EchoDelta {
+            range: sext(field(0, 23), 23) as i32,
+            ampl: sext(field(23, 14), 14) as i16,
+            refl: sext(field(37, 14), 14) as i16,
+            flags: field(51, 4) as u8,
+            dev: sext(field(55, 9), 9) as i16,
+        }
+    }
+}
+
 /// A shot counter in LSB of `time_unit`, truncated to 32 bits (hr: fraction dropped).
 fn ticks32(systime: u64, hr: bool) -> u32 {
     if hr {
         (systime >> 16) as u32
     } else {
         systime as u32
+    }
+}
+
+#[cfg(test)]
+mod fast_decode_tests {
+    use super::*;
+
+    /// The byte-wise element decoders agree with the bit-field layouts on every bit pattern
+    /// of a field (each element word walks through patterns that set every field's sign bit).
+    #[test]
+    fn element_decoders_match_the_layouts() {
+        for hr in [false, true] {
+            let mut payload = vec![0u8; 8];
+            let mut x = 0x9E37_79B9_7F4A_7C15u64;
+            for _ in 0..300 {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                payload.extend_from_slice(&x.to_le_bytes());
+            }
+            let mut got = Vec::new();
+            decode_shot_deltas(hr, &payload, &mut got);
+            let n = shot_frame_len(hr, &payload);
+            let want: Vec<ShotDelta> = (0..n)
+                .map(|k| shot_frame_delta(hr, &payload, k).unwrap())
+                .collect();
+            assert_eq!(got, want);
+            for (k, c) in payload.chunks_exact(8).enumerate() {
+                let w = u64::from_le_bytes(c.try_into().unwrap());
+                assert_eq!(
+                    Some(echo_delta_of(hr, w)),
+                    echo_frame_delta(hr, &payload, k)
+                );
+            }
+        }
     }
 }
