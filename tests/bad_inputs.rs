@@ -90,15 +90,24 @@ fn survey_csv_nan_sigma_missing_column_and_inf_coordinate() {
     let good = "id,x_m,y_m,z_m,lat_deg,lon_deg,h_m,sigma_m\nT1,1,2,3,,,,0.003\n";
     assert_eq!(read(good).unwrap()[0].sigma_m, 0.003);
     let e = read("id,x_m,y_m,z_m,lat_deg,lon_deg,h_m,sigma_m\nT1,1,2,3,,,,NaN\n").unwrap_err();
+    // Refused by the coordinate-CSV parser, naming the line, the field and the value.
+    let text = e.to_string();
     assert!(
-        matches!(&e, SiteError::Invalid { key, .. } if key.contains("T1")),
+        text.contains("survey.csv:2") && text.contains("sigma_m") && text.contains("NaN"),
         "{e}"
     );
     let e = read("x_m,y_m,z_m\n1,2,3\n").unwrap_err();
-    assert!(matches!(e, SiteError::Csv { .. }), "{e}");
-    assert!(e.to_string().contains("id"), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("survey.csv:1") && text.contains("`id`") && text.contains("missing column"),
+        "{e}"
+    );
     let e = read("id,x_m,y_m,z_m\nT1,inf,2,3\n").unwrap_err();
-    assert!(matches!(e, SiteError::NoCoordinates { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("survey.csv:2") && text.contains("x_m") && text.contains("inf"),
+        "{e}"
+    );
 }
 
 #[test]

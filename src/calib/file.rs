@@ -299,11 +299,19 @@ impl ExportsSection {
     }
 }
 
+/// Largest absolute difference; NaN when any difference is NaN (`f64::max` would drop it and
+/// let a NaN in the file pass the consistency check).
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
         .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+        .fold(0.0, |m: f64, d| {
+            if d.is_nan() || m.is_nan() {
+                f64::NAN
+            } else {
+                m.max(d)
+            }
+        })
 }
 
 impl CalibrationFile {
