@@ -71,6 +71,9 @@ fn paper_example(created: &str) -> CalibrationFile {
                 incidence_deg: 0.0,
             },
         ],
+        tolerances: None,
+        inputs: Default::default(),
+        rejected_clusters: Vec::new(),
     }
 }
 

@@ -11,6 +11,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::provenance::{InputsSection, RejectedClusterRow, Tolerances};
+
 /// The comment header of every calibration file: frames and directions, as conventions.md.
 pub const HEADER: &str = "\
 # onesite one-site calibration of the scanner mounting parameters.
@@ -25,6 +27,8 @@ pub const HEADER: &str = "\
 # exports.pdal_transformation: t_v_from_l as the 16 row-major numbers of PDAL's
 # filters.transformation `matrix` option. exports.ros_*: T_ros_from_l = diag(1,-1,-1) t_v_from_l,
 # ROS base_link (x forward, y left, z up) from the scanner frame; urdf: the same as a joint origin.
+# [inputs]: files read (size, SHA-256) and stops (GPS time ns, scanner identity); [tolerances]:
+# limits of the report's pass/fail; [[rejected_clusters]]: centroid_l_m in l with the failed test.
 ";
 
 /// `[calibration]`: what made this file.
@@ -161,6 +165,15 @@ pub struct CalibrationFile {
     /// `[[targets]]`.
     #[serde(default)]
     pub targets: Vec<TargetRow>,
+    /// `[tolerances]` the calibration was judged against (absent in older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerances: Option<Tolerances>,
+    /// `[inputs]`: files, stops, instrument identities (empty in older files).
+    #[serde(default, skip_serializing_if = "InputsSection::is_empty")]
+    pub inputs: InputsSection,
+    /// `[[rejected_clusters]]`: clusters that are not targets, with the failed test.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rejected_clusters: Vec<RejectedClusterRow>,
 }
 
 /// Errors reading, checking or writing a calibration file.

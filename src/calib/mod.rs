@@ -4,6 +4,7 @@
 pub mod file;
 pub mod pipeline;
 pub mod pos_input;
+pub mod provenance;
 mod report;
 pub mod scene;
 pub mod scene_rxp;

@@ -20,6 +20,9 @@ pub struct PosInputStats {
     pub dropped: u64,
     /// The GPS week used.
     pub week: Option<u32>,
+    /// The POS's identity: the system version string of the first Group 99 (model, version,
+    /// serial...), when the recording has one.
+    pub system_version: Option<String>,
 }
 
 /// Errors converting a POS recording.
@@ -96,6 +99,14 @@ pub fn pos_records_from_bytes(
             }
             if gps_minus_utc.is_none() {
                 gps_minus_utc = g.gps_utc_time_offset_s;
+            }
+        }
+        if let Group::Versions(v) = &f.group {
+            let text = v
+                .system_version
+                .trim_matches(|c: char| c == '\0' || c.is_whitespace());
+            if stats.system_version.is_none() && !text.is_empty() {
+                stats.system_version = Some(text.to_owned());
             }
         }
     }

@@ -9,6 +9,7 @@ use super::file::{
     UncertaintySection,
 };
 use super::pipeline::Calibration;
+use super::provenance::{InputsSection, RejectedClusterRow, StopInput, LISTED_CLUSTER_MIN_POINTS};
 
 /// Software name and version written into calibration files.
 pub const SOFTWARE: &str = concat!("onesite ", env!("CARGO_PKG_VERSION"));
@@ -74,7 +75,49 @@ impl Calibration {
                     incidence_deg: t.incidence_rad.to_degrees(),
                 })
                 .collect(),
+            tolerances: None,
+            inputs: InputsSection {
+                pos_identity: None,
+                files: Vec::new(),
+                stops: self.stop_inputs(),
+            },
+            rejected_clusters: self
+                .stops
+                .iter()
+                .enumerate()
+                .flat_map(|(i, s)| {
+                    s.extraction
+                        .rejected
+                        .iter()
+                        .filter(|r| r.points >= LISTED_CLUSTER_MIN_POINTS)
+                        .map(move |r| RejectedClusterRow::new(i, r))
+                })
+                .collect(),
         }
+    }
+
+    /// The `[[inputs.stops]]` rows: time window and scene counts (no scanner identity: the
+    /// caller that read the stream adds it).
+    fn stop_inputs(&self) -> Vec<StopInput> {
+        self.stops
+            .iter()
+            .enumerate()
+            .map(|(i, s)| StopInput {
+                stop: i as u32,
+                start_gps_ns: s.solution.window.0.ns(),
+                end_gps_ns: s.solution.window.1.ns(),
+                nav_records: s.solution.nav_records as u32,
+                echoes_seen: s.scene_stats.echoes_seen,
+                echoes_kept: s.scene_stats.echoes_kept,
+                small_clusters: s
+                    .extraction
+                    .rejected
+                    .iter()
+                    .filter(|r| r.points < LISTED_CLUSTER_MIN_POINTS)
+                    .count() as u32,
+                scanner: None,
+            })
+            .collect()
     }
 
     /// A few lines for people: the parameters with both uncertainties, quality figures, the

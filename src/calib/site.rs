@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 use onesite_core::crs::InputFrame;
 use serde::{Deserialize, Serialize};
 
+use super::provenance::Tolerances;
 use super::stop::StopLimits;
 use crate::extract::ExtractConfig;
 use crate::survey_io::coords::parse_coordinate_csv;
@@ -103,6 +104,9 @@ pub struct SiteFile {
     /// Seven-parameter shift from the `crs` datum to WGS-84.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub helmert: Option<HelmertToml>,
+    /// Limits of the report's pass/fail verdicts (`[tolerances]`; defaults for absent keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerances: Option<Tolerances>,
 }
 
 fn default_sigma() -> f64 {

@@ -58,6 +58,9 @@ pub struct CalibrateArgs {
     /// Creation time written into the file (RFC 3339; default: now).
     #[arg(long)]
     pub created: Option<String>,
+    /// Also write the calibration report (HTML) here, as `onesite report` would.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 /// Runs `onesite calibrate`.
@@ -124,10 +127,24 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
             .format(&time::format_description::well_known::Rfc3339)
             .context("formatting the creation time")?,
     };
-    let file = calibration.to_file(&created, &site_name);
+    let mut file = calibration.to_file(&created, &site_name);
+    super::report::record_inputs(
+        &mut file,
+        &super::report::CalibrateInputs {
+            scenes: &args.scenes,
+            pos: &args.pos,
+            targets: args.targets.as_deref(),
+            site: args.site.as_deref(),
+            pos_identity: pos_stats.system_version.as_deref(),
+        },
+    )?;
     let previous = file
         .write_atomic(&args.output)
         .with_context(|| format!("writing {}", args.output.display()))?;
+    if let Some(html) = &args.report {
+        super::report::write_report(&args.output, &file, html, None)?;
+        println!("report written: {}", html.display());
+    }
     print!("{}", calibration.summary());
     println!("written: {}", args.output.display());
     if let Some(p) = previous {

@@ -10,6 +10,7 @@ pub mod decode_rxp;
 #[cfg(feature = "demo")]
 pub mod demo;
 pub mod fit;
+pub mod report;
 pub mod run_daemon;
 pub mod status;
 pub mod survey;
@@ -35,6 +36,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// Re-run the one-site calibration offline from recorded captures.
     Calibrate(calibrate::CalibrateArgs),
+    /// Write a calibration file's report: one self-contained HTML page.
+    Report(report::ReportArgs),
     /// Run the acquisition daemon on the vehicle.
     Run(run_daemon::RunArgs),
     /// Print the last status of a running daemon from its session folder.
@@ -63,6 +66,7 @@ pub fn run() -> ExitCode {
         Command::Survey(args) => survey::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::Report(args) => report::run(args),
         Command::Run(args) => run_daemon::run(args),
         Command::Status(args) => status::run(args),
         #[cfg(feature = "demo")]
