@@ -15,7 +15,7 @@ cd "$root"
 
 cap=$(mktemp -d)
 trap 'rm -rf "$cap"' EXIT
-cargo run -q -p onesite-sim --bin onesite-sim -- capture --scenario config/sim/small.toml --out "$cap" >/dev/null
+cargo run -q -p onesite-sim --bin onesite-sim -- capture --scenario config/sim/small.toml -o "$cap" >/dev/null
 
 # slices FILE TARGET NAME: up to 12 slices of 8 KiB spread over FILE (the first at offset 0).
 slices() {

@@ -12,5 +12,6 @@ pub mod daemon;
 pub mod demo;
 pub mod extract;
 pub mod scan;
+pub mod sniff;
 pub mod survey_io;
 pub mod timetag;

@@ -93,7 +93,13 @@ fn exports_reproduce_the_transformation_on_points() {
     let file = paper_example("2026-12-12T22:00:00Z");
     let m = &file.mounting;
     let t_v = Matrix4::from_fn(|i, j| m.t_v_from_l[i][j]);
-    let pdal = Matrix4::from_fn(|i, j| file.exports.pdal_transformation[4 * i + j]);
+    let pdal_numbers: Vec<f64> = file
+        .exports
+        .pdal_matrix
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let pdal = Matrix4::from_fn(|i, j| pdal_numbers[4 * i + j]);
     let [w, x, y, z] = m.quaternion_wxyz;
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
     let [qx, qy, qz, qw] = file.exports.ros_quaternion_xyzw;
@@ -173,7 +179,26 @@ fn inconsistent_files_are_refused() {
     file.mounting.boresight_deg[2] += 0.01;
     assert!(file.check_consistency(1e-9).is_err());
     let mut file = paper_example("2026-12-12T22:00:00Z");
-    file.exports.pdal_transformation[3] += 0.001;
+    file.exports.pdal_matrix = file.exports.pdal_matrix.replacen(' ', " 0.001", 1);
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.pdal_pipeline = file.exports.pdal_pipeline.replace("0.", "1.");
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.ros2_static_transform =
+        file.exports.ros2_static_transform.replace("--y -", "--y ");
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.ros2_static_transform = file
+        .exports
+        .ros2_static_transform
+        .replace("--frame-id base_link", "--frame-id map");
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.cloudcompare_matrix = file.exports.cloudcompare_matrix.replacen('\n', " 2\n", 1);
+    assert!(file.check_consistency(1e-9).is_err());
+    let mut file = paper_example("2026-12-12T22:00:00Z");
+    file.exports.urdf = file.exports.urdf.replace("rpy=\"", "rpy=\"0.01");
     assert!(file.check_consistency(1e-9).is_err());
     let mut file = paper_example("2026-12-12T22:00:00Z");
     file.exports.ros_xyz_m[1] = -file.exports.ros_xyz_m[1];

@@ -30,7 +30,7 @@ fn capture_writes_every_file() {
     let st = Command::new(env!("CARGO_BIN_EXE_onesite-sim"))
         .args(["capture", "--scenario"])
         .arg(&scenario)
-        .arg("--out")
+        .arg("-o")
         .arg(&out)
         .args(["--seed", "11"])
         .status()
@@ -43,6 +43,17 @@ fn capture_writes_every_file() {
     let truth: onesite_sim::truth::Truth =
         toml::from_str(&std::fs::read_to_string(out.join("truth.toml")).unwrap()).unwrap();
     assert_eq!(truth.seed, 11);
+    // The old spelling `--out` still works.
+    let old = dir.path().join("cap-old");
+    let st = Command::new(env!("CARGO_BIN_EXE_onesite-sim"))
+        .args(["capture", "--scenario"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&old)
+        .args(["--seed", "11"])
+        .status()
+        .unwrap();
+    assert!(st.success() && old.join("truth.toml").exists());
 }
 
 #[test]

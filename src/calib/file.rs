@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::exports::ExportParseError;
+pub use super::exports::{homogeneous, r_ros_from_v, ExportsSection};
+
 /// The comment header of every calibration file: frames and directions, as conventions.md.
 pub const HEADER: &str = "\
 # onesite one-site calibration of the scanner mounting parameters.
@@ -22,9 +25,12 @@ pub const HEADER: &str = "\
 # its inverse. uncertainty.covariance: 6x6, order lever arm x, y, z (m^2), then omega_x, omega_y,
 # omega_z (rad^2). *_sigma_* = accuracy (POS reported errors included); *_precision_* =
 # residuals only. [[targets]]: scanner_xyz_m in l, vehicle_xyz_m (surveyed) and residual_m in v.
-# exports.pdal_transformation: t_v_from_l as the 16 row-major numbers of PDAL's
-# filters.transformation `matrix` option. exports.ros_*: T_ros_from_l = diag(1,-1,-1) t_v_from_l,
-# ROS base_link (x forward, y left, z up) from the scanner frame; urdf: the same as a joint origin.
+# [exports], to paste as is: pdal_matrix = t_v_from_l as PDAL filters.transformation's `matrix`
+# (16 numbers, row-major), pdal_pipeline = a whole PDAL pipeline applying it, cloudcompare_matrix
+# = t_v_from_l as 4 lines of 4 numbers (Apply transformation, -APPLY_TRANS).
+# ros2_static_transform, ros_*, urdf: T_ros_from_l = diag(1,-1,-1) t_v_from_l, the scanner frame
+# in ROS base_link (REP 103: x forward, y left, z up); quaternions (x, y, z, w) as tf2; urdf rpy
+# fixed-axis roll, pitch, yaw (rad).
 ";
 
 /// `[calibration]`: what made this file.
@@ -130,20 +136,6 @@ pub struct TargetRow {
     pub incidence_deg: f64,
 }
 
-/// `[exports]`: the same transformation for other tools.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ExportsSection {
-    /// `T_v_from_l` row-major, as PDAL's `filters.transformation` `matrix` takes it.
-    pub pdal_transformation: [f64; 16],
-    /// Translation of `T_ros_from_l` (m).
-    pub ros_xyz_m: [f64; 3],
-    /// Rotation of `T_ros_from_l` as a quaternion (x, y, z, w).
-    pub ros_quaternion_xyzw: [f64; 4],
-    /// URDF joint origin of the scanner frame in `base_link`.
-    pub urdf: String,
-}
-
 /// A whole calibration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -186,6 +178,9 @@ pub enum CalibFileError {
     /// Serialisation failed.
     #[error("cannot serialise the calibration: {0}")]
     Serialise(#[from] toml::ser::Error),
+    /// An export that cannot be read back.
+    #[error("calibration file: {0}")]
+    Export(#[from] ExportParseError),
     /// Two representations of the transformation disagree.
     #[error("calibration file inconsistent: {what} differs by {difference:e}")]
     Inconsistent {
@@ -203,11 +198,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CalibFileError + '_ {
     }
 }
 
-/// `diag(1, -1, -1)`: ROS base_link (x forward, y left, z up) from `v`.
-pub fn r_ros_from_v() -> Matrix3<f64> {
-    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
-}
-
 /// Angle in degrees mapped into (-180, 180].
 pub fn wrap_deg(a: f64) -> f64 {
     let w = (a + 180.0).rem_euclid(360.0) - 180.0;
@@ -216,14 +206,6 @@ pub fn wrap_deg(a: f64) -> f64 {
     } else {
         w
     }
-}
-
-/// The homogeneous matrix of a rotation and a translation.
-pub fn homogeneous(r: &Matrix3<f64>, t: &Vector3<f64>) -> Matrix4<f64> {
-    let mut m = Matrix4::identity();
-    m.fixed_view_mut::<3, 3>(0, 0).copy_from(r);
-    m.fixed_view_mut::<3, 1>(0, 3).copy_from(t);
-    m
 }
 
 fn rows3(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
@@ -273,29 +255,6 @@ impl MountingSection {
     /// `T_v_from_l` from the matrix rows.
     pub fn t_v_from_l_matrix(&self) -> Matrix4<f64> {
         Matrix4::from_fn(|i, j| self.t_v_from_l[i][j])
-    }
-}
-
-impl ExportsSection {
-    /// The exports of `T_v_from_l`.
-    pub fn new(r_v_from_l: &Rotation3<f64>, lever_arm_m: &Vector3<f64>) -> Self {
-        let t = homogeneous(r_v_from_l.matrix(), lever_arm_m);
-        let r_ros = Rotation3::from_matrix_unchecked(r_ros_from_v() * r_v_from_l.matrix());
-        let xyz = r_ros_from_v() * lever_arm_m;
-        let q = quat_wxyz(&r_ros);
-        let (roll, pitch, yaw) = r_ros.euler_angles();
-        let urdf = format!(
-            "<joint name=\"scanner_joint\" type=\"fixed\">\n  <parent link=\"base_link\"/>\n  \
-             <child link=\"scanner\"/>\n  <origin xyz=\"{:.6} {:.6} {:.6}\" \
-             rpy=\"{:.9} {:.9} {:.9}\"/>\n</joint>",
-            xyz.x, xyz.y, xyz.z, roll, pitch, yaw
-        );
-        Self {
-            pdal_transformation: std::array::from_fn(|k| t[(k / 4, k % 4)]),
-            ros_xyz_m: xyz.into(),
-            ros_quaternion_xyzw: [q[1], q[2], q[3], q[0]],
-            urdf,
-        }
     }
 }
 
@@ -363,22 +322,11 @@ impl CalibrationFile {
             "t_l_from_v",
             max_diff((inv * reference).as_slice(), Matrix4::identity().as_slice()),
         )?;
-        let pdal = Matrix4::from_fn(|i, j| self.exports.pdal_transformation[4 * i + j]);
-        check(
-            "pdal_transformation",
-            max_diff(pdal.as_slice(), reference.as_slice()),
-        )?;
-        let [qx, qy, qz, qw] = self.exports.ros_quaternion_xyzw;
-        let q_ros = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz));
-        let ros = homogeneous(
-            q_ros.to_rotation_matrix().matrix(),
-            &Vector3::from(self.exports.ros_xyz_m),
-        );
-        let back = homogeneous(&r_ros_from_v(), &Vector3::zeros()) * ros;
-        check(
-            "ros export",
-            max_diff(back.as_slice(), reference.as_slice()),
-        )
+        let exports = self.exports.read_back().map_err(CalibFileError::Export)?;
+        for (what, m) in exports {
+            check(what, max_diff(m.as_slice(), reference.as_slice()))?;
+        }
+        Ok(())
     }
 
     /// The file's text: the comment header, then the TOML.

@@ -1,6 +1,7 @@
 //! The one-site calibration: scene buffering, the POS solution of the stop, the adjustment and
 //! the calibration file.
 
+pub mod exports;
 pub mod file;
 pub mod pipeline;
 pub mod pos_input;

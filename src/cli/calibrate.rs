@@ -62,6 +62,7 @@ pub struct CalibrateArgs {
 
 /// Runs `onesite calibrate`.
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    check_inputs(&args)?;
     let (site_name, survey, mut config) = load_control(&args)?;
     if let Some(db) = args.threshold_db {
         config.extract.threshold = if args.amplitude {
@@ -200,4 +201,38 @@ fn read_one_scene(
         eprintln!("{}: {errors} packets could not be decoded", path.display());
     }
     Ok(scene)
+}
+
+/// Checks that every input is the kind of file its option takes, and names what it is
+/// otherwise (`--scene` and `--pos` swapped, a pcap given as `--pos`...).
+fn check_inputs(args: &CalibrateArgs) -> anyhow::Result<()> {
+    use crate::sniff::{expect_file, sniff_file, FileKind};
+    let pos = sniff_file(&args.pos)?;
+    if pos == FileKind::RxpStream {
+        if let Some(scene) = args.scenes.first() {
+            if sniff_file(scene)? == FileKind::PoslvStream {
+                bail!(
+                    "--scene and --pos are swapped: {} is a POS LV recording and {} an RXP stream",
+                    scene.display(),
+                    args.pos.display()
+                );
+            }
+        }
+    }
+    crate::sniff::check(
+        &args.pos,
+        pos,
+        &[FileKind::PoslvStream],
+        "a POS LV recording",
+    )?;
+    for scene in &args.scenes {
+        expect_file(scene, &[FileKind::RxpStream], "an RXP stream")?;
+    }
+    if let Some(site) = &args.site {
+        expect_file(site, &[FileKind::Toml], "a site file (TOML)")?;
+    }
+    if let Some(targets) = &args.targets {
+        expect_file(targets, &[FileKind::Csv], "a targets file (CSV)")?;
+    }
+    Ok(())
 }

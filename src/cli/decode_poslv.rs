@@ -28,7 +28,7 @@ pub struct DecodePoslvArgs {
     /// FILE is the raw byte stream of a TCP data or control port (the default).
     #[arg(long, conflicts_with = "pcap")]
     pub raw: bool,
-    /// FILE is a libpcap capture (Ethernet, Linux SLL, loopback or raw IP; UDP and TCP).
+    /// FILE is a pcap or pcapng capture (Ethernet, Linux SLL, loopback or raw IP; UDP and TCP).
     #[arg(long)]
     pub pcap: bool,
 }
@@ -38,7 +38,19 @@ const MAX_REPORTED_ERRORS: u64 = 20;
 
 /// Runs `onesite decode poslv`.
 pub fn run(args: DecodePoslvArgs) -> anyhow::Result<ExitCode> {
+    use crate::sniff::{self, FileKind};
     let name = args.file.display().to_string();
+    let accepted: &[FileKind] = if args.pcap {
+        &[FileKind::Pcap, FileKind::PcapNg]
+    } else {
+        &[FileKind::PoslvStream]
+    };
+    let expected = if args.pcap {
+        "a pcap or pcapng capture"
+    } else {
+        "a POS LV recording"
+    };
+    sniff::expect_file(&args.file, accepted, expected)?;
     let file = File::open(&args.file).with_context(|| format!("cannot open {name}"))?;
     let stdout = std::io::stdout();
     let mut out = Output::new(BufWriter::with_capacity(1 << 16, stdout.lock()));
@@ -49,6 +61,12 @@ pub fn run(args: DecodePoslvArgs) -> anyhow::Result<ExitCode> {
     };
     out.flush()?;
     eprintln!("{}", out.summary(&name, &extra));
+    if out.stats.frames == 0 {
+        anyhow::bail!(
+            "{name} holds no POS LV frame ({} bytes discarded)",
+            out.stats.bytes_discarded
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -56,19 +74,12 @@ fn decode_raw(mut file: File, name: &str, out: &mut Output<impl Write>) -> anyho
     let mut framer = Framer::new();
     let mut buf = BytesMut::with_capacity(1 << 16);
     let mut chunk = vec![0u8; 1 << 16];
-    let mut first = true;
     loop {
         let n = match file.read(&mut chunk) {
             Ok(n) => n,
             Err(e) if e.kind() == ErrorKind::Interrupted => continue,
             Err(e) => return Err(e).with_context(|| format!("cannot read {name}")),
         };
-        if first {
-            first = false;
-            if looks_like_pcap(&chunk[..n]) {
-                anyhow::bail!("{name} looks like a pcap capture, not raw POS bytes; use --pcap");
-            }
-        }
         if n == 0 {
             break;
         }
@@ -119,17 +130,6 @@ fn decode_pcap(file: File, name: &str, out: &mut Output<impl Write>) -> anyhow::
             ""
         },
     ))
-}
-
-fn looks_like_pcap(head: &[u8]) -> bool {
-    const MAGICS: [[u8; 4]; 5] = [
-        [0xd4, 0xc3, 0xb2, 0xa1],
-        [0xa1, 0xb2, 0xc3, 0xd4],
-        [0x4d, 0x3c, 0xb2, 0xa1],
-        [0xa1, 0xb2, 0x3c, 0x4d],
-        [0x0a, 0x0d, 0x0d, 0x0a],
-    ];
-    head.len() >= 4 && MAGICS.iter().any(|m| head[..4] == m[..])
 }
 
 /// The JSON-lines writer and the running counts behind the summary.

@@ -69,6 +69,11 @@ enum Mode {
 /// Runs `onesite decode rxp`.
 pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
     let name = args.file.display().to_string();
+    crate::sniff::expect_file(
+        &args.file,
+        &[crate::sniff::FileKind::RxpStream],
+        "an RXP stream",
+    )?;
     let mut file = File::open(&args.file).with_context(|| format!("cannot open {name}"))?;
     let mode = if args.summary {
         Mode::Summary
@@ -143,6 +148,11 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
     }
     eprintln!("{}", run.report(&decoder, &name, read_total));
+    let packets = decoder.framer().stats().packets;
+    anyhow::ensure!(
+        packets > 0,
+        "{name} holds no RXP packet ({read_total} bytes read)"
+    );
     Ok(ExitCode::SUCCESS)
 }
 

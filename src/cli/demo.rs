@@ -41,9 +41,9 @@ pub struct DemoArgs {
     /// Simulated seconds per wall-clock second.
     #[arg(long, default_value_t = 8.0)]
     pub speed: f64,
-    /// Output folder.
-    #[arg(long, default_value = "onesite-demo")]
-    pub out: PathBuf,
+    /// Output folder (`--out` is accepted as an old spelling).
+    #[arg(short = 'o', long, alias = "out", default_value = "onesite-demo")]
+    pub output: PathBuf,
     /// Give up after this many wall-clock seconds.
     #[arg(long, default_value_t = 300.0)]
     pub timeout_s: f64,
@@ -81,7 +81,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         lever_arm_m: scenario.mounting.lever_arm_m,
         boresight_deg: scenario.mounting.boresight_deg,
     };
-    let out = args.out.clone();
+    let out = args.output.clone();
     let started = Instant::now();
     let site = prepare_site(&scenario, seed, &out)?;
     eprintln!(

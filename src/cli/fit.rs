@@ -78,6 +78,9 @@ pub fn run(args: FitArgs) -> anyhow::Result<ExitCode> {
         sigma_from_m > 0.0 || sigma_to_m > 0.0,
         "--sigma-from-mm and --sigma-to-mm cannot both be 0"
     );
+    for path in [&args.from, &args.to] {
+        crate::sniff::expect_file(path, &[crate::sniff::FileKind::Csv], "a point file (CSV)")?;
+    }
     let from = read_points(&args.from)?;
     let to = read_points(&args.to)?;
     let paired = pair_rows(&from, &to, &args)?;

@@ -24,6 +24,11 @@ pub struct RunArgs {
 
 /// Runs `onesite run` until interrupted (Ctrl-C / SIGINT).
 pub fn run_daemon(args: RunArgs) -> anyhow::Result<ExitCode> {
+    crate::sniff::expect_file(
+        &args.config,
+        &[crate::sniff::FileKind::Toml],
+        "a configuration file (TOML)",
+    )?;
     let config = Config::load(&args.config)?;
     init_tracing();
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;

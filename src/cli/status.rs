@@ -28,12 +28,24 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     let folder = match (&args.session, &args.config) {
         (Some(s), _) => s.clone(),
         (None, Some(c)) => {
+            crate::sniff::expect_file(
+                c,
+                &[crate::sniff::FileKind::Toml],
+                "a configuration file (TOML)",
+            )?;
             let config = Config::load(c)?;
             newest_session(&config.output.folder)?
         }
         (None, None) => anyhow::bail!("give --session DIR or --config FILE"),
     };
     let path = folder.join("status.json");
+    if path.exists() {
+        crate::sniff::expect_file(
+            &path,
+            &[crate::sniff::FileKind::JsonLines],
+            "a status file (JSON)",
+        )?;
+    }
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("no status in {} (is the daemon running?)", path.display()))?;
     let status: Status = serde_json::from_str(&text)

@@ -28,6 +28,15 @@ pub struct SurveyArgs {
 
 /// Runs `onesite survey`.
 pub fn run(args: SurveyArgs) -> anyhow::Result<ExitCode> {
+    use crate::sniff::{expect_file, FileKind};
+    expect_file(&args.station, &[FileKind::Toml], "a station file (TOML)")?;
+    for obs in &args.obs {
+        expect_file(
+            obs,
+            &[FileKind::Csv, FileKind::LeicaGsi],
+            "an observations file (CSV or Leica GSI)",
+        )?;
+    }
     let input = survey_io::load(&args.station, &args.obs)?;
     let targets = survey_io::reduce(&input)?;
     let text = survey_io::format_targets_csv(&survey_io::header_notes(&input), &targets);

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! onesite-sim pos|scanner|gnss|all --scenario FILE [--seed N] [--speed X]
-//! onesite-sim capture --scenario FILE --out DIR [--seed N]
+//! onesite-sim capture --scenario FILE -o DIR [--seed N]
 //! ```
 //!
 //! The live modes bind loopback ports (127.0.0.1, ephemeral unless given) and print one line
@@ -88,9 +88,9 @@ enum Command {
     Capture {
         #[command(flatten)]
         common: Common,
-        /// Output directory.
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
+        /// Output folder (`--out` is accepted as an old spelling).
+        #[arg(short = 'o', long, alias = "out", value_name = "DIR")]
+        output: PathBuf,
     },
 }
 
@@ -145,7 +145,10 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Scanner(a) => live(Which::Scanner, a),
         Command::Gnss(a) => live(Which::Gnss, a),
         Command::All(a) => live(Which::All, a),
-        Command::Capture { common, out } => {
+        Command::Capture {
+            common,
+            output: out,
+        } => {
             let (sc, seed) = load(&common)?;
             let c = capture(&sc, seed)?;
             c.write_to(&out)?;

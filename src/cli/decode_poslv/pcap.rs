@@ -1,4 +1,4 @@
-//! Payloads out of a libpcap capture: link layer (Ethernet with VLAN tags, Linux SLL, BSD
+//! Payloads out of a libpcap or pcapng capture: link layer (Ethernet with VLAN tags, Linux SLL, BSD
 //! loopback, raw IP), IPv4/IPv6, then UDP datagrams as they are, and TCP byte streams
 //! reassembled per direction in sequence order (retransmissions dropped, gaps counted).
 
@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::io::Read;
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr};
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use pcap_file::pcap::PcapReader;
 use pcap_file::DataLink;
 
@@ -46,12 +46,9 @@ struct TcpFlow {
     segments: Vec<(u32, Vec<u8>)>,
 }
 
-/// Reads the whole capture `name` from `reader`.
-pub(crate) fn read_capture(reader: impl Read, name: &str) -> anyhow::Result<Capture> {
-    let mut pcap = PcapReader::new(reader)
-        .with_context(|| format!("{name} is not a readable libpcap capture"))?;
-    let link = pcap.header().datalink;
-    if !matches!(
+/// Link types whose frames [`transport`] can take apart.
+fn supported(link: DataLink) -> bool {
+    matches!(
         link,
         DataLink::ETHERNET
             | DataLink::LINUX_SLL
@@ -60,10 +57,37 @@ pub(crate) fn read_capture(reader: impl Read, name: &str) -> anyhow::Result<Capt
             | DataLink::RAW
             | DataLink::IPV4
             | DataLink::IPV6
-    ) {
-        bail!(
-            "{name} has link type {link:?}; supported are Ethernet, Linux SLL, loopback and raw IP"
-        );
+    )
+}
+
+fn unsupported(name: &str, link: DataLink) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{name} has link type {}; supported are Ethernet, Linux SLL, loopback and raw IP",
+        u32::from(link)
+    )
+}
+
+/// Reads the whole capture `name` (classic libpcap or pcapng, told by the first bytes) from
+/// `reader`.
+pub(crate) fn read_capture(mut reader: impl Read, name: &str) -> anyhow::Result<Capture> {
+    let mut magic = [0u8; 4];
+    reader
+        .read_exact(&mut magic)
+        .with_context(|| format!("{name} is too short for a capture"))?;
+    let reader = std::io::Cursor::new(magic).chain(reader);
+    if crate::sniff::sniff(&magic) == crate::sniff::FileKind::PcapNg {
+        read_pcapng(reader, name)
+    } else {
+        read_pcap(reader, name)
+    }
+}
+
+fn read_pcap(reader: impl Read, name: &str) -> anyhow::Result<Capture> {
+    let mut pcap = PcapReader::new(reader)
+        .with_context(|| format!("{name} is not a readable libpcap capture"))?;
+    let link = pcap.header().datalink;
+    if !supported(link) {
+        return Err(unsupported(name, link));
     }
     let mut capture = Capture::default();
     let mut flows: HashMap<String, TcpFlow> = HashMap::new();
@@ -79,34 +103,96 @@ pub(crate) fn read_capture(reader: impl Read, name: &str) -> anyhow::Result<Capt
                     .with_context(|| format!("{name}: cannot read packet {}", capture.packets + 1))
             }
         };
-        capture.packets += 1;
-        match transport(link, &packet.data) {
-            Some(Transport::Udp { flow, payload }) => capture.datagrams.push(Datagram {
-                flow,
-                payload: payload.to_vec(),
-            }),
-            Some(Transport::Tcp {
-                flow,
-                seq,
-                syn,
-                payload,
-            }) => {
-                let next = flows.len();
-                let f = flows.entry(flow).or_insert_with(|| TcpFlow {
-                    order: next,
-                    ..Default::default()
-                });
-                if syn {
-                    f.syn_seq = Some(seq);
-                }
-                let data_seq = if syn { seq.wrapping_add(1) } else { seq };
-                if !payload.is_empty() {
-                    f.segments.push((data_seq, payload.to_vec()));
-                }
-            }
-            None => capture.skipped_packets += 1,
-        }
+        add_packet(&mut capture, &mut flows, link, &packet.data);
     }
+    finish(capture, flows)
+}
+
+fn read_pcapng(reader: impl Read, name: &str) -> anyhow::Result<Capture> {
+    use pcap_file::pcapng::{Block, PcapNgReader};
+    let mut ng = PcapNgReader::new(reader)
+        .with_context(|| format!("{name} is not a readable pcapng capture"))?;
+    let mut capture = Capture::default();
+    let mut flows: HashMap<String, TcpFlow> = HashMap::new();
+    let mut links: Vec<DataLink> = Vec::new();
+    while let Some(block) = ng.next_block() {
+        let block = match block {
+            Ok(b) => b,
+            Err(pcap_file::PcapError::IncompleteBuffer) => {
+                capture.truncated = true;
+                break;
+            }
+            Err(e) => {
+                return Err(e)
+                    .with_context(|| format!("{name}: cannot read packet {}", capture.packets + 1))
+            }
+        };
+        let (interface, data) = match &block {
+            Block::SectionHeader(_) => {
+                links.clear();
+                continue;
+            }
+            Block::InterfaceDescription(i) => {
+                if !supported(i.linktype) {
+                    return Err(unsupported(name, i.linktype));
+                }
+                links.push(i.linktype);
+                continue;
+            }
+            Block::EnhancedPacket(p) => (p.interface_id as usize, &p.data),
+            Block::SimplePacket(p) => (0, &p.data),
+            Block::Packet(p) => (usize::from(p.interface_id), &p.data),
+            _ => continue,
+        };
+        let Some(&link) = links.get(interface) else {
+            anyhow::bail!(
+                "{name}: packet {} refers to interface {interface}, which is not described",
+                capture.packets + 1
+            );
+        };
+        add_packet(&mut capture, &mut flows, link, data);
+    }
+    finish(capture, flows)
+}
+
+/// Adds one link-layer frame of the capture.
+fn add_packet(
+    capture: &mut Capture,
+    flows: &mut HashMap<String, TcpFlow>,
+    link: DataLink,
+    data: &[u8],
+) {
+    capture.packets += 1;
+    match transport(link, data) {
+        Some(Transport::Udp { flow, payload }) => capture.datagrams.push(Datagram {
+            flow,
+            payload: payload.to_vec(),
+        }),
+        Some(Transport::Tcp {
+            flow,
+            seq,
+            syn,
+            payload,
+        }) => {
+            let next = flows.len();
+            let f = flows.entry(flow).or_insert_with(|| TcpFlow {
+                order: next,
+                ..Default::default()
+            });
+            if syn {
+                f.syn_seq = Some(seq);
+            }
+            let data_seq = if syn { seq.wrapping_add(1) } else { seq };
+            if !payload.is_empty() {
+                f.segments.push((data_seq, payload.to_vec()));
+            }
+        }
+        None => capture.skipped_packets += 1,
+    }
+}
+
+/// The TCP streams reassembled, in order of their first packet.
+fn finish(mut capture: Capture, flows: HashMap<String, TcpFlow>) -> anyhow::Result<Capture> {
     let mut flows: Vec<(String, TcpFlow)> = flows.into_iter().collect();
     flows.sort_by_key(|(_, f)| f.order);
     capture.tcp_streams = flows
