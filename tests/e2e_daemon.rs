@@ -153,6 +153,38 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
             .unwrap_or(0);
         assert!(len > 0, "{f} is missing or empty");
     }
+    // What people and scripts read: no debug formatting, and every event with its host time
+    // (ns and RFC 3339 UTC) and GPS time (ns and UTC) in their own fields.
+    for f in ["events.jsonl", "status.json"] {
+        let text = std::fs::read_to_string(session.join(f)).unwrap();
+        for pattern in ["Some(", "None", " { "] {
+            assert!(!text.contains(pattern), "{f} holds `{pattern}`: {text}");
+        }
+    }
+    let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
+    let mut with_gps = 0;
+    for line in events.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let host = v["host_time_utc"].as_str().unwrap();
+        assert!(host.ends_with('Z') && host.contains('T'), "{line}");
+        assert!(v["host_time_ns"].as_i64().unwrap() > 0, "{line}");
+        if let Some(gps) = v["gps_time_ns"].as_i64() {
+            with_gps += 1;
+            let utc = v["gps_time_utc"].as_str().unwrap();
+            assert!(utc.ends_with('Z'), "{line}");
+            // GPS ns since 1980-01-06 = UTC ns since 1970 - 315964800 s + leap seconds.
+            let unix_ns =
+                time::OffsetDateTime::parse(utc, &time::format_description::well_known::Rfc3339)
+                    .unwrap()
+                    .unix_timestamp_nanos();
+            let leap_ns = i128::from(gps) - (unix_ns - 315_964_800_000_000_000);
+            assert!(
+                leap_ns % 1_000_000_000 == 0 && (15..=18).contains(&(leap_ns / 1_000_000_000)),
+                "{line}"
+            );
+        }
+    }
+    assert!(with_gps > 0, "no event has a GPS time: {events}");
     let names: Vec<&str> = outcome.phases.iter().map(|(n, _)| n.as_str()).collect();
     for state in [
         "waiting-for-pos",

@@ -150,7 +150,7 @@ impl Calibration {
         }
         for (i, fit) in self.stop_fits.iter().enumerate() {
             for w in &fit.warnings {
-                let _ = writeln!(s, "stop {i} warning: {w:?}");
+                let _ = writeln!(s, "stop {i} warning: {w}");
             }
         }
         s

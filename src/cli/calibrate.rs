@@ -130,6 +130,13 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .write_atomic(&args.output)
         .with_context(|| format!("writing {}", args.output.display()))?;
     print!("{}", calibration.summary());
+    print!(
+        "{}",
+        super::residual_table::format(
+            "targets (residual = surveyed - fitted, in v):",
+            &super::residual_table::calibration_rows(&calibration)
+        )
+    );
     println!("written: {}", args.output.display());
     if let Some(p) = previous {
         println!("previous calibration kept as {}", p.display());

@@ -417,13 +417,33 @@ fn packet_json(out: &mut String, offset: u64, id: PacketId, payload_len: usize, 
                 .collect();
             format!("null,\"payload_hex\":\"{hex}\"")
         }
-        known => serde_json::to_string(&format!("{known:?}")).unwrap_or_else(|_| "null".into()),
+        known => packet_fields(known),
     };
     let _ = writeln!(
         out,
         "{{\"offset\":{offset},\"main\":{},\"sub\":{},\"name\":\"{name}\",\"payload_bytes\":{payload_len},\"packet\":{detail}}}",
         id.main, id.sub
     );
+}
+
+/// A known packet's fields as a JSON object (`null` for packets without fields, e.g.
+/// `meas_start`); the packet type is in `name`.
+fn packet_fields(packet: &Packet) -> String {
+    let value = match serde_json::to_value(packet) {
+        // Externally tagged: `{"Header": {...}}`, `{"LineStart": "Up"}`, or `"MeasStart"`.
+        Ok(serde_json::Value::Object(mut map)) if map.len() == 1 => map
+            .values_mut()
+            .next()
+            .map(serde_json::Value::take)
+            .unwrap_or_default(),
+        _ => serde_json::Value::Null,
+    };
+    let value = match value {
+        serde_json::Value::Object(_) => value,
+        serde_json::Value::Null => value,
+        other => serde_json::json!({ "value": other }),
+    };
+    value.to_string()
 }
 
 fn lock_index(l: LockState) -> usize {

@@ -16,6 +16,8 @@ use onesite_core::solver::{
 };
 use serde_json::json;
 
+use super::residual_table::{self, Row};
+
 /// How the rows of the two files are paired.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MatchMode {
@@ -335,30 +337,7 @@ struct Report<'a> {
 }
 
 fn warning_text(w: &SolverWarning) -> String {
-    match w {
-        SolverWarning::WeakParameter {
-            parameter,
-            condition_number,
-            threshold,
-        } => format!(
-            "weak parameter {parameter}: condition number {condition_number:.3e} > {threshold:.1e}"
-        ),
-        SolverWarning::NearGimbalLock { omega_y_deg } => format!(
-            "omega_y = {omega_y_deg:.4} deg is near +-90 deg: omega_x and omega_z are nearly one \
-             angle; use the matrix or quaternion"
-        ),
-        SolverWarning::GlobalTestFailed {
-            variance_factor,
-            lower,
-            upper,
-            statistic,
-            dof,
-        } => format!(
-            "global test failed: v'Wv = {statistic:.2} outside [{lower:.2}, {upper:.2}] for {dof} \
-             dof (variance factor {variance_factor:.3}); the a-priori sigmas do not fit"
-        ),
-        other => format!("{other:?}"),
-    }
+    w.to_string()
 }
 
 impl Report<'_> {
@@ -483,25 +462,23 @@ impl Report<'_> {
         for (k, name) in ["x", "y", "z"].iter().enumerate() {
             let _ = writeln!(o, "  {name} = {:+.5} +- {:.5}", f.lever_arm_m[k], s[k]);
         }
-        let _ = writeln!(
-            o,
-            "residuals (to - fitted), m:\n  {:<12} {:>9} {:>9} {:>9} {:>9} {:>8}",
-            "id", "dx", "dy", "dz", "|v|", "T"
-        );
-        for p in &f.points {
-            let v = p.residual_m;
-            let _ = writeln!(
-                o,
-                "  {:<12} {:+9.5} {:+9.5} {:+9.5} {:9.5} {:8.2}{}",
-                p.id,
-                v.x,
-                v.y,
-                v.z,
-                v.norm(),
-                p.statistic,
-                if p.used { "" } else { "  (removed)" }
-            );
-        }
+        let rows: Vec<Row> = f
+            .points
+            .iter()
+            .map(|p| Row {
+                id: p.id.clone(),
+                residual_m: Some(p.residual_m.into()),
+                statistic: Some(p.statistic),
+                used: p.used,
+                reason: if p.used {
+                    String::new()
+                } else {
+                    "removed as an outlier".into()
+                },
+                ..Row::default()
+            })
+            .collect();
+        o.push_str(&residual_table::format("residuals (to - fitted):", &rows));
         let _ = writeln!(o, "RMS 3D residual: {:.5} m", f.rms_m);
         let _ = writeln!(
             o,

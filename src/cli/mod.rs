@@ -10,6 +10,7 @@ pub mod decode_rxp;
 #[cfg(feature = "demo")]
 pub mod demo;
 pub mod fit;
+pub mod residual_table;
 pub mod run_daemon;
 pub mod status;
 pub mod survey;

@@ -442,7 +442,15 @@ impl Config {
         if p.theta_step_deg <= 0.0 || p.phi_step_deg <= 0.0 || p.theta_max_deg <= p.theta_min_deg {
             return Err(invalid(
                 "scanner.panorama",
-                format!("{p:?}"),
+                format!(
+                    "theta {}..{} step {} deg, phi {}..{} step {} deg",
+                    p.theta_min_deg,
+                    p.theta_max_deg,
+                    p.theta_step_deg,
+                    p.phi_min_deg,
+                    p.phi_max_deg,
+                    p.phi_step_deg
+                ),
                 "steps must be positive and theta_max_deg above theta_min_deg",
             ));
         }

@@ -29,7 +29,7 @@ use super::drivers::scanner::{self, DataTask, ScannerCommand, ScannerEvent};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
 use super::drivers::LinkChange;
 use super::pps::PpsEdge;
-use super::session::{Event as LogEvent, Session, SessionError};
+use super::session::{Event as LogEvent, EventLine, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
 use crate::calib::pos_input::pos_records_from_bytes;
@@ -150,7 +150,8 @@ struct Hub {
     phase_started_ns: i64,
     gnss_model: Option<onesite_nmea::TimeModel>,
     /// Log lines of the synchronous handlers, written by `execute`.
-    pending_logs: Vec<LogEvent>,
+    /// Events queued by the synchronous handlers, with their host time.
+    pending_logs: Vec<(i64, LogEvent)>,
 }
 
 /// The acquisition core's configuration from the daemon's.
@@ -393,10 +394,18 @@ impl Hub {
         self.core.handle(event, now);
     }
 
+    /// Appends `event` to `events.jsonl` at host time now, with the GPS time of the latest
+    /// navigation solution.
     async fn log(&mut self, event: LogEvent) {
+        let host_ns = self.clock.now_ns();
+        let gps = self.core.last_nav().map(|n| n.time);
+        self.log_at(host_ns, gps, event).await;
+    }
+
+    /// Appends `event` to `events.jsonl` with its host and GPS times.
+    async fn log_at(&mut self, host_ns: i64, gps: Option<GpsTime>, event: LogEvent) {
         let Some(events) = &self.events else { return };
-        let mut line = serde_json::to_vec(&event).unwrap_or_default();
-        line.push(b'\n');
+        let line = EventLine::new(host_ns, gps, &event).to_json_line();
         if events.append(line.into()).await.is_err() {
             self.events = None;
         }
@@ -404,12 +413,7 @@ impl Hub {
 
     async fn on_write_failure(&mut self, f: WriteFailure) {
         tracing::error!(path = %f.path.display(), "{}", f.message);
-        let host_time_ns = self.clock.now_ns();
-        self.log(LogEvent::DiskError {
-            host_time_ns,
-            message: f.message,
-        })
-        .await;
+        self.log(LogEvent::DiskError { message: f.message }).await;
     }
 
     async fn on_link(&mut self, link: LinkChange) {
@@ -424,11 +428,15 @@ impl Hub {
                 up: link.up,
             });
         }
-        self.log(LogEvent::Connection {
-            host_time_ns: link.host_ns,
-            link: link.link.to_owned(),
-            what: link.what,
-        })
+        let gps = self.core.last_nav().map(|n| n.time);
+        self.log_at(
+            link.host_ns,
+            gps,
+            LogEvent::Connection {
+                link: link.link.to_owned(),
+                what: link.what,
+            },
+        )
         .await;
     }
 
@@ -453,9 +461,7 @@ impl Hub {
             PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame).await,
             PosEvent::Stats(stats) => {
                 self.status.pos_rejected = stats.rejected.total();
-                let host_time_ns = self.clock.now_ns();
                 self.log(LogEvent::Rejections {
-                    host_time_ns,
                     stream: "pos".into(),
                     frames_rejected: stats.rejected.total(),
                     bytes_discarded: stats.bytes_discarded,
@@ -484,13 +490,11 @@ impl Hub {
             }
             Group::PpsTimeRecovery(p) if p.time_sync_status != self.status.pos_time_sync => {
                 self.status.pos_time_sync = p.time_sync_status;
-                let host_time_ns = self.clock.now_ns();
                 let state = match p.time_sync_status {
                     Some(code) => format!("time sync status {code}"),
                     None => "time sync status not reported".into(),
                 };
                 self.log(LogEvent::Sync {
-                    host_time_ns,
                     source: "pos".into(),
                     state,
                 })
@@ -543,11 +547,13 @@ impl Hub {
                     up: link.up,
                 });
                 tracing::info!(up = link.up, what = %link.what, "scanner.data");
-                self.pending_logs.push(LogEvent::Connection {
-                    host_time_ns: link.host_ns,
-                    link: link.link.to_owned(),
-                    what: link.what,
-                });
+                self.pending_logs.push((
+                    link.host_ns,
+                    LogEvent::Connection {
+                        link: link.link.to_owned(),
+                        what: link.what,
+                    },
+                ));
             }
             ScannerEvent::Lock(lock) => {
                 let (name, clock) = match lock {
@@ -557,11 +563,13 @@ impl Hub {
                 };
                 self.status.scanner_clock = name.into();
                 self.feed(Event::ScannerClock(clock));
-                self.pending_logs.push(LogEvent::Sync {
-                    host_time_ns: self.clock.now_ns(),
-                    source: "scanner".into(),
-                    state: name.into(),
-                });
+                self.pending_logs.push((
+                    self.clock.now_ns(),
+                    LogEvent::Sync {
+                        source: "scanner".into(),
+                        state: name.into(),
+                    },
+                ));
             }
             ScannerEvent::Armed { scan } => self.feed(Event::RecordingArmed { scan }),
             ScannerEvent::FrameStarted { scan } => {
@@ -592,12 +600,14 @@ impl Hub {
             }),
             ScannerEvent::Rejected(n) => {
                 self.status.rxp_rejected = n;
-                self.pending_logs.push(LogEvent::Rejections {
-                    host_time_ns: self.clock.now_ns(),
-                    stream: "rxp".into(),
-                    frames_rejected: n,
-                    bytes_discarded: 0,
-                });
+                self.pending_logs.push((
+                    self.clock.now_ns(),
+                    LogEvent::Rejections {
+                        stream: "rxp".into(),
+                        frames_rejected: n,
+                        bytes_discarded: 0,
+                    },
+                ));
             }
         }
     }
@@ -640,9 +650,7 @@ impl Hub {
             },
             Completion::Written { stop, result } => match result {
                 Ok((cal, path)) => {
-                    let gps_time_ns = self.core.last_nav().map_or(0, |n| n.time.ns());
                     self.log(LogEvent::Calibration {
-                        gps_time_ns,
                         path: path.display().to_string(),
                         residual_rms_m: cal.residual_rms_m,
                     })
@@ -663,8 +671,9 @@ impl Hub {
 
     /// Carries out the core's commands (and logs what the synchronous handlers queued).
     async fn execute(&mut self) {
-        for event in std::mem::take(&mut self.pending_logs) {
-            self.log(event).await;
+        let gps = self.core.last_nav().map(|n| n.time);
+        for (host_ns, event) in std::mem::take(&mut self.pending_logs) {
+            self.log_at(host_ns, gps, event).await;
         }
         while let Some(command) = self.core.poll_command() {
             match command {
@@ -805,11 +814,15 @@ impl Hub {
                 let text = to.to_string();
                 tracing::info!(from, to = %text, "state");
                 self.status.state = text.clone();
-                self.log(LogEvent::State {
-                    gps_time_ns: gps_time.map_or(0, GpsTime::ns),
-                    from: from.to_owned(),
-                    to: text,
-                })
+                let host_ns = self.clock.now_ns();
+                self.log_at(
+                    host_ns,
+                    gps_time,
+                    LogEvent::State {
+                        from: from.to_owned(),
+                        to: text,
+                    },
+                )
                 .await;
                 self.close_phase();
                 self.report_phase(to.name());
@@ -824,9 +837,7 @@ impl Hub {
                     tracing::warn!(stop = record.stop.0, outcome, reason = %r, "stop ended");
                     self.status.last_refusal = Some(format!("{}: {outcome}: {r}", record.stop));
                 }
-                let gps_time_ns = self.core.last_nav().map_or(0, |n| n.time.ns());
                 self.log(LogEvent::Stop {
-                    gps_time_ns,
                     stop: record.stop.0,
                     scan: record.scan.map(|s| s.0),
                     outcome: outcome.into(),
@@ -868,9 +879,7 @@ impl Hub {
                 }
             }
             Err(e) => {
-                let host_time_ns = self.clock.now_ns();
                 self.log(LogEvent::Sync {
-                    host_time_ns,
                     source: "pps".into(),
                     state: e.to_string(),
                 })
@@ -900,7 +909,7 @@ impl Hub {
         self.status.state = self.core.state().to_string();
         if let Some(model) = self.gnss_model.as_mut() {
             let s = model.status(now);
-            self.status.gnss_time = format!("{s:?}").chars().take(60).collect();
+            self.status.gnss_time = s.to_string();
             self.status.host_offset_ns = model.offset_stats().map(|o| -o.offset_ns);
         }
         let text = serde_json::to_vec_pretty(&self.status).unwrap_or_default();

@@ -11,6 +11,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+use onesite_core::GpsTime;
 use serde::Serialize;
 
 /// Why a session folder could not be used.
@@ -123,14 +124,12 @@ impl Capture {
     }
 }
 
-/// One event of the event log.
+/// One event of the event log, without its time (see [`EventLine`]).
 #[derive(Debug, Clone, Serialize)]
 #[serde(tag = "event", rename_all = "kebab-case")]
 pub enum Event {
     /// The orchestrator changed state.
     State {
-        /// GPS time, ns since the GPS epoch.
-        gps_time_ns: i64,
         /// Previous state.
         from: String,
         /// New state, with its reason where it has one.
@@ -138,8 +137,6 @@ pub enum Event {
     },
     /// A stop ended: done, refused or abandoned.
     Stop {
-        /// GPS time of the last navigation solution, ns.
-        gps_time_ns: i64,
         /// The stop's number.
         stop: u32,
         /// Its scan's number (`scan-NNN.rxp`), if one was commanded.
@@ -151,8 +148,6 @@ pub enum Event {
     },
     /// A sync state changed (scanner PPS lock, POS time sync, NMEA/PPS).
     Sync {
-        /// Host receive time, ns of the host clock.
-        host_time_ns: i64,
         /// Which source.
         source: String,
         /// Its new state.
@@ -160,8 +155,6 @@ pub enum Event {
     },
     /// Counts of rejected frames and discarded bytes of one stream.
     Rejections {
-        /// Host time, ns.
-        host_time_ns: i64,
         /// Which stream.
         stream: String,
         /// Frames rejected.
@@ -171,8 +164,6 @@ pub enum Event {
     },
     /// A connection was made or lost.
     Connection {
-        /// Host time, ns.
-        host_time_ns: i64,
         /// Which link.
         link: String,
         /// What happened.
@@ -180,8 +171,6 @@ pub enum Event {
     },
     /// A calibration file was written.
     Calibration {
-        /// GPS time, ns.
-        gps_time_ns: i64,
         /// The file.
         path: String,
         /// Residual RMS, m.
@@ -189,11 +178,61 @@ pub enum Event {
     },
     /// A capture or other file stopped being written.
     DiskError {
-        /// Host time, ns.
-        host_time_ns: i64,
         /// The error, in one sentence.
         message: String,
     },
+}
+
+/// One line of `events.jsonl`: when (host clock and, where known, GPS time, each as integer
+/// ns and as RFC 3339 UTC), then the event's fields.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventLine<'a> {
+    /// Host clock (the host's UTC), RFC 3339 with nanoseconds.
+    pub host_time_utc: String,
+    /// Host clock, ns since the Unix epoch.
+    pub host_time_ns: i64,
+    /// GPS time of the event (the latest navigation solution's), ns since the GPS epoch;
+    /// `null` before the POS gives one.
+    pub gps_time_ns: Option<i64>,
+    /// The same GPS time as RFC 3339 UTC (leap seconds of its date applied).
+    pub gps_time_utc: Option<String>,
+    /// What happened.
+    #[serde(flatten)]
+    pub event: &'a Event,
+}
+
+impl<'a> EventLine<'a> {
+    /// The line of `event` at host time `host_time_ns` and GPS time `gps_time`.
+    pub fn new(host_time_ns: i64, gps_time: Option<GpsTime>, event: &'a Event) -> Self {
+        Self {
+            host_time_utc: rfc3339_utc(i128::from(host_time_ns)),
+            host_time_ns,
+            gps_time_ns: gps_time.map(GpsTime::ns),
+            gps_time_utc: gps_time.map(|t| {
+                let (s, ns) = t.to_unix_utc();
+                rfc3339_utc(i128::from(s) * 1_000_000_000 + i128::from(ns))
+            }),
+            event,
+        }
+    }
+
+    /// The JSON line, with its newline.
+    pub fn to_json_line(&self) -> Vec<u8> {
+        let mut line = serde_json::to_vec(self).unwrap_or_default();
+        line.push(b'\n');
+        line
+    }
+}
+
+/// Unix ns as RFC 3339 UTC (`2026-12-17T01:06:11.123456789Z`); out of range as the number.
+pub fn rfc3339_utc(unix_ns: i128) -> String {
+    time::OffsetDateTime::from_unix_timestamp_nanos(unix_ns)
+        .ok()
+        .and_then(|t| {
+            t.format(&time::format_description::well_known::Rfc3339)
+                .ok()
+        })
+        .unwrap_or_else(|| format!("{unix_ns} ns since 1970"))
 }
 
 /// A session folder.
@@ -266,18 +305,36 @@ mod tests {
         use onesite_acquisition::ScanId;
         assert_eq!(s.scan_path(ScanId(1)), s.folder().join("scan-001.rxp"));
         assert_eq!(s.scan_path(ScanId(12)), s.folder().join("scan-012.rxp"));
-        let line = serde_json::to_string(&Event::Stop {
-            gps_time_ns: 5,
+        let event = Event::Stop {
             stop: 1,
             scan: Some(1),
             outcome: "refused".into(),
             reason: Some("moved".into()),
-        })
-        .unwrap();
+        };
+        // 2026-12-12T22:00:00Z on the host; GPS 18 leap seconds ahead.
+        let host_ns = 1_797_112_800_000_000_000;
+        let gps = GpsTime::from_unix_utc(1_797_112_800, 500);
+        let line =
+            String::from_utf8(EventLine::new(host_ns, Some(gps), &event).to_json_line()).unwrap();
         assert_eq!(
             line,
-            "{\"event\":\"stop\",\"gps_time_ns\":5,\"stop\":1,\"scan\":1,\"outcome\":\"refused\",\"reason\":\"moved\"}"
+            format!(
+                "{{\"host_time_utc\":\"2026-12-12T22:00:00Z\",\"host_time_ns\":{host_ns},\
+                 \"gps_time_ns\":{},\"gps_time_utc\":\"2026-12-12T22:00:00.0000005Z\",\
+                 \"event\":\"stop\",\"stop\":1,\"scan\":1,\"outcome\":\"refused\",\
+                 \"reason\":\"moved\"}}\n",
+                gps.ns()
+            )
         );
+        assert_eq!(
+            (gps.ns() - (host_ns - 315_964_800_000_000_000)) / 1_000_000_000,
+            18,
+            "GPS is 18 s ahead of UTC in 2026"
+        );
+        let unknown = EventLine::new(0, None, &event).to_json_line();
+        assert!(String::from_utf8(unknown)
+            .unwrap()
+            .starts_with("{\"host_time_utc\":\"1970-01-01T00:00:00Z\",\"host_time_ns\":0,\"gps_time_ns\":null,\"gps_time_utc\":null,"));
         write_replacing(&s.folder().join("status.json"), b"{\"state\":\"driving\"}").unwrap();
         assert!(fs::read_to_string(s.folder().join("status.json"))
             .unwrap()

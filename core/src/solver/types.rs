@@ -176,6 +176,38 @@ pub enum SolverWarning {
     },
 }
 
+impl std::fmt::Display for SolverWarning {
+    /// One sentence with the numbers.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::WeakParameter {
+                parameter,
+                condition_number,
+                threshold,
+            } => write!(
+                f,
+                "weak parameter {parameter}: condition number {condition_number:.3e} > {threshold:.1e}"
+            ),
+            Self::NearGimbalLock { omega_y_deg } => write!(
+                f,
+                "omega_y = {omega_y_deg:.4} deg is near +-90 deg: omega_x and omega_z are nearly \
+                 one angle; use the matrix or quaternion"
+            ),
+            Self::GlobalTestFailed {
+                variance_factor,
+                lower,
+                upper,
+                statistic,
+                dof,
+            } => write!(
+                f,
+                "global test failed: v'Wv = {statistic:.2} outside [{lower:.2}, {upper:.2}] for \
+                 {dof} dof (variance factor {variance_factor:.3}); the a-priori sigmas do not fit"
+            ),
+        }
+    }
+}
+
 /// A point removed by data snooping.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outlier {

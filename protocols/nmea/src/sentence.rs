@@ -164,12 +164,18 @@ impl TimeSentence {
     }
 }
 
+/// A field of a sentence as read, "empty" when absent.
+fn field<T: std::fmt::Display>(v: &Option<T>) -> String {
+    v.as_ref()
+        .map_or_else(|| "empty".to_owned(), ToString::to_string)
+}
+
 /// Why a ZDA, GGA or RMC line could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ParseError {
     /// The `nmea` crate rejected the sentence; `detail` is its message.
-    #[error("malformed {kind:?} sentence: {detail}")]
+    #[error("malformed {} sentence: {detail}", kind.formatter())]
     Malformed {
         /// Sentence type.
         kind: SentenceKind,
@@ -177,7 +183,7 @@ pub enum ParseError {
         detail: String,
     },
     /// Day, month and year are all present but do not form a date.
-    #[error("{kind:?} date {year:04}-{month:02}-{day:02} does not exist")]
+    #[error("{} date {year:04}-{month:02}-{day:02} does not exist", kind.formatter())]
     InvalidDate {
         /// Sentence type.
         kind: SentenceKind,
@@ -189,7 +195,12 @@ pub enum ParseError {
         day: u8,
     },
     /// Some but not all of ZDA's day, month and year are present.
-    #[error("ZDA date partly empty: day {day:?}, month {month:?}, year {year:?}")]
+    #[error(
+        "ZDA date partly empty: day {}, month {}, year {}",
+        field(day),
+        field(month),
+        field(year)
+    )]
     PartialDate {
         /// Day, if present.
         day: Option<u8>,

@@ -21,6 +21,21 @@ impl UtcSecond {
     }
 }
 
+impl std::fmt::Display for UtcSecond {
+    /// `2026-12-17 01:06:11 UTC`, or `01:06:11 UTC (no date)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self.second_of_day;
+        if let Some(d) = self.date {
+            write!(f, "{d} ")?;
+        }
+        write!(f, "{:02}:{:02}:{:02} UTC", s / 3600, s / 60 % 60, s % 60)?;
+        if self.date.is_none() {
+            f.write_str(" (no date)")?;
+        }
+        Ok(())
+    }
+}
+
 /// Why the model refuses to lock, with the numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -44,7 +59,7 @@ pub enum Inconsistency {
         label_step_s: i64,
     },
     /// Two sentences for the same edge name different seconds or dates.
-    #[error("sentences for one edge disagree: {first:?} vs {second:?}")]
+    #[error("sentences for one edge disagree: {first} vs {second}")]
     SentencesDisagree {
         /// What the first sentence named.
         first: UtcSecond,
@@ -112,6 +127,34 @@ pub enum TimeStatus {
     },
     /// Consistent edges with a date: the host clock's offset is known.
     Locked(Lock),
+}
+
+impl std::fmt::Display for TimeStatus {
+    /// A few words for the status line, e.g. `locked`, `acquiring (3 of 5 edges)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NoPps {
+                last_edge_host_ns: None,
+            } => f.write_str("no PPS edge yet"),
+            Self::NoPps { .. } => f.write_str("PPS lost"),
+            Self::NoTimeSentence { unlabelled_edges } => {
+                write!(f, "no time sentence for {unlabelled_edges} edges")
+            }
+            Self::Inconsistent {
+                reason,
+                consistent_edges,
+            } => write!(
+                f,
+                "inconsistent ({reason}; {consistent_edges} consistent edges since)"
+            ),
+            Self::Acquiring {
+                consistent_edges,
+                needed,
+            } => write!(f, "acquiring ({consistent_edges} of {needed} edges)"),
+            Self::NoDate { .. } => f.write_str("no date (time of day only)"),
+            Self::Locked(_) => f.write_str("locked"),
+        }
+    }
 }
 
 /// What a lock knows.

@@ -9,7 +9,11 @@ use crate::id::PacketId;
 pub enum FrameError {
     /// An escape word `0xFFFFFF00` was not followed by a word <= 0xFF (the complement of a
     /// marker-like word), or was the last word of a packet. The packet is dropped.
-    #[error("bad escape in packet {id:?} at stream offset {offset}: next word {next:?}")]
+    #[error(
+        "bad escape in packet {} at stream offset {offset}: {}",
+        packet_name(id),
+        next_word(next)
+    )]
     BadEscape {
         /// Packet whose payload held the bad escape (`None`: a short id no table defines).
         id: Option<PacketId>,
@@ -21,7 +25,10 @@ pub enum FrameError {
     /// The un-escaped payload grew past the configured cap (or the bound of its packet type,
     /// [`PacketId::max_payload_words`]) before the next marker arrived.
     /// Only the marker word is skipped; the framer resynchronises on the following bytes.
-    #[error("payload of packet {id:?} at stream offset {offset} longer than {max} bytes")]
+    #[error(
+        "payload of packet {} at stream offset {offset} longer than {max} bytes",
+        packet_name(id)
+    )]
     PayloadTooLong {
         /// Packet whose payload was too long (`None`: a short id no table defines).
         id: Option<PacketId>,
@@ -80,4 +87,17 @@ pub enum RxpError {
     /// A known packet did not decode (that packet dropped).
     #[error(transparent)]
     Decode(#[from] DecodeError),
+}
+
+/// A packet id for error text; "of unknown id" for a short id no table defines.
+fn packet_name(id: &Option<PacketId>) -> String {
+    id.map_or_else(|| "of unknown id".to_owned(), |id| id.to_string())
+}
+
+/// The word after an escape, for error text.
+fn next_word(next: &Option<u32>) -> String {
+    next.map_or_else(
+        || "the packet ends after it".to_owned(),
+        |w| format!("next word {w:#010x}"),
+    )
 }

@@ -5,6 +5,7 @@ use std::fmt;
 /// A packet id: `main` selects the packet family, `sub` its version. A higher `sub` only appends
 /// fields to the layout of a lower one.
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PacketId {
     /// Major id.
     pub main: u16,

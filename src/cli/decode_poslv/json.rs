@@ -269,9 +269,9 @@ fn group_fields(o: &mut Obj, group: &Group) {
                 .f("payload_len", J::U(payload.len() as u64))
                 .f("payload_hex", hex(payload));
         }
-        other => {
-            o.f("unknown", J::Bool(true))
-                .f("debug", J::Str(format!("{other:?}")));
+        _ => {
+            // A type this decoder knows but this writer does not list field by field.
+            o.f("fields_shown", J::Bool(false));
         }
     }
 }
@@ -346,9 +346,9 @@ fn message_fields(o: &mut Obj, message: &Message) {
                 .f("payload_len", J::U(payload.len() as u64))
                 .f("payload_hex", hex(payload));
         }
-        other => {
-            o.f("unknown", J::Bool(true))
-                .f("debug", J::Str(format!("{other:?}")));
+        _ => {
+            // A type this decoder knows but this writer does not list field by field.
+            o.f("fields_shown", J::Bool(false));
         }
     }
 }

@@ -244,7 +244,7 @@ async fn hold_control(
                 Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
                     valid.saw(clock.now_ns());
                     if ack.response_code != ResponseCode::ACCEPTED {
-                        tracing::warn!(message = ack.message_id.0, code = ?ack.response_code, "POS refused a control message");
+                        tracing::warn!(message = ack.message_id.0, code = %ack.response_code, "POS refused a control message");
                     }
                     let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
                 }

@@ -148,7 +148,7 @@ impl ScannerControl {
         self.call(Request::MeasBusy { wait: true }).await?;
         let ident = match self.call(Request::Get(Property::InstIdent)).await? {
             Answer::Ident(s) => s,
-            other => format!("{other:?}"),
+            other => other.result_text().unwrap_or_else(|| "nothing".to_owned()),
         };
         if !ident.starts_with("VZ-400") {
             return Err(ControlError::WrongInstrument { ident });

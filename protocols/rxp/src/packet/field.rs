@@ -105,6 +105,7 @@ macro_rules! fixed_packet {
     ) => {
         $(#[$meta])*
         #[derive(Debug, Clone, PartialEq, Default)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize))]
         pub struct $name {
             $( $(#[$fmeta])* pub $field: $ty, )*
         }

@@ -10,6 +10,7 @@ use crate::packet::Body;
 
 /// `header` 1/0: instrument identity and the short-id table.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Header {
     /// Instrument type, `char[16]` (e.g. `VZ-400`; cutting tools overwrite it).
     pub type_id: String,
@@ -54,6 +55,7 @@ impl Body for Header {
 /// `header_ext` 43/0: a further list of (main, sub) ids. This crate appends it to the short-id
 /// table after the header's entries [INFERRED: harmless if the list only declares ids].
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct HeaderExt {
     /// The listed ids.
     pub ids: Vec<PacketId>,
@@ -89,6 +91,7 @@ fn id_list(bytes: &[u8]) -> Vec<PacketId> {
 /// `units` 2/0 .. `units_4` 2/4: scale factors of the raw measurement fields. Always take them
 /// from the stream; they differ between instruments.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Units {
     /// Layout version 0..=4 (the sub id; a newer sub decodes as 4 with its tail ignored).
     pub level: u8,
@@ -179,6 +182,7 @@ impl Body for Units {
 
 /// `scan_rect_fov` 5/0 and `scan_rect_fov_1` 5/1: the commanded scan pattern, degrees.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ScanRectFov {
     /// Minimum line (zenith) angle, degrees.
     pub theta_min_deg: f32,
@@ -238,6 +242,7 @@ impl Body for ScanRectFov {
 
 /// `range_finder_program` 38/0 and `range_finder_program_1` 38/1.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RangeFinderProgram {
     /// Measurement program number (`MEAS_SET_PROG`).
     pub meas_prog: u8,

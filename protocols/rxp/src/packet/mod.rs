@@ -40,6 +40,7 @@ pub trait Body {
 
 /// Direction of a line or frame start marker.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum ScanDirection {
     /// `line_start` 16/0 / `frame_start` 14/0: direction not given.
     Unspecified,
@@ -51,6 +52,7 @@ pub enum ScanDirection {
 
 /// A decoded packet. Unknown ids are kept as [`Packet::Unknown`], never an error.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[non_exhaustive]
 pub enum Packet {
     /// `header` 1/0.
@@ -123,13 +125,26 @@ pub enum Packet {
     UnsolicitedMessage(Box<UnsolicitedMessage>),
     /// `hk_time` 40/0.
     HkTime(HkTime),
-    /// Any other id: kept with its payload, counted by the reader.
+    /// Any other id: kept with its payload, counted by the reader (not serialised: its
+    /// payload means nothing without the layout).
+    #[cfg_attr(feature = "serde", serde(skip_serializing))]
     Unknown {
         /// The id.
         id: PacketId,
         /// Un-escaped payload.
         payload: Bytes,
     },
+}
+
+/// Bytes as lower-case hex, for the serialised form of packed payloads.
+#[cfg(feature = "serde")]
+pub(crate) fn serialize_hex<S: serde::Serializer>(bytes: &Bytes, s: S) -> Result<S::Ok, S::Error> {
+    use std::fmt::Write as _;
+    let mut hex = String::with_capacity(2 * bytes.len());
+    for b in bytes.iter() {
+        let _ = write!(hex, "{b:02x}");
+    }
+    s.serialize_str(&hex)
 }
 
 impl Packet {

@@ -25,6 +25,7 @@ pub const MAX_ECHO_FRAME_ELEMENTS: usize = 256;
 
 /// Absolute values of one shot as the packed forms carry them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ShotValues {
     /// Internal time: LSB of `time_unit_hi_prec` (hr) or of `time_unit` (32-bit, wraps).
     pub systime: u64,
@@ -66,6 +67,7 @@ impl ShotValues {
 
 /// `packed_key_laser_shot_2angles` 45/0 and `packed_key_laser_shot_2angles_hr` 63/0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PackedKeyShot {
     /// `_hr` form (63/0): 64-bit systime.
     pub hr: bool,
@@ -142,6 +144,7 @@ impl Body for PackedKeyShot {
 
 /// Base step of a shot frame: the difference shot1 - shot0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ShotStep {
     /// Systime step (u28 hr, u8 otherwise).
     pub systime_diff: u32,
@@ -155,6 +158,7 @@ pub struct ShotStep {
 
 /// One delta element of a shot frame (second-order difference from the base step).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ShotDelta {
     /// Systime correction (i18 hr, i2 otherwise).
     pub systime: i32,
@@ -172,10 +176,15 @@ pub struct ShotDelta {
 /// as an odd number of deltas; this crate's encoder only writes odd counts (an even count would
 /// leave a 16-bit zero padding that reads as one more no-echo shot).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PackedShotFrame {
     /// `_hr` form (64/0).
     pub hr: bool,
     /// Un-escaped payload.
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::packet::serialize_hex")
+    )]
     pub payload: Bytes,
 }
 
@@ -337,6 +346,7 @@ pub(crate) fn encode_shot_frame<'a>(
 
 /// Absolute values of one echo as the echo packets carry them (raw LSB).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RawEcho {
     /// Range, LSB of `range_unit`.
     pub range: i32,
@@ -365,6 +375,7 @@ impl RawEcho {
 
 /// `packed_key_echo` 47/0 and `packed_key_echo_hr` 65/0 (same layout).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PackedKeyEcho {
     /// `_hr` form (65/0).
     pub hr: bool,
@@ -413,6 +424,7 @@ impl Body for PackedKeyEcho {
 
 /// One 64-bit element of an echo frame: first-order differences to the previous echo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct EchoDelta {
     /// Range difference (i25 hr, i23 otherwise).
     pub range: i32,
@@ -433,10 +445,15 @@ const ECHO_32: [(usize, u32); 5] = [(0, 23), (23, 14), (37, 14), (51, 4), (55, 9
 /// `packed_frame_echo` 48/0 and `packed_frame_echo_hr` 66/0, as a view over the payload:
 /// 64-bit delta elements from bit 0.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PackedEchoFrame {
     /// `_hr` form (66/0).
     pub hr: bool,
     /// Un-escaped payload.
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::packet::serialize_hex")
+    )]
     pub payload: Bytes,
 }
 

@@ -8,6 +8,7 @@ use crate::packet::Body;
 
 /// Which packet a PPS pairing came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum PpsSource {
     /// `pps_sync` 12/0: systime u32 (`time_unit`), pps in ms.
     #[default]
@@ -44,6 +45,7 @@ impl PpsSource {
 
 /// UTC date and time of a PPS edge and the validity flags (`_ext` packets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PpsUtc {
     /// Year.
     pub year: u16,
@@ -78,6 +80,7 @@ impl PpsUtc {
 /// pps); counting it once is the caller's business. PPS packets arrive 0.2-0.33 s after their
 /// edge, in the middle of shot data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PpsSync {
     /// The packet this came from.
     pub source: PpsSource,
