@@ -13,5 +13,6 @@ pub mod demo;
 pub mod extract;
 pub mod report;
 pub mod scan;
+pub mod sniff;
 pub mod survey_io;
 pub mod timetag;

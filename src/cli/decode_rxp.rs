@@ -69,6 +69,11 @@ enum Mode {
 /// Runs `onesite decode rxp`.
 pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
     let name = args.file.display().to_string();
+    crate::sniff::expect_file(
+        &args.file,
+        &[crate::sniff::FileKind::RxpStream],
+        "an RXP stream",
+    )?;
     let mut file = File::open(&args.file).with_context(|| format!("cannot open {name}"))?;
     let mode = if args.summary {
         Mode::Summary
@@ -143,6 +148,11 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
     }
     eprintln!("{}", run.report(&decoder, &name, read_total));
+    let packets = decoder.framer().stats().packets;
+    anyhow::ensure!(
+        packets > 0,
+        "{name} holds no RXP packet ({read_total} bytes read)"
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -407,13 +417,33 @@ fn packet_json(out: &mut String, offset: u64, id: PacketId, payload_len: usize, 
                 .collect();
             format!("null,\"payload_hex\":\"{hex}\"")
         }
-        known => serde_json::to_string(&format!("{known:?}")).unwrap_or_else(|_| "null".into()),
+        known => packet_fields(known),
     };
     let _ = writeln!(
         out,
         "{{\"offset\":{offset},\"main\":{},\"sub\":{},\"name\":\"{name}\",\"payload_bytes\":{payload_len},\"packet\":{detail}}}",
         id.main, id.sub
     );
+}
+
+/// A known packet's fields as a JSON object (`null` for packets without fields, e.g.
+/// `meas_start`); the packet type is in `name`.
+fn packet_fields(packet: &Packet) -> String {
+    let value = match serde_json::to_value(packet) {
+        // Externally tagged: `{"Header": {...}}`, `{"LineStart": "Up"}`, or `"MeasStart"`.
+        Ok(serde_json::Value::Object(mut map)) if map.len() == 1 => map
+            .values_mut()
+            .next()
+            .map(serde_json::Value::take)
+            .unwrap_or_default(),
+        _ => serde_json::Value::Null,
+    };
+    let value = match value {
+        serde_json::Value::Object(_) => value,
+        serde_json::Value::Null => value,
+        other => serde_json::json!({ "value": other }),
+    };
+    value.to_string()
 }
 
 fn lock_index(l: LockState) -> usize {

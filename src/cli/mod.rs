@@ -11,6 +11,7 @@ pub mod decode_rxp;
 pub mod demo;
 pub mod fit;
 pub mod report;
+pub mod residual_table;
 pub mod run_daemon;
 pub mod status;
 pub mod survey;
