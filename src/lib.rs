@@ -11,6 +11,7 @@ pub mod daemon;
 #[cfg(feature = "demo")]
 pub mod demo;
 pub mod extract;
+pub mod fsio;
 pub mod scan;
 pub mod survey_io;
 pub mod timetag;

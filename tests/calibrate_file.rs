@@ -209,3 +209,89 @@ fn writes_atomically_and_keeps_every_previous_file() {
         .collect();
     assert_eq!(names.len(), 2, "{names:?}");
 }
+
+/// Stops the write after one step, as a crash there would, and records what a reader of the
+/// folder sees at every step reached (before any clean-up of the error path).
+struct CrashAfter {
+    step: onesite::fsio::Step,
+    path: std::path::PathBuf,
+    seen: Vec<(onesite::fsio::Step, CalibrationFile, Vec<String>)>,
+}
+
+impl onesite::fsio::Steps for CrashAfter {
+    fn after(&mut self, step: onesite::fsio::Step) -> std::io::Result<()> {
+        let file = CalibrationFile::read(&self.path)
+            .unwrap_or_else(|e| panic!("after {step:?} the path holds no valid file: {e}"));
+        file.check_consistency(1e-9).unwrap();
+        let history = std::fs::read_dir(self.path.parent().unwrap().join("history"))
+            .map(|d| {
+                d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        self.seen.push((step, file, history));
+        if step == self.step {
+            Err(std::io::Error::other("injected crash"))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+#[test]
+fn a_failure_at_each_step_of_the_write_leaves_a_valid_file() {
+    use onesite::fsio::Step;
+    let old = paper_example("2026-12-12T22:00:00Z");
+    let mut new = paper_example("2026-12-13T08:00:00Z");
+    new.mounting = MountingSection::new(
+        &Rotation3::from_euler_angles(0.1, 0.2, 0.3),
+        &Vector3::new(0.5, -0.25, 1.0),
+    );
+    new.exports = ExportsSection::new(
+        &Rotation3::from_euler_angles(0.1, 0.2, 0.3),
+        &Vector3::new(0.5, -0.25, 1.0),
+    );
+    assert_ne!(old, new);
+    for crash in Step::ALL {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("calibration.toml");
+        old.write_atomic(&path).unwrap();
+        let mut hook = CrashAfter {
+            step: crash,
+            path: path.clone(),
+            seen: Vec::new(),
+        };
+        let err = new.write_atomic_with(&path, &mut hook).unwrap_err();
+        assert!(err.to_string().contains("injected crash"), "{err}");
+        // Every step up to the crash was reached, in order.
+        let reached: Vec<Step> = hook.seen.iter().map(|s| s.0).collect();
+        let expected: Vec<Step> = Step::ALL.into_iter().filter(|s| *s <= crash).collect();
+        assert_eq!(reached, expected);
+        for (step, file, history) in &hook.seen {
+            // The old file until the rename, the new one from it on.
+            let want = if *step >= Step::Renamed { &new } else { &old };
+            assert_eq!(file, want, "after {step:?}");
+            // The old file is in history from the link on.
+            let linked = *step >= Step::HistoryLinked;
+            assert_eq!(
+                history.len(),
+                usize::from(linked),
+                "after {step:?}: {history:?}"
+            );
+        }
+        // After the failure (clean-up done) the path still holds a whole file.
+        let after = CalibrationFile::read(&path).unwrap();
+        assert_eq!(&after, if crash >= Step::Renamed { &new } else { &old });
+        if crash >= Step::HistoryLinked {
+            let kept = dir
+                .path()
+                .join("history")
+                .join("calibration.2026-12-12T22_00_00Z.toml");
+            assert_eq!(CalibrationFile::read(&kept).unwrap(), old);
+        }
+        // The next write goes through and keeps whatever was there.
+        let moved = new.write_atomic(&path).unwrap().unwrap();
+        assert_eq!(CalibrationFile::read(&moved).unwrap(), after);
+        assert_eq!(CalibrationFile::read(&path).unwrap(), new);
+    }
+}

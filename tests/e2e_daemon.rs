@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use onesite::daemon::clock::SystemClock;
 use onesite::daemon::config::Config;
+use onesite::daemon::disk::{self, DiskGauge};
 use onesite::daemon::run::{run, RunOptions, RunOutcome};
 use onesite::demo::{daemon_config, prepare_site, Truth};
 use onesite_acquisition::{Abandonment, Link, Refusal, SessionPlan, StopOutcome};
@@ -135,8 +136,16 @@ fn assert_close_to_truth(outcome: &RunOutcome, truth: &Truth) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_clean_run_calibrates_within_its_accuracy() {
-    let (outcome, truth, dir) =
-        run_scenario(small_scenario(), 3, 10.0, until_calibrated(), 150.0).await;
+    let mut shots = 0;
+    let (outcome, truth, dir) = run_scenario_with(
+        small_scenario(),
+        3,
+        10.0,
+        until_calibrated(),
+        150.0,
+        |c, _| shots = c.scanner.panorama.shots(),
+    )
+    .await;
     assert_close_to_truth(&outcome, &truth);
     assert_eq!(outcome.status.pos_rejected, 0, "{}", outcome.status);
     assert_eq!(outcome.status.rxp_rejected, 0, "{}", outcome.status);
@@ -153,6 +162,13 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
             .unwrap_or(0);
         assert!(len > 0, "{f} is missing or empty");
     }
+    // The disk check's estimate bounds the recording it was made for.
+    let recorded = std::fs::metadata(session.join("scan-001.rxp"))
+        .unwrap()
+        .len();
+    let estimate = disk::expected_scan_bytes(shots);
+    eprintln!("scan of {shots} shots: {recorded} B recorded, {estimate} B estimated");
+    assert!(recorded <= estimate, "{recorded} B > {estimate} B");
     let names: Vec<&str> = outcome.phases.iter().map(|(n, _)| n.as_str()).collect();
     for state in [
         "waiting-for-pos",
@@ -327,4 +343,60 @@ async fn an_unaligned_pos_keeps_the_daemon_waiting_and_the_control_link_alive() 
         "the control link did not stay up: {control:?}"
     );
     assert!(control[0].contains("connected to"), "{control:?}");
+}
+
+/// The disk reports less free space than the scan needs: the stop is refused with that reason
+/// before anything is armed. Old session folders beyond `[sessions] keep` are deleted at the
+/// start, oldest first, and logged; the running one and other folders stay.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_disk_too_small_refuses_the_stop_and_old_sessions_are_pruned() {
+    let options = RunOptions {
+        disk: DiskGauge::fixed(5_000_000),
+        ..for_stops(1)
+    };
+    let old = [
+        "2026-12-01T08-00-00Z",
+        "2026-12-02T08-00-00Z",
+        "2026-12-03T08-00-00Z",
+    ];
+    let mut needed = 0;
+    let (outcome, _, dir) = run_scenario_with(small_scenario(), 5, 10.0, options, 150.0, |c, _| {
+        c.sessions.keep = Some(2);
+        needed = disk::needed_bytes(c.scanner.panorama.shots(), c.sessions.min_free_bytes());
+        for name in old {
+            let f = c.output.folder.join(name);
+            std::fs::create_dir_all(&f).unwrap();
+            std::fs::write(f.join("pos.bin"), [0u8; 100]).unwrap();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::fs::create_dir_all(c.output.folder.join("notes")).unwrap();
+    })
+    .await;
+    assert_eq!(outcome.stops.len(), 1, "{:?}", outcome.failures());
+    assert_eq!(
+        outcome.stops[0].outcome,
+        StopOutcome::Refused(Refusal::DiskSpace {
+            needed_bytes: needed,
+            available_bytes: 5_000_000
+        })
+    );
+    assert_eq!(outcome.stops[0].scan, None);
+    let sessions = dir.path().join("sessions");
+    assert!(!sessions.join("s/scan-001.rxp").exists());
+    let events = std::fs::read_to_string(sessions.join("s/events.jsonl")).unwrap();
+    assert!(
+        events.contains("the disk has 5.00 MB free but the scan needs"),
+        "{events}"
+    );
+    assert_eq!(
+        events.matches("\"event\":\"session-deleted\"").count(),
+        2,
+        "{events}"
+    );
+    let mut left: Vec<String> = std::fs::read_dir(&sessions)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, vec![old[2], "notes", "s"]);
 }

@@ -109,6 +109,10 @@ pub struct AcquisitionConfig {
     pub max_unlocked_fraction: f64,
     /// When the session is over.
     pub session: SessionPlan,
+    /// Free disk space a scan needs before it is armed: its expected recording with margin,
+    /// plus the reserve the daemon keeps, bytes (0: no check). Compared with the last
+    /// [`crate::Event::DiskSpace`].
+    pub min_free_bytes: u64,
 }
 
 impl Default for AcquisitionConfig {
@@ -122,6 +126,7 @@ impl Default for AcquisitionConfig {
             deadlines: Deadlines::default(),
             max_unlocked_fraction: 1e-4,
             session: SessionPlan::default(),
+            min_free_bytes: 0,
         }
     }
 }

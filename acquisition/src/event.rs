@@ -196,6 +196,14 @@ pub enum Event {
         /// Ok, or why not.
         result: Result<(), ExternalError>,
     },
+    /// The free space of the disk the session is recorded on, as the daemon measured it (before
+    /// a stop and after deleting old sessions). A scan is armed only when the last reading holds
+    /// [`crate::AcquisitionConfig::min_free_bytes`]; without any reading the core does not
+    /// check.
+    DiskSpace {
+        /// Free space available to the daemon, bytes.
+        available_bytes: u64,
+    },
     /// A deadline given by `poll_timeout` passed (or any wake-up: the core checks its deadlines
     /// on every event).
     Timer,

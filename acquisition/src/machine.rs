@@ -109,6 +109,7 @@ pub struct Acquisition {
     last_nav_ns: i64,
     links: Links,
     scanner_clock: Option<ScannerClock>,
+    disk_available: Option<u64>,
     armed: Option<ScanId>,
     stops_declared: u32,
     scans_commanded: u32,
@@ -132,6 +133,7 @@ impl Acquisition {
             last_nav_ns: i64::MIN,
             links: Links::default(),
             scanner_clock: None,
+            disk_available: None,
             armed: None,
             stops_declared: 0,
             scans_commanded: 0,
@@ -157,6 +159,11 @@ impl Acquisition {
     /// The scan being recorded, if any (never more than one).
     pub fn armed(&self) -> Option<ScanId> {
         self.armed
+    }
+
+    /// The disk's free space last reported, bytes.
+    pub fn disk_available(&self) -> Option<u64> {
+        self.disk_available
     }
 
     /// The scanner clock's last reported state.
@@ -221,6 +228,7 @@ impl Acquisition {
             Event::Nav(nav) => self.on_nav(nav),
             Event::Link { link, up } => self.on_link(link, up),
             Event::ScannerClock(c) => self.scanner_clock = Some(c),
+            Event::DiskSpace { available_bytes } => self.disk_available = Some(available_bytes),
             Event::RecordingArmed { scan } => {
                 if let Some(run) = self.current_scan(scan) {
                     run.armed = true;
@@ -433,6 +441,20 @@ impl Acquisition {
                 StopOutcome::Refused(Refusal::ScannerNotConnected),
             );
             return;
+        }
+        let needed_bytes = self.config.min_free_bytes;
+        if let Some(available_bytes) = self.disk_available {
+            if available_bytes < needed_bytes {
+                self.end_stop(
+                    stop,
+                    None,
+                    StopOutcome::Refused(Refusal::DiskSpace {
+                        needed_bytes,
+                        available_bytes,
+                    }),
+                );
+                return;
+            }
         }
         self.scans_commanded += 1;
         let scan = ScanId(self.scans_commanded);

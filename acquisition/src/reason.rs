@@ -32,8 +32,34 @@ pub enum Refusal {
         /// Echoes without any GPS time.
         untimed_echoes: u64,
     },
+    /// The disk cannot hold the scan's expected recording (plus the configured reserve); the
+    /// scan was not armed.
+    DiskSpace {
+        /// Free space the scan needs: its expected recording with margin, plus the reserve,
+        /// bytes.
+        needed_bytes: u64,
+        /// Free space the daemon last measured on the session's disk, bytes.
+        available_bytes: u64,
+    },
     /// The calibration's own tests refused the stop (geometry, targets, POS quality).
     Calibration(ExternalError),
+}
+
+/// Bytes as the edge shows them: `12.3 GB`, `456 MB` (decimal units, three significant digits
+/// at most).
+fn bytes_text(b: u64) -> String {
+    let (v, unit) = match b {
+        0..=999_999 => (b as f64 / 1e3, "kB"),
+        1_000_000..=999_999_999 => (b as f64 / 1e6, "MB"),
+        _ => (b as f64 / 1e9, "GB"),
+    };
+    if v >= 100.0 {
+        format!("{v:.0} {unit}")
+    } else if v >= 10.0 {
+        format!("{v:.1} {unit}")
+    } else {
+        format!("{v:.2} {unit}")
+    }
 }
 
 impl fmt::Display for Refusal {
@@ -62,6 +88,15 @@ impl fmt::Display for Refusal {
                 "{:.4} % of the scene's echoes have no PPS-locked time (limit {:.4} %, {untimed_echoes} without any time)",
                 unlocked_fraction * 100.0,
                 limit * 100.0
+            ),
+            Refusal::DiskSpace {
+                needed_bytes,
+                available_bytes,
+            } => write!(
+                f,
+                "the disk has {} free but the scan needs {} (its expected recording plus the reserve)",
+                bytes_text(*available_bytes),
+                bytes_text(*needed_bytes)
             ),
             Refusal::Calibration(e) => write!(f, "calibration refused: {e}"),
         }
@@ -153,5 +188,24 @@ impl fmt::Display for Abandonment {
                 "writing the calibration file did not finish within {deadline_s:.0} s"
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn disk_space_is_one_sentence_in_decimal_units() {
+        let r = Refusal::DiskSpace {
+            needed_bytes: 2_600_000_000,
+            available_bytes: 812_345_678,
+        };
+        assert_eq!(
+            r.to_string(),
+            "the disk has 812 MB free but the scan needs 2.60 GB (its expected recording plus the reserve)"
+        );
+        assert_eq!(bytes_text(999), "1.00 kB");
+        assert_eq!(bytes_text(12_345_678_901), "12.3 GB");
     }
 }

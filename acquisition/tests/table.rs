@@ -462,3 +462,52 @@ fn states_render_as_sentences() {
         "the scanner.data link went down during the scan"
     );
 }
+
+#[test]
+fn a_disk_too_small_for_the_scan_refuses_the_stop_before_arming() {
+    let needed = 2_600_000_000;
+    // (free space reported, whether the scan is armed)
+    for (available, armed) in [
+        (None, true),
+        (Some(needed - 1), false),
+        (Some(0), false),
+        (Some(needed), true),
+        (Some(u64::MAX), true),
+    ] {
+        let mut c = config();
+        c.min_free_bytes = needed;
+        let mut h = Harness::new(c);
+        if let Some(available_bytes) = available {
+            h.event(Event::DiskSpace { available_bytes });
+        }
+        let cmds = h.stop_and_scan();
+        let arms = cmds
+            .iter()
+            .any(|c| matches!(c, Command::ArmRecording { .. }));
+        assert_eq!(arms, armed, "{available:?}");
+        assert_eq!(!scans_started(&cmds).is_empty(), armed, "{available:?}");
+        if !armed {
+            let refusal = Refusal::DiskSpace {
+                needed_bytes: needed,
+                available_bytes: available.unwrap(),
+            };
+            assert_eq!(stop_outcomes(&cmds), vec![StopOutcome::Refused(refusal)]);
+            assert!(h
+                .core
+                .state()
+                .to_string()
+                .contains("the scan needs 2.60 GB"));
+        }
+    }
+    // Space freed after the refusal: the next stop scans.
+    let mut c = config();
+    c.min_free_bytes = needed;
+    let mut h = Harness::new(c);
+    h.event(Event::DiskSpace { available_bytes: 1 });
+    h.stop_and_scan();
+    h.event(Event::DiskSpace {
+        available_bytes: needed * 2,
+    });
+    h.drive(1.0, 5.0);
+    assert_eq!(scans_started(&h.stop_and_scan()), vec![ScanId(1)]);
+}

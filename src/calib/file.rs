@@ -1,15 +1,17 @@
 //! The calibration file (TOML): the mounting parameters with their uncertainty, quality
 //! figures, the per-target table and exports of the same transformation for other tools.
 //!
-//! Written atomically (temporary file, fsync, rename, fsync of the folder); a previous file at
-//! the same path is moved into a `history/` folder beside it first, never overwritten.
+//! Written atomically ([`crate::fsio`]: temporary file, fsync, hard link of the previous file
+//! into a `history/` folder beside it, rename, fsync of the folder); history is never
+//! overwritten.
 
-use std::fs::{self, File};
-use std::io::Write;
+use std::fs;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+
+use crate::fsio;
 
 /// The comment header of every calibration file: frames and directions, as conventions.md.
 pub const HEADER: &str = "\
@@ -400,47 +402,42 @@ impl CalibrationFile {
         Self::from_toml_str(&text, path)
     }
 
-    /// Writes the file atomically at `path`; a file already there is first linked (or copied)
-    /// into `history/` beside it (named by its `created` time, never overwriting), then the new
-    /// one is renamed over it: at every instant `path` holds the old or the new calibration,
-    /// whatever crash comes between. Returns where the previous file went.
+    /// Writes the file atomically at `path` ([`crate::fsio`]); a file already there is first
+    /// linked (or copied) into `history/` beside it (named by its `created` time, never
+    /// overwriting), then the new one is renamed over it: at every instant `path` holds the old
+    /// or the new calibration, whatever crash comes between. Returns where the previous file
+    /// went.
     pub fn write_atomic(&self, path: &Path) -> Result<Option<PathBuf>, CalibFileError> {
+        self.write_atomic_with(path, &mut fsio::NoFaults)
+    }
+
+    /// [`Self::write_atomic`] with a hook after each step of the write (tests stop it there).
+    pub fn write_atomic_with<S: fsio::Steps>(
+        &self,
+        path: &Path,
+        steps: &mut S,
+    ) -> Result<Option<PathBuf>, CalibFileError> {
         let text = self.to_toml_string()?;
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-            _ => PathBuf::from("."),
-        };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "calibration.toml".into());
-        fs::create_dir_all(&dir).map_err(io_err(&dir))?;
-        let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-        {
-            let mut f = File::create(&tmp).map_err(io_err(&tmp))?;
-            f.write_all(text.as_bytes()).map_err(io_err(&tmp))?;
-            f.sync_all().map_err(io_err(&tmp))?;
-        }
-        let moved = if path.exists() {
-            Some(keep_in_history(path, &dir)?)
+        let history = if path.exists() {
+            Some(history_name(path)?)
         } else {
             None
         };
-        fs::rename(&tmp, path).map_err(io_err(path))?;
-        if let Ok(d) = File::open(&dir) {
-            // Persist the renames; not all platforms allow syncing a folder.
-            let _ = d.sync_all();
-        }
-        Ok(moved)
+        let options = fsio::Options {
+            durability: fsio::Durability::Synced,
+            keep_previous: history.as_deref(),
+        };
+        fsio::write_with(path, text.as_bytes(), options, steps).map_err(|e| CalibFileError::Io {
+            path: e.path,
+            error: e.source,
+        })
     }
 }
 
-/// Keeps a copy of `path` in `dir/history/` (a hard link where the file system allows, else a
-/// copy, synced), named `<stem>.<created>.toml` from its own `created` key (or `previous`
-/// when unreadable), with a counter when that name is taken. `path` itself stays in place.
-fn keep_in_history(path: &Path, dir: &Path) -> Result<PathBuf, CalibFileError> {
-    let history = dir.join("history");
-    fs::create_dir_all(&history).map_err(io_err(&history))?;
+/// Where `path` goes in `history/` beside it: `<stem>.<created>.toml` from its own `created`
+/// key (or `previous` when unreadable), with a counter when that name is taken.
+fn history_name(path: &Path) -> Result<PathBuf, CalibFileError> {
+    let history = fsio::folder_of(path).join("history");
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -465,14 +462,11 @@ fn keep_in_history(path: &Path, dir: &Path) -> Result<PathBuf, CalibFileError> {
         };
         let dest = history.join(name);
         if !dest.exists() {
-            if fs::hard_link(path, &dest).is_err() {
-                fs::copy(path, &dest).map_err(io_err(&dest))?;
-                File::open(&dest)
-                    .and_then(|f| f.sync_all())
-                    .map_err(io_err(&dest))?;
-            }
             return Ok(dest);
         }
     }
-    unreachable!("u32 counter exhausted")
+    Err(CalibFileError::Io {
+        path: history,
+        error: std::io::Error::other("no free history name"),
+    })
 }

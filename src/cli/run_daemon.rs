@@ -9,7 +9,8 @@ use tokio_util::sync::CancellationToken;
 
 use crate::daemon::clock::{Clock, SystemClock};
 use crate::daemon::config::Config;
-use crate::daemon::run::{self as hub, rfc3339, RunOptions};
+use crate::daemon::run::{self as hub, RunOptions};
+use crate::daemon::session::session_name;
 
 /// Arguments of `onesite run`.
 #[derive(Debug, clap::Args)]
@@ -30,7 +31,7 @@ pub fn run_daemon(args: RunArgs) -> anyhow::Result<ExitCode> {
     runtime.block_on(async move {
         let clock = Arc::new(SystemClock);
         let options = RunOptions {
-            session_name: rfc3339(clock.now_ns()).replace(':', "-"),
+            session_name: session_name(clock.now_ns()),
             session: onesite_acquisition::SessionPlan {
                 calibrations: args.once.then_some(1),
                 stops: None,

@@ -3,7 +3,7 @@
 //! formats: `crate::survey_io`; mathematics: `onesite_core::survey` and `onesite_core::crs`.
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
@@ -33,7 +33,8 @@ pub fn run(args: SurveyArgs) -> anyhow::Result<ExitCode> {
     let text = survey_io::format_targets_csv(&survey_io::header_notes(&input), &targets);
     match &args.output {
         Some(path) => {
-            write_atomically(path, text.as_bytes())?;
+            // Whole or not at all (`crate::fsio`): a failure leaves the old file in place.
+            crate::fsio::write(path, text.as_bytes(), crate::fsio::Options::default())?;
             eprintln!(
                 "onesite survey: {} targets from {} setups written to {}",
                 targets.len(),
@@ -47,28 +48,4 @@ pub fn run(args: SurveyArgs) -> anyhow::Result<ExitCode> {
             .context("cannot write to standard output")?,
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`: a reader
-/// never sees a half-written file, and a failure leaves the old file (if any) in place.
-fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        })
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", path.display()));
-    }
-    Ok(())
 }

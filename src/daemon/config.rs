@@ -81,6 +81,9 @@ pub struct Config {
     pub calibration: CalibrationSettings,
     /// Where sessions and calibration files go.
     pub output: OutputConfig,
+    /// How many old session folders are kept, and the disk they may use.
+    #[serde(default)]
+    pub sessions: SessionsConfig,
     /// How long each phase of a stop may take (the scan: its programmed duration at
     /// `scanner.measurement_rate_hz` plus the margins).
     #[serde(default)]
@@ -358,6 +361,55 @@ pub struct OutputConfig {
     pub calibration_file: PathBuf,
 }
 
+/// Retention of the session folders and the disk check before a scan (`[sessions]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
+pub struct SessionsConfig {
+    /// Most session folders kept below `output.folder`, the running one included; the oldest
+    /// are deleted beyond (absent: no limit on the count).
+    pub keep: Option<u32>,
+    /// Most disk the session folders may use together, GB (1e9 bytes); the oldest are deleted
+    /// beyond (absent: no limit). The running session is never deleted.
+    pub budget_gb: Option<f64>,
+    /// Free disk space kept beyond a scan's expected recording, GB: a scan is armed only when
+    /// the disk has both (room for the POS and NMEA captures, the log, the next session).
+    pub min_free_gb: f64,
+}
+
+impl Default for SessionsConfig {
+    fn default() -> Self {
+        Self {
+            keep: None,
+            budget_gb: None,
+            min_free_gb: 1.0,
+        }
+    }
+}
+
+impl SessionsConfig {
+    /// `budget_gb` in bytes.
+    pub fn budget_bytes(&self) -> Option<u64> {
+        self.budget_gb.map(gb_to_bytes)
+    }
+
+    /// `min_free_gb` in bytes.
+    pub fn min_free_bytes(&self) -> u64 {
+        gb_to_bytes(self.min_free_gb)
+    }
+}
+
+/// GB (1e9 bytes) to bytes, saturating; negative and NaN give 0 (refused by the check).
+fn gb_to_bytes(gb: f64) -> u64 {
+    let b = gb * 1e9;
+    if b.is_nan() || b <= 0.0 {
+        0
+    } else if b >= u64::MAX as f64 {
+        u64::MAX
+    } else {
+        b.round() as u64
+    }
+}
+
 impl Config {
     /// Reads and checks a configuration file; relative paths inside it are resolved against
     /// the file's folder.
@@ -452,6 +504,25 @@ impl Config {
                 self.scanner.measurement_rate_hz.to_string(),
                 "must be above 0 and at most 1.2 MHz",
             ));
+        }
+        if self.sessions.keep == Some(0) {
+            return Err(invalid(
+                "sessions.keep",
+                "0".into(),
+                "must be at least 1 (the running session)",
+            ));
+        }
+        for (key, v) in [
+            ("sessions.budget_gb", self.sessions.budget_gb.unwrap_or(0.0)),
+            ("sessions.min_free_gb", self.sessions.min_free_gb),
+        ] {
+            if !(v.is_finite() && (0.0..=1e9).contains(&v)) {
+                return Err(invalid(
+                    key,
+                    v.to_string(),
+                    "must be a number of GB from 0 to 1e9",
+                ));
+            }
         }
         let d = &self.deadlines;
         for (key, v) in [

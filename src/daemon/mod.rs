@@ -3,8 +3,10 @@
 pub mod backoff;
 pub mod clock;
 pub mod config;
+pub mod disk;
 pub mod drivers;
 pub mod pps;
+pub mod retention;
 pub mod run;
 pub mod session;
 pub mod status;

@@ -23,12 +23,14 @@ use tokio_util::sync::CancellationToken;
 
 use super::clock::SharedClock;
 use super::config::Config;
+use super::disk::{self, DiskGauge};
 use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
 use super::drivers::pos::{self, PosEvent};
 use super::drivers::scanner::{self, DataTask, ScannerCommand, ScannerEvent};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
 use super::drivers::LinkChange;
 use super::pps::PpsEdge;
+use super::retention;
 use super::session::{Event as LogEvent, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
@@ -52,6 +54,9 @@ pub struct RunOptions {
     pub session: SessionPlan,
     /// Receives the state name at every transition (progress display).
     pub phase: Option<watch::Sender<String>>,
+    /// Measures the free space of the sessions' disk (the operating system's figure by
+    /// default; tests hand in their own).
+    pub disk: DiskGauge,
 }
 
 /// What a run did.
@@ -151,6 +156,8 @@ struct Hub {
     gnss_model: Option<onesite_nmea::TimeModel>,
     /// Log lines of the synchronous handlers, written by `execute`.
     pending_logs: Vec<LogEvent>,
+    /// Whether the last free-space reading failed (logged once per failure spell).
+    disk_unreadable: bool,
 }
 
 /// The acquisition core's configuration from the daemon's.
@@ -174,6 +181,10 @@ pub fn acquisition_config(
         deadlines: config.deadlines,
         max_unlocked_fraction: calib.max_unlocked_fraction,
         session,
+        min_free_bytes: disk::needed_bytes(
+            config.scanner.panorama.shots(),
+            config.sessions.min_free_bytes(),
+        ),
     }
 }
 
@@ -307,9 +318,11 @@ pub async fn run(
         scenes: HashMap::new(),
         calibrations: HashMap::new(),
         pending_logs: Vec::new(),
+        disk_unreadable: false,
     };
     let first = hub.core.state().name();
     hub.report_phase(first);
+    hub.prune_sessions().await;
     let mut tick = tokio::time::interval(Duration::from_secs(1));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
@@ -326,7 +339,10 @@ pub async fn run(
             Some(edge) = recv_opt(&mut pps_rx) => hub.on_pps(edge).await,
             Some(f) = write_failures.recv() => hub.on_write_failure(f).await,
             () = sleep_opt(wake) => hub.feed(Event::Timer),
-            _ = tick.tick() => hub.write_status().await,
+            _ = tick.tick() => {
+                hub.measure_disk();
+                hub.write_status().await;
+            }
         }
         hub.execute().await;
         if hub.outcome.session_over {
@@ -834,6 +850,7 @@ impl Hub {
                 })
                 .await;
                 self.outcome.stops.push(record);
+                self.prune_sessions().await;
             }
         }
     }
@@ -875,6 +892,63 @@ impl Hub {
                     state: e.to_string(),
                 })
                 .await;
+            }
+        }
+    }
+
+    /// Deletes the oldest session folders beyond `[sessions]` `keep` and `budget_gb` (never
+    /// the running one), logs each, then measures the free space again.
+    async fn prune_sessions(&mut self) {
+        let limits = retention::Limits {
+            keep: self.config.sessions.keep,
+            budget_bytes: self.config.sessions.budget_bytes(),
+        };
+        if limits != retention::Limits::default() {
+            let parent = self.config.output.folder.clone();
+            let running = self.options.session_name.clone();
+            let result =
+                tokio::task::spawn_blocking(move || retention::apply(&parent, &running, limits))
+                    .await;
+            match result {
+                Ok(Ok((deleted, failed))) => {
+                    for d in deleted {
+                        tracing::info!(folder = %d.path.display(), bytes = d.bytes, "old session deleted");
+                        let host_time_ns = self.clock.now_ns();
+                        self.log(LogEvent::SessionDeleted {
+                            host_time_ns,
+                            folder: d.path.display().to_string(),
+                            bytes: d.bytes,
+                        })
+                        .await;
+                    }
+                    for (path, e) in failed {
+                        tracing::error!(folder = %path.display(), error = %e, "cannot delete an old session");
+                    }
+                }
+                Ok(Err(e)) => tracing::error!(
+                    folder = %self.config.output.folder.display(),
+                    error = %e,
+                    "cannot list the session folders"
+                ),
+                Err(e) => tracing::error!(error = %e, "the session retention task failed"),
+            }
+        }
+        self.measure_disk();
+    }
+
+    /// Hands the sessions' disk's free space to the core (which refuses a scan that would not
+    /// fit).
+    fn measure_disk(&mut self) {
+        match self.options.disk.available(self.session.folder()) {
+            Ok(available_bytes) => {
+                self.disk_unreadable = false;
+                self.feed(Event::DiskSpace { available_bytes });
+            }
+            Err(e) => {
+                if !self.disk_unreadable {
+                    tracing::warn!(error = %e, "cannot read the free disk space; scans are not checked against it");
+                }
+                self.disk_unreadable = true;
             }
         }
     }

@@ -7,7 +7,7 @@
 //! A write that fails (disk full, folder unwritable) is reported once as an error, that one
 //! capture stops growing, and acquisition goes on: what was written before stays on disk.
 
-use std::fs::{self, File, OpenOptions};
+use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
@@ -187,6 +187,15 @@ pub enum Event {
         /// Residual RMS, m.
         residual_rms_m: f64,
     },
+    /// An old session folder was deleted to hold `[sessions]` `keep` or `budget_gb`.
+    SessionDeleted {
+        /// Host time, ns.
+        host_time_ns: i64,
+        /// The folder.
+        folder: String,
+        /// Bytes it held.
+        bytes: u64,
+    },
     /// A capture or other file stopped being written.
     DiskError {
         /// Host time, ns.
@@ -224,35 +233,35 @@ impl Session {
     }
 }
 
-/// Replaces a file by one rename of a temporary file beside it, without an fsync: readers see
-/// the old or the new content, never a part (for `status.json`, rewritten every second; after a
-/// power loss it may be the older one).
-pub fn write_replacing(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, bytes)?;
-    fs::rename(&tmp, path)
+/// The name of a session folder started at host time `unix_ns` (ns since the Unix epoch): its
+/// RFC 3339 UTC time with `-` for `:`, e.g. `2026-12-12T22-00-00Z` (a fraction of a second is
+/// kept when there is one: `2026-12-12T22-00-00.25Z`).
+pub fn session_name(unix_ns: i64) -> String {
+    super::run::rfc3339(unix_ns).replace(':', "-")
 }
 
-/// Writes a file atomically: a temporary file beside it, fsync, rename over the target.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let mut file = OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
+/// Whether a folder name is one [`session_name`] makes (`YYYY-MM-DDTHH-MM-SS[.fraction]Z`):
+/// only such folders are ever deleted by the retention of old sessions.
+pub fn is_session_name(name: &str) -> bool {
+    let b = name.as_bytes();
+    let Some(rest) = b.strip_suffix(b"Z") else {
+        return false;
+    };
+    if rest.len() < 19 {
+        return false;
     }
-    fs::rename(&tmp, path)?;
-    if let Some(dir) = path.parent() {
-        // Make the rename itself durable; not all platforms allow opening a folder.
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-    Ok(())
+    let (stamp, fraction) = rest.split_at(19);
+    let stamp_ok = stamp.iter().enumerate().all(|(i, c)| match i {
+        4 | 7 | 13 | 16 => *c == b'-',
+        10 => *c == b'T',
+        _ => c.is_ascii_digit(),
+    });
+    let fraction_ok = match fraction {
+        [] => true,
+        [b'.', digits @ ..] => !digits.is_empty() && digits.iter().all(u8::is_ascii_digit),
+        _ => false,
+    };
+    stamp_ok && fraction_ok
 }
 
 #[cfg(test)]
@@ -278,10 +287,26 @@ mod tests {
             line,
             "{\"event\":\"stop\",\"gps_time_ns\":5,\"stop\":1,\"scan\":1,\"outcome\":\"refused\",\"reason\":\"moved\"}"
         );
-        write_replacing(&s.folder().join("status.json"), b"{\"state\":\"driving\"}").unwrap();
-        assert!(fs::read_to_string(s.folder().join("status.json"))
-            .unwrap()
-            .contains("driving"));
+    }
+
+    #[test]
+    fn session_names_are_recognised_and_nothing_else() {
+        let name = session_name(1_797_112_800_000_000_000);
+        assert_eq!(name, "2026-12-12T22-00-00Z");
+        assert!(is_session_name(&name));
+        assert!(is_session_name(&session_name(1_797_112_800_250_000_000)));
+        for other in [
+            "session",
+            "history",
+            "2026-12-12T22:00:00Z",
+            "2026-12-12T22-00-00",
+            "2026-12-12T22-00-00.Z",
+            "2026-12-12 22-00-00Z",
+            "x2026-12-12T22-00-00Z",
+            "2026-12-12T22-00-00Zx",
+        ] {
+            assert!(!is_session_name(other), "{other}");
+        }
     }
 
     #[cfg(target_os = "linux")]
@@ -290,7 +315,12 @@ mod tests {
         // /dev/full accepts the open and fails every write with ENOSPC.
         let mut c = Capture {
             path: "/dev/full".into(),
-            file: Some(OpenOptions::new().write(true).open("/dev/full").unwrap()),
+            file: Some(
+                fs::OpenOptions::new()
+                    .write(true)
+                    .open("/dev/full")
+                    .unwrap(),
+            ),
             written: 0,
             dropped: 0,
         };

@@ -15,8 +15,9 @@ use std::sync::Arc;
 use bytes::Bytes;
 use tokio::sync::{mpsc, oneshot};
 
-use super::session::{write_replacing, Capture, SessionError};
+use super::session::{Capture, SessionError};
 use crate::calib::RawSceneRecorder;
+use crate::fsio;
 
 /// Work items of the writer queue.
 enum Job {
@@ -281,9 +282,14 @@ fn run_job(job: Job, files: &mut HashMap<u64, Open>, failures: &mpsc::Sender<Wri
             }
         }
         Job::Replace { path, bytes } => {
-            if let Err(e) = write_replacing(&path, &bytes) {
+            // Replaced by one rename, without fsync (rewritten every second).
+            let options = fsio::Options {
+                durability: fsio::Durability::Cached,
+                keep_previous: None,
+            };
+            if let Err(e) = fsio::write(&path, &bytes, options) {
                 let _ = failures.try_send(WriteFailure {
-                    message: format!("cannot replace {}: {e}", path.display()),
+                    message: e.to_string(),
                     path,
                 });
             }

@@ -12,7 +12,7 @@ use onesite_sim::survey_out::simulate_survey;
 use crate::calib::SiteFile;
 use crate::daemon::config::{
     CalibrationSettings, Config, LinkConfig, OutputConfig, PanoramaConfig, PosConfig, PosDataPort,
-    RxpSource, ScannerConfig, SiteConfig, StopConfig,
+    RxpSource, ScannerConfig, SessionsConfig, SiteConfig, StopConfig,
 };
 use crate::extract::ExtractConfig;
 use crate::survey_io;
@@ -131,6 +131,13 @@ pub fn daemon_config(
             ..Default::default()
         },
         links: LinkConfig::default(),
+        // The demo's sessions are one run each, in their own folder: no retention, and a small
+        // reserve beyond the scan's expected recording.
+        sessions: SessionsConfig {
+            keep: None,
+            budget_gb: None,
+            min_free_gb: 0.1,
+        },
     })
 }
 
