@@ -184,7 +184,9 @@ fn the_report_shows_the_calibration_its_plots_and_inputs() {
         for b in &pano_marks {
             let (ta, pa) = theta_phi_deg(&Vector3::from(by_id(&a.0).scanner_xyz_m.unwrap()));
             let (tb, pb) = theta_phi_deg(&Vector3::from(by_id(&b.0).scanner_xyz_m.unwrap()));
-            if pa + 1.0 < pb {
+            // Phi is continuous on the plot across 0/360 where the targets straddle it.
+            let d = (pb - pa + 180.0).rem_euclid(360.0) - 180.0;
+            if d > 1.0 && d < 90.0 {
                 assert!(a.1 < b.1, "{} {} phi {pa} {pb}", a.0, b.0);
             }
             if ta + 1.0 < tb {
@@ -211,7 +213,11 @@ fn the_report_shows_the_calibration_its_plots_and_inputs() {
     // Parameters with both sigmas and verdicts against the recorded (default) tolerances.
     assert!(file.tolerances.is_some());
     assert!(html.contains("Mounting parameters") && html.contains("precision sigma"));
-    assert_eq!(count(&html, "<span class=\"pass\">pass</span>") + count(&html, "<span class=\"fail\">fail</span>"), 8 + 1);
+    assert_eq!(
+        count(&html, "<span class=\"pass\">pass</span>")
+            + count(&html, "<span class=\"fail\">fail</span>"),
+        8 + 1
+    );
     assert!(html.contains(&format!("{:.4}", file.mounting.lever_arm_m[0])));
     // Per-target table: every row.
     assert_eq!(
@@ -232,7 +238,10 @@ fn the_report_shows_the_calibration_its_plots_and_inputs() {
         let p = f.dir.join(name);
         assert!(html.contains(&sha256_hex(&p)), "{name}");
         let len = std::fs::metadata(&p).unwrap().len();
-        assert!(html.contains(&format!("<td class=\"n\">{len}</td>")), "{name}");
+        assert!(
+            html.contains(&format!("<td class=\"n\">{len}</td>")),
+            "{name}"
+        );
     }
     assert!(html.contains("VZ-400 serial S9999400"));
     assert!(html.contains("POS identity") && html.contains("not recorded"));
@@ -260,7 +269,12 @@ fn a_site_with_tight_tolerances_fails_the_lever_arm() {
     .unwrap();
     let out = f.dir.join("tight.html");
     let mut args: Vec<std::ffi::OsString> = vec!["report".into(), f.cal.clone().into()];
-    args.extend(["--site".into(), site.clone().into(), "-o".into(), out.clone().into()]);
+    args.extend([
+        "--site".into(),
+        site.clone().into(),
+        "-o".into(),
+        out.clone().into(),
+    ]);
     let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
     run(&refs);
     let html = std::fs::read_to_string(&out).unwrap();
@@ -308,10 +322,19 @@ fn the_change_is_in_mm_and_degrees() {
     let table = &html[html.find("<table class=\"change\">").unwrap()..];
     let table = &table[..table.find("</table>").unwrap()];
     assert!(table.contains("<td>lever arm x</td>"));
-    assert!(table.contains("<td class=\"n\">-5.00</td><td>mm</td>"), "{table}");
-    assert!(table.contains("<td class=\"n\">0.0200</td><td>deg</td>"), "{table}");
+    assert!(
+        table.contains("<td class=\"n\">-5.00</td><td>mm</td>"),
+        "{table}"
+    );
+    assert!(
+        table.contains("<td class=\"n\">0.0200</td><td>deg</td>"),
+        "{table}"
+    );
     // The 3D distance and the rotation between the two.
-    assert!(table.contains("<td class=\"n\">5.00</td><td>mm</td>"), "{table}");
+    assert!(
+        table.contains("<td class=\"n\">5.00</td><td>mm</td>"),
+        "{table}"
+    );
 }
 
 /// Chromium's binary, if installed.
@@ -347,7 +370,12 @@ fn headless_chromium_shows_the_plots() {
     let profile = f.dir.join("chromium-profile");
     let page = format!("file://{}", f.report.canonicalize().unwrap().display());
     let mut child = Command::new(&browser)
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars"])
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+        ])
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--screenshot={}", shot.display()))
         .arg("--window-size=1200,2000")
@@ -375,7 +403,10 @@ fn headless_chromium_shows_the_plots() {
     let channels = info.color_type.samples();
     assert!(channels >= 3 && info.bit_depth == png::BitDepth::Eight);
     let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
-    let non_white = pixels.iter().filter(|p| p[..3].iter().any(|&v| v < 235)).count();
+    let non_white = pixels
+        .iter()
+        .filter(|p| p[..3].iter().any(|&v| v < 235))
+        .count();
     let marker = pixels.iter().filter(|p| near(p, COLOUR_USED, 8)).count();
     let arrow = pixels.iter().filter(|p| near(p, COLOUR_ARROW, 8)).count();
     let fraction = non_white as f64 / pixels.len() as f64;
@@ -384,9 +415,16 @@ fn headless_chromium_shows_the_plots() {
         100.0 * fraction,
         start.elapsed().as_secs_f64()
     );
-    assert!(fraction > 0.03, "blank page: {:.2} % non-white", 100.0 * fraction);
+    assert!(
+        fraction > 0.03,
+        "blank page: {:.2} % non-white",
+        100.0 * fraction
+    );
     // Each used target is a filled disc of radius 5 px (about 78 px) on each plot.
     let used = file.quality.targets_used as usize;
-    assert!(marker >= 2 * used * 40, "{marker} marker pixels for {used} targets");
+    assert!(
+        marker >= 2 * used * 40,
+        "{marker} marker pixels for {used} targets"
+    );
     assert!(arrow >= 20, "{arrow} arrow pixels");
 }

@@ -134,7 +134,6 @@ pub fn test_name(reason: &RejectReason) -> &'static str {
         RejectReason::WrongRadius { .. } => "radius",
         RejectReason::Elongated { .. } => "elongation",
         RejectReason::NotRound { .. } => "roundness",
-        _ => "other",
     }
 }
 
@@ -219,11 +218,15 @@ pub fn rxp_identity(head: &[u8]) -> Option<String> {
         if packet.id != PacketId::HEADER {
             continue;
         }
-        let Ok(Packet::Header(h)) = Packet::decode(packet.id, &Bytes::copy_from_slice(packet.payload))
+        let Ok(Packet::Header(h)) =
+            Packet::decode(packet.id, &Bytes::copy_from_slice(packet.payload))
         else {
             return None;
         };
-        let clean = |s: &str| s.trim_matches(|c: char| c == '\0' || c.is_whitespace()).to_owned();
+        let clean = |s: &str| {
+            s.trim_matches(|c: char| c == '\0' || c.is_whitespace())
+                .to_owned()
+        };
         let mut parts = Vec::new();
         let (t, serial, build) = (clean(&h.type_id), clean(&h.serial), clean(&h.build));
         if !t.is_empty() {

@@ -90,7 +90,10 @@ pub struct CalibrateInputs<'a> {
 
 /// Records the input files (size, SHA-256), each stop's scanner identity (the scene's RXP
 /// `header`), the POS identity and the tolerances (the site's, or the defaults) in `file`.
-pub fn record_inputs(file: &mut CalibrationFile, inputs: &CalibrateInputs<'_>) -> anyhow::Result<()> {
+pub fn record_inputs(
+    file: &mut CalibrationFile,
+    inputs: &CalibrateInputs<'_>,
+) -> anyhow::Result<()> {
     let hash = |role: &str, path: &Path| {
         InputFile::read_with_head(role, path).with_context(|| format!("reading {}", path.display()))
     };

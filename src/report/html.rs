@@ -125,7 +125,7 @@ font-variant-numeric:tabular-nums}.pass{color:#fff;background:#1d7a35;padding:0 
 border-radius:3px}.fail{color:#fff;background:#b3261e;padding:0 6px;border-radius:3px}\
 .muted,.note{color:#666}.verdict{font-size:16px;margin:8px 0}code{font-size:12px}\
 .plots{display:flex;flex-wrap:wrap;gap:12px}.plots figure{margin:0}\
-figcaption{color:#444;max-width:570px;font-size:12px}\
+figcaption{color:#444;max-width:560px;font-size:12px}\
 svg.plot{background:#fff;border:1px solid #ccc}\
 svg .area{fill:#fbfbfb;stroke:#444;stroke-width:1}svg .grid{stroke:#e4e4e4;stroke-width:1}\
 svg .tick{stroke:#444;fill:#333;font-size:11px}svg text.tick{stroke:none}\
@@ -154,7 +154,11 @@ mod tests {
             escape(r#"<script>alert("x")</script> & 'y'"#),
             "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; &#39;y&#39;"
         );
-        let t = table("t", &["<h>"], &[vec![Cell::text("a<b"), Cell::num(f64::NAN, 2)]]);
+        let t = table(
+            "t",
+            &["<h>"],
+            &[vec![Cell::text("a<b"), Cell::num(f64::NAN, 2)]],
+        );
         assert!(t.contains("&lt;h&gt;") && t.contains("a&lt;b") && t.contains("n/a"));
     }
 }

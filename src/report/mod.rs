@@ -131,7 +131,11 @@ pub fn render(r: &Report<'_>) -> String {
     let body = [
         head,
         sections::mounting(r),
-        section("plots", "Targets on the panorama and in plan view", &figures),
+        section(
+            "plots",
+            "Targets on the panorama and in plan view",
+            &figures,
+        ),
         sections::targets(r),
         sections::rejected(r),
         sections::change(r),

@@ -10,7 +10,7 @@ use super::svg::{
 use crate::calib::file::{CalibrationFile, TargetRow};
 
 /// Canvas of each plot (px).
-pub const PLOT_WIDTH: f64 = 570.0;
+pub const PLOT_WIDTH: f64 = 560.0;
 /// Canvas height of each plot (px).
 pub const PLOT_HEIGHT: f64 = 430.0;
 /// Length on the page of the largest residual arrow (px).
@@ -174,7 +174,13 @@ pub fn panorama(file: &CalibrationFile) -> String {
         }
         let (colour, hollow, class) = marker(m.row, m.predicted);
         p.circle(*phi, m.theta, 5.0, colour, hollow, class);
-        p.label(*phi, m.theta, 7.0, -6.0, &mark_label(m.row, file.calibration.stops));
+        p.label(
+            *phi,
+            m.theta,
+            7.0,
+            -6.0,
+            &mark_label(m.row, file.calibration.stops),
+        );
     }
     if let Some((px_per_mm, bar_mm)) = scale {
         p.scale_bar(bar_mm * px_per_mm, &format!("residual {bar_mm} mm"));

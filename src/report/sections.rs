@@ -167,7 +167,10 @@ pub fn targets(r: &Report<'_>) -> String {
         };
         let angle = |v: f64| {
             if predicted {
-                Cell::Html(format!(r#"<span class="muted">{}</span>"#, escape(&num(v, 3))))
+                Cell::Html(format!(
+                    r#"<span class="muted">{}</span>"#,
+                    escape(&num(v, 3))
+                ))
             } else {
                 Cell::num(v, 3)
             }
@@ -419,7 +422,10 @@ pub fn inputs(r: &Report<'_>) -> String {
         "about",
         &["", ""],
         &[
-            vec![Cell::text("calibration file"), Cell::text(r.file_name.clone())],
+            vec![
+                Cell::text("calibration file"),
+                Cell::text(r.file_name.clone()),
+            ],
             vec![Cell::text("site"), Cell::text(c.site.clone())],
             vec![Cell::text("created"), Cell::text(c.created.clone())],
             vec![Cell::text("method"), Cell::text(c.method.clone())],

@@ -400,7 +400,10 @@ mod tests {
 
     #[test]
     fn ticks_are_round_and_inside() {
-        assert_eq!(nice_ticks(0.0, 10.0, 5), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
+        assert_eq!(
+            nice_ticks(0.0, 10.0, 5),
+            vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+        );
         let t = nice_ticks(-3.3, 47.0, 6);
         assert_eq!(t.first(), Some(&0.0));
         assert!(t.iter().all(|v| (-3.3..=47.0).contains(v)));
