@@ -191,7 +191,7 @@ fn is_toml_line(line: &str) -> bool {
 #[non_exhaustive]
 pub enum SniffError {
     /// The file cannot be opened or read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot open {path}: {source}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -228,14 +228,18 @@ pub fn sniff_file(path: &Path) -> Result<FileKind, SniffError> {
 
 /// Checks that the file at `path` is one of `accepted` (also accepted: binary or text of no
 /// known kind when `accepted` holds a binary or a text kind, since a head cannot prove every
-/// file). `expected` names what the option takes ("a POS LV recording"). Returns the kind.
+/// file). `expected` names what the option takes ("a POS LV recording"). Returns the kind, or
+/// `None` when the file cannot be read: the reader then says why in its own words.
 pub fn expect_file(
     path: &Path,
     accepted: &[FileKind],
     expected: &str,
-) -> Result<FileKind, SniffError> {
-    let found = sniff_file(path)?;
-    check(path, found, accepted, expected)
+) -> Result<Option<FileKind>, SniffError> {
+    match sniff_file(path) {
+        Ok(found) => check(path, found, accepted, expected).map(Some),
+        Err(SniffError::Io { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// [`expect_file`] on a kind already sniffed.

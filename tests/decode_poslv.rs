@@ -532,7 +532,7 @@ fn cli_errors_name_the_file_and_the_reason() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("text.pcap is not a readable libpcap capture"),
+        stderr.contains("text.pcap is text of no known kind, not a pcap or pcapng capture"),
         "{stderr}"
     );
 
@@ -543,7 +543,8 @@ fn cli_errors_name_the_file_and_the_reason() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("looks like a pcap capture") && stderr.contains("--pcap"),
+        stderr.contains("capture.pcap is a pcap capture, not a POS LV recording")
+            && stderr.contains("--pcap"),
         "{stderr}"
     );
 }

@@ -298,6 +298,7 @@ fn simulated_session_commands_print_no_debug_text_and_wrong_files_are_named() {
     }
 
     // Wrong files: the reader names what it got, exit non-zero.
+    let (station, obs) = (d.join("station.toml"), d.join("observations.csv"));
     let cases: Vec<(Vec<&dyn AsRef<std::ffi::OsStr>>, &str)> = vec![
         (
             vec![&"decode", &"rxp", &pos],
@@ -344,18 +345,18 @@ fn simulated_session_commands_print_no_debug_text_and_wrong_files_are_named() {
             "is a CSV file, not a site file (TOML)",
         ),
         (
-            vec![&"fit", &"--from", &d.join("station.toml"), &"--to", &to],
+            vec![&"fit", &"--from", &station, &"--to", &to],
             "is a TOML file, not a point file (CSV)",
         ),
         (
-            vec![&"survey", &"--station", &d.join("observations.csv")],
+            vec![&"survey", &"--station", &obs],
             "is a CSV file, not a station file (TOML)",
         ),
         (
             vec![
                 &"survey",
                 &"--station",
-                &d.join("station.toml"),
+                &station,
                 &"--obs",
                 &scan,
             ],

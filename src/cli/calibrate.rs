@@ -214,24 +214,16 @@ fn read_one_scene(
 /// otherwise (`--scene` and `--pos` swapped, a pcap given as `--pos`...).
 fn check_inputs(args: &CalibrateArgs) -> anyhow::Result<()> {
     use crate::sniff::{expect_file, sniff_file, FileKind};
-    let pos = sniff_file(&args.pos)?;
-    if pos == FileKind::RxpStream {
-        if let Some(scene) = args.scenes.first() {
-            if sniff_file(scene)? == FileKind::PoslvStream {
-                bail!(
-                    "--scene and --pos are swapped: {} is a POS LV recording and {} an RXP stream",
-                    scene.display(),
-                    args.pos.display()
-                );
-            }
+    if let (Ok(FileKind::RxpStream), Some(scene)) = (sniff_file(&args.pos), args.scenes.first()) {
+        if let Ok(FileKind::PoslvStream) = sniff_file(scene) {
+            bail!(
+                "--scene and --pos are swapped: {} is a POS LV recording and {} an RXP stream",
+                scene.display(),
+                args.pos.display()
+            );
         }
     }
-    crate::sniff::check(
-        &args.pos,
-        pos,
-        &[FileKind::PoslvStream],
-        "a POS LV recording",
-    )?;
+    expect_file(&args.pos, &[FileKind::PoslvStream], "a POS LV recording")?;
     for scene in &args.scenes {
         expect_file(scene, &[FileKind::RxpStream], "an RXP stream")?;
     }
