@@ -41,6 +41,7 @@ fn paper_example(created: &str) -> CalibrationFile {
             pos_alignment: 0,
             pps_locked: true,
             unlocked_echo_fraction: 0.0,
+            untimed_echoes: 0,
         },
         exports: ExportsSection::new(&r, &t),
         targets: vec![

@@ -46,7 +46,9 @@ fn real_capture_streams_through_the_scene_buffer() {
     assert!(s.echoes_seen >= 177_208, "{}", s.echoes_seen);
     assert_eq!(s.echoes_timed(), s.echoes_kept);
     assert_eq!(s.echoes_kept, 177_208);
-    assert!(s.pps_locked());
+    // Every timed echo is locked, but the untimed ones make the scene honestly not locked.
+    assert_eq!(s.echoes_not_pps_locked, 0);
+    assert_eq!(s.pps_locked(), s.echoes_untimed == 0);
 
     // A high threshold keeps few echoes, and a tiny cap is reported, not exceeded.
     let capped = SceneBufferConfig {

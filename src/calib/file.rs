@@ -91,12 +91,17 @@ pub struct QualitySection {
     pub targets_rejected: u32,
     /// POS alignment status code over all stops (0 = full navigation).
     pub pos_alignment: u8,
-    /// Whether every scanner echo was PPS-locked.
+    /// Whether every scanner echo had a PPS-locked GPS time (none in holdover, none without
+    /// GPS time).
     pub pps_locked: bool,
-    /// Largest fraction of a stop's echoes that were not PPS-locked (accepted up to the
-    /// configured limit: a replay has no GPS time before its second PPS pulse).
+    /// Largest fraction of a stop's echoes without a PPS-locked GPS time, untimed echoes
+    /// included (accepted up to the configured limit).
     #[serde(default)]
     pub unlocked_echo_fraction: f64,
+    /// Echoes without any GPS time, over all stops: counted, not in the scenes (a recording
+    /// that starts before the scanner clock's second PPS pulse, a PPS lost beyond holdover).
+    #[serde(default)]
+    pub untimed_echoes: u64,
 }
 
 /// `[[targets]]`: one row per surveyed or extracted target and stop.

@@ -7,6 +7,7 @@ pub mod pos_input;
 mod report;
 pub mod scene;
 pub mod scene_rxp;
+pub mod session_replay;
 pub mod site;
 pub mod stop;
 

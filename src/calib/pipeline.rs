@@ -33,9 +33,9 @@ pub struct CalibrationConfig {
     pub min_matches: usize,
     /// Significance level of the outlier test (data snooping).
     pub outlier_alpha: f64,
-    /// Refuse scenes in which more than this fraction of the timed echoes were not
-    /// PPS-locked (holdover). Echoes without any GPS time (a replay before its second PPS
-    /// pulse) are not in the scene; a scene with none timed is refused.
+    /// Refuse scenes in which more than this fraction of the echoes had no PPS-locked GPS
+    /// time (holdover, or no GPS time at all: such echoes are not in the scene, so the
+    /// calibration cannot see that part of it); a scene with none timed is refused.
     pub max_unlocked_fraction: f64,
 }
 
@@ -223,13 +223,20 @@ impl Calibration {
         sigmas(&self.precision_covariance)
     }
 
-    /// Whether every timed echo of every stop was PPS-locked (stops with a small unlocked
-    /// fraction within the configured limit are accepted, but make this false).
+    /// Whether every echo of every stop had a PPS-locked GPS time: none in holdover, none
+    /// without GPS time (stops with a small unlocked fraction within the configured limit are
+    /// accepted, but make this false).
     pub fn pps_locked(&self) -> bool {
         self.stops.iter().all(|s| s.scene_stats.pps_locked())
     }
 
-    /// The largest fraction of echoes not PPS-locked over the stops.
+    /// Echoes without GPS time over the stops (not in the scenes: counted only).
+    pub fn untimed_echoes(&self) -> u64 {
+        self.stops.iter().map(|s| s.scene_stats.echoes_untimed).sum()
+    }
+
+    /// The largest fraction of echoes without a PPS-locked GPS time (holdover or none) over
+    /// the stops.
     pub fn unlocked_fraction(&self) -> f64 {
         self.stops
             .iter()
@@ -304,8 +311,9 @@ impl Calibrator {
             return Err(CalibrateError::Stop {
                 stop,
                 source: StopError::ScannerNotPpsLocked {
-                    unlocked: scene_stats.echoes_not_pps_locked,
-                    total: scene_stats.echoes_timed(),
+                    unlocked: scene_stats.echoes_not_locked(),
+                    total: scene_stats.echoes_seen,
+                    untimed: scene_stats.echoes_untimed,
                 },
             });
         }

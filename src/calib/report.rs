@@ -55,6 +55,7 @@ impl Calibration {
                 pos_alignment: alignment,
                 pps_locked: self.pps_locked(),
                 unlocked_echo_fraction: self.unlocked_fraction(),
+                untimed_echoes: self.untimed_echoes(),
             },
             exports: ExportsSection::new(&self.r_v_from_l, &self.lever_arm_m),
             targets: self
@@ -112,6 +113,17 @@ impl Calibration {
             used,
             self.outliers,
             self.stops.len()
+        );
+        let _ = writeln!(
+            s,
+            "scanner time: {}; {} echoes without GPS time, {:.4} % of a stop's echoes without a PPS-locked time at most",
+            if self.pps_locked() {
+                "every echo PPS-locked"
+            } else {
+                "not every echo PPS-locked"
+            },
+            self.untimed_echoes(),
+            100.0 * self.unlocked_fraction()
         );
         for (i, stop) in self.stops.iter().enumerate() {
             let rph = stop.solution.roll_pitch_heading_rad.map(f64::to_degrees);

@@ -88,16 +88,26 @@ impl SceneStats {
         self.echoes_seen - self.echoes_untimed
     }
 
-    /// Whether every timed echo was PPS-locked (and there was at least one).
+    /// Whether every echo of the scene had a PPS-locked GPS time: at least one echo, none in
+    /// holdover and none without GPS time (an untimed echo is a part of the scene the
+    /// calibration cannot see, e.g. the start of the rotation of a recording that lacks its
+    /// clock state).
     pub fn pps_locked(&self) -> bool {
-        self.echoes_timed() > 0 && self.echoes_not_pps_locked == 0
+        self.echoes_seen > 0 && self.echoes_not_pps_locked == 0 && self.echoes_untimed == 0
     }
 
-    /// Fraction of the timed echoes that were not PPS-locked (1 when none is timed).
+    /// Echoes without a PPS-locked GPS time: in holdover or untimed.
+    pub fn echoes_not_locked(&self) -> u64 {
+        self.echoes_not_pps_locked + self.echoes_untimed
+    }
+
+    /// Fraction of the echoes seen that had no PPS-locked GPS time (holdover or none at all;
+    /// 1 when no echo was seen): the acquisition core's
+    /// `SceneReport::unlocked_fraction`, tested against the same limit.
     pub fn unlocked_fraction(&self) -> f64 {
-        match self.echoes_timed() {
+        match self.echoes_seen {
             0 => 1.0,
-            n => self.echoes_not_pps_locked as f64 / n as f64,
+            n => self.echoes_not_locked() as f64 / n as f64,
         }
     }
 
@@ -365,14 +375,17 @@ mod tests {
         assert_eq!(buf.push(point(0, 1.0), true), Pushed::Below);
         assert_eq!(buf.push(point(1, 2.5), true), Pushed::Kept);
         assert!(buf.stats().pps_locked());
+        assert_eq!(buf.stats().unlocked_fraction(), 0.0);
+        // An echo without GPS time is counted honestly: not locked.
         buf.push_untimed();
-        assert!(buf.stats().pps_locked());
+        assert!(!buf.stats().pps_locked());
         assert_eq!(buf.stats().echoes_seen, 3);
         assert_eq!(buf.stats().echoes_timed(), 2);
-        assert_eq!(buf.stats().unlocked_fraction(), 0.0);
+        assert!((buf.stats().unlocked_fraction() - 1.0 / 3.0).abs() < 1e-12);
         buf.push(point(2, 3.0), false);
         assert!(!buf.stats().pps_locked());
-        assert!((buf.stats().unlocked_fraction() - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(buf.stats().echoes_not_locked(), 2);
+        assert!((buf.stats().unlocked_fraction() - 2.0 / 4.0).abs() < 1e-12);
         let mut none = SceneBuffer::new(SceneBufferConfig::default());
         none.push_untimed();
         assert_eq!(none.stats().unlocked_fraction(), 1.0);

@@ -7,12 +7,12 @@ use std::io::{self, Read};
 use std::path::Path;
 
 use nalgebra::Vector3;
-use onesite_rxp::RxpError;
+use onesite_rxp::{Measurement, RxpError};
 
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
 use crate::extract::ScenePoint;
 use crate::scan::feed::{read_ahead, SliceFeeder};
-use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanSink, TaggedEcho};
+use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
 /// Offers one time-tagged echo to the buffer: echoes without GPS time are only counted;
@@ -52,16 +52,88 @@ pub fn push_tagged_echo(buffer: &mut SceneBuffer, echo: &TaggedEcho<'_>) {
     }
 }
 
+/// Which echoes of a stream make the scene. The daemon records a scan from its arming on and
+/// keeps the echoes of its frame scan only: from the first `frame_start` to the `frame_stop`
+/// (or `meas_stop`) after it ([`FrameGate::first_frame`]). `onesite calibrate --session`
+/// replays a recording with the same gate, so that live and offline scenes hold the same
+/// echoes; a file given with `--scene` keeps every echo ([`FrameGate::every_echo`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameGate {
+    /// Every echo of the stream.
+    Every,
+    /// Before the first `frame_start`: echoes are not part of the scene.
+    WaitingForFrame,
+    /// Inside the frame scan.
+    InFrame,
+    /// After the frame scan: nothing more.
+    Done,
+}
+
+impl FrameGate {
+    /// The daemon's rule: the echoes of the first frame scan.
+    pub fn first_frame() -> Self {
+        Self::WaitingForFrame
+    }
+
+    /// Every echo.
+    pub fn every_echo() -> Self {
+        Self::Every
+    }
+
+    /// Whether an echo now belongs to the scene.
+    #[inline]
+    pub fn keeps(&self) -> bool {
+        matches!(self, Self::Every | Self::InFrame)
+    }
+
+    /// A `frame_start`; true when it opened the scene.
+    pub fn frame_start(&mut self) -> bool {
+        let opened = *self == Self::WaitingForFrame;
+        if opened {
+            *self = Self::InFrame;
+        }
+        opened
+    }
+
+    /// A `frame_stop` or `meas_stop`; true when it closed the scene.
+    pub fn frame_end(&mut self) -> bool {
+        let closed = *self == Self::InFrame;
+        if closed {
+            *self = Self::Done;
+        }
+        closed
+    }
+
+    /// Moves on a decoder event (frame markers); what it did: `Some(true)` opened, `Some(false)`
+    /// closed the scene.
+    pub fn on_event(&mut self, event: &ScanEvent) -> Option<bool> {
+        match event {
+            ScanEvent::Other(Measurement::FrameStart(_)) => self.frame_start().then_some(true),
+            ScanEvent::Other(Measurement::FrameStop | Measurement::MeasStop) => {
+                self.frame_end().then_some(false)
+            }
+            _ => None,
+        }
+    }
+}
+
 /// The decoder's echoes into a scene buffer, rejected packets counted.
 struct BufferSink<'a> {
     buffer: &'a mut SceneBuffer,
     errors: &'a mut u64,
+    gate: &'a mut FrameGate,
 }
 
 impl ScanSink for BufferSink<'_> {
     #[inline]
     fn echo(&mut self, echo: &TaggedEcho<'_>) {
-        push_tagged_echo(self.buffer, echo);
+        if self.gate.keeps() {
+            push_tagged_echo(self.buffer, echo);
+        }
+    }
+
+    fn event(&mut self, event: ScanEvent) {
+        self.gate.on_event(&event);
     }
 
     fn error(&mut self, _error: RxpError, _decoder: &ScanDecoder) {
@@ -78,6 +150,7 @@ pub struct LiveScene {
     /// Stream bytes not decoded yet (the end of an earlier `feed`).
     feeder: SliceFeeder,
     decode_errors: u64,
+    gate: FrameGate,
 }
 
 impl LiveScene {
@@ -94,7 +167,19 @@ impl LiveScene {
             buffer: SceneBuffer::new(buffer),
             feeder: SliceFeeder::new(),
             decode_errors: 0,
+            gate: FrameGate::every_echo(),
         })
+    }
+
+    /// Keeps only the echoes `gate` lets through (default: every echo).
+    pub fn with_gate(mut self, gate: FrameGate) -> Self {
+        self.gate = gate;
+        self
+    }
+
+    /// Where the gate is.
+    pub fn gate(&self) -> FrameGate {
+        self.gate
     }
 
     /// Takes the next bytes of the stream.
@@ -106,6 +191,7 @@ impl LiveScene {
         let mut sink = BufferSink {
             buffer: &mut self.buffer,
             errors: &mut self.decode_errors,
+            gate: &mut self.gate,
         };
         let decoder = &mut self.decoder;
         self.feeder.feed(bytes, |data| {
@@ -131,6 +217,7 @@ impl LiveScene {
         let mut sink = BufferSink {
             buffer: &mut self.buffer,
             errors: &mut self.decode_errors,
+            gate: &mut self.gate,
         };
         let decoder = &mut self.decoder;
         self.feeder.finish(|data| {
@@ -147,13 +234,26 @@ impl LiveScene {
 
 /// Reads a recorded RXP stream into a scene in 4 MiB reads on a second thread (overlapped
 /// with the decoding, [`read_ahead`]); `progress` gets the bytes read so far after each.
+/// Every echo of the stream is offered to the buffer.
 pub fn read_scene<R: Read + Send>(
     input: R,
     scan: ScanConfig,
     buffer: SceneBufferConfig,
+    progress: impl FnMut(u64),
+) -> io::Result<(Scene, u64)> {
+    read_scene_gated(input, scan, buffer, FrameGate::every_echo(), progress)
+}
+
+/// [`read_scene`] keeping only the echoes `gate` lets through (the daemon's recordings:
+/// [`FrameGate::first_frame`]).
+pub fn read_scene_gated<R: Read + Send>(
+    input: R,
+    scan: ScanConfig,
+    buffer: SceneBufferConfig,
+    gate: FrameGate,
     mut progress: impl FnMut(u64),
 ) -> io::Result<(Scene, u64)> {
-    let mut live = LiveScene::new(scan, buffer, None)?;
+    let mut live = LiveScene::new(scan, buffer, None)?.with_gate(gate);
     let mut total = 0u64;
     let mut failed = None;
     read_ahead(input, 4 << 20, |piece| {

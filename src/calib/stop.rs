@@ -211,13 +211,16 @@ pub enum StopError {
     },
     /// The scanner's echo times were not locked to the PPS.
     #[error(
-        "scanner time not PPS-locked: {unlocked} of {total} timed echoes (none timed if 0 of 0)"
+        "scanner time not PPS-locked: {unlocked} of {total} echoes without a PPS-locked GPS \
+         time, {untimed} of them without any GPS time"
     )]
     ScannerNotPpsLocked {
-        /// Timed echoes not locked.
+        /// Echoes not locked: in holdover or without GPS time.
         unlocked: u64,
-        /// Timed echoes in the scene.
+        /// Echoes in the scene, timed or not.
         total: u64,
+        /// Echoes without any GPS time (counted in `unlocked`).
+        untimed: u64,
     },
 }
 

@@ -9,8 +9,10 @@ use anyhow::{bail, Context};
 
 use crate::calib::pos_input::pos_records_from_bytes;
 use crate::calib::scene_rxp::read_scene;
+use crate::calib::session_replay::replay_session;
 use crate::calib::{
-    read_survey_csv, CalibrationConfig, Calibrator, SceneBufferConfig, SiteFile, SurveyedTarget,
+    read_survey_csv, CalibrationConfig, Calibrator, SceneBufferConfig, SceneStats, SiteFile,
+    SurveyedTarget,
 };
 use crate::extract::Threshold;
 use crate::scan::ScanConfig;
@@ -21,14 +23,18 @@ pub const EXIT_REFUSED: u8 = 2;
 
 /// Arguments of `onesite calibrate`.
 #[derive(Debug, clap::Args)]
-#[command(group(clap::ArgGroup::new("control").required(true).args(["targets", "site"])))]
+#[command(group(clap::ArgGroup::new("control").required(true).args(["targets", "site", "session"])))]
 pub struct CalibrateArgs {
+    /// A session folder written by the daemon: every calibrated stop again, from its
+    /// recordings, `pos.bin` and the site file, as the daemon did (same numbers).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenes", "pos", "threshold_db", "amplitude", "week"])]
+    pub session: Option<PathBuf>,
     /// A recorded 3D scan of one stop (`.rxp`); repeat for several stops.
-    #[arg(long = "scene", required = true, value_name = "STOP.rxp")]
+    #[arg(long = "scene", required_unless_present = "session", value_name = "STOP.rxp")]
     pub scenes: Vec<PathBuf>,
     /// The POS LV recording covering the scans (raw `$GRP` stream).
-    #[arg(long, value_name = "POS.bin")]
-    pub pos: PathBuf,
+    #[arg(long, value_name = "POS.bin", required_unless_present = "session")]
+    pub pos: Option<PathBuf>,
     /// Surveyed targets as written by `onesite survey` (`id,x_m,y_m,z_m,lat_deg,lon_deg,h_m`), or
     /// a coordinate export `id,e_m,n_m,h_m` with `# crs = "EPSG:..."` (and `# height = ...`)
     /// lines.
@@ -62,6 +68,12 @@ pub struct CalibrateArgs {
 
 /// Runs `onesite calibrate`.
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    if let Some(dir) = &args.session {
+        return run_session(dir, &args);
+    }
+    let Some(pos_path) = &args.pos else {
+        bail!("give --pos POS.bin (or --session DIR)");
+    };
     let (site_name, survey, mut config) = load_control(&args)?;
     if let Some(db) = args.threshold_db {
         config.extract.threshold = if args.amplitude {
@@ -76,9 +88,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
 
     let pos_bytes =
-        std::fs::read(&args.pos).with_context(|| format!("reading {}", args.pos.display()))?;
+        std::fs::read(pos_path).with_context(|| format!("reading {}", pos_path.display()))?;
     let (pos, pos_stats) = pos_records_from_bytes(&pos_bytes, args.week)
-        .with_context(|| format!("{}", args.pos.display()))?;
+        .with_context(|| format!("{}", pos_path.display()))?;
     let week = pos_stats.week.unwrap_or_default();
     eprintln!(
         "POS: {} navigation, {} performance, {} time-sync records (GPS week {week}; {} bad frames)",
@@ -99,13 +111,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let mut calibrator = Calibrator::new(config, survey);
     for (i, path) in args.scenes.iter().enumerate() {
         let scene = read_one_scene(path, scan, buffer)?;
-        eprintln!(
-            "stop {i}: {}: {} echoes, {} above the threshold, {:.2} % not PPS-locked",
-            path.display(),
-            scene.stats.echoes_seen,
-            scene.stats.echoes_kept,
-            100.0 * scene.stats.unlocked_fraction()
-        );
+        eprintln!("stop {i}: {}: {}", path.display(), scene_line(&scene.stats));
         if let Err(e) = calibrator.add_stop(&scene, &pos) {
             eprintln!("onesite calibrate: refused: {e}");
             return Ok(ExitCode::from(EXIT_REFUSED));
@@ -118,12 +124,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(EXIT_REFUSED));
         }
     };
-    let created = match &args.created {
-        Some(c) => c.clone(),
-        None => time::OffsetDateTime::now_utc()
-            .format(&time::format_description::well_known::Rfc3339)
-            .context("formatting the creation time")?,
-    };
+    let created = created_time(&args)?;
     let file = calibration.to_file(&created, &site_name);
     let previous = file
         .write_atomic(&args.output)
@@ -134,6 +135,80 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         println!("previous calibration kept as {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One line on a scene: echoes, kept, untimed, not PPS-locked.
+fn scene_line(s: &SceneStats) -> String {
+    format!(
+        "{} echoes, {} above the threshold, {} without GPS time, {:.4} % without a PPS-locked GPS time",
+        s.echoes_seen,
+        s.echoes_kept,
+        s.echoes_untimed,
+        100.0 * s.unlocked_fraction()
+    )
+}
+
+fn created_time(args: &CalibrateArgs) -> anyhow::Result<String> {
+    Ok(match &args.created {
+        Some(c) => c.clone(),
+        None => time::OffsetDateTime::now_utc()
+            .format(&time::format_description::well_known::Rfc3339)
+            .context("formatting the creation time")?,
+    })
+}
+
+/// `onesite calibrate --session DIR`: every stop the daemon calibrated, again, each written to
+/// the output in stop order as the daemon wrote them (earlier ones go to `history/`).
+fn run_session(dir: &Path, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let created = created_time(args)?;
+    let stops = replay_session(dir, |_, _| {})?;
+    let mut written = 0;
+    for stop in &stops {
+        let r = &stop.record;
+        for (scan, stats) in r.scans.iter().zip(&stop.scenes) {
+            eprintln!("stop {}: {scan}: {}", r.stop, scene_line(stats));
+        }
+        if stop.decode_errors > 0 {
+            eprintln!(
+                "stop {}: {} packets could not be decoded",
+                r.stop, stop.decode_errors
+            );
+        }
+        if !stop.window_matches {
+            eprintln!(
+                "stop {}: the scene's time window differs from the live one{}",
+                r.stop,
+                if r.replay_complete {
+                    ""
+                } else {
+                    " (the recording's PPS replay is incomplete)"
+                }
+            );
+        }
+        let calibration = match &stop.result {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("onesite calibrate: stop {}: refused: {e}", r.stop);
+                continue;
+            }
+        };
+        let file = calibration.to_file(&created, &stop.site_name);
+        let previous = file
+            .write_atomic(&args.output)
+            .with_context(|| format!("writing {}", args.output.display()))?;
+        println!("stop {}:", r.stop);
+        print!("{}", calibration.summary());
+        println!("written: {}", args.output.display());
+        if let Some(p) = previous {
+            println!("previous calibration kept as {}", p.display());
+        }
+        written += 1;
+    }
+    Ok(if written > 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_REFUSED)
+    })
 }
 
 /// The site name, surveyed targets and settings from `--site` or `--targets`.

@@ -35,6 +35,7 @@ pub fn run_daemon(args: RunArgs) -> anyhow::Result<ExitCode> {
                 calibrations: args.once.then_some(1),
                 stops: None,
             },
+            config_file: Some(args.config.clone()),
             ..RunOptions::default()
         };
         let cancel = CancellationToken::new();

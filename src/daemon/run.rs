@@ -25,18 +25,17 @@ use super::clock::SharedClock;
 use super::config::Config;
 use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
 use super::drivers::pos::{self, PosEvent};
-use super::drivers::scanner::{self, DataTask, ScannerCommand, ScannerEvent};
+use super::drivers::scanner::{self, DataTask, ReplayInfo, ScannerCommand, ScannerEvent};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
 use super::drivers::LinkChange;
 use super::pps::PpsEdge;
-use super::session::{Event as LogEvent, Session, SessionError};
+use super::session::{write_atomically, Event as LogEvent, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
-use crate::calib::pos_input::pos_records_from_bytes;
+use crate::calib::session_replay::{calibrate_recorded_stop, StopReplay};
 use crate::calib::site::SiteError;
 use crate::calib::{
-    calibrate_stop, Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile,
-    SurveyedTarget,
+    Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
 };
 use crate::extract::Threshold;
 use crate::scan::ScanConfig;
@@ -52,6 +51,8 @@ pub struct RunOptions {
     pub session: SessionPlan,
     /// Receives the state name at every transition (progress display).
     pub phase: Option<watch::Sender<String>>,
+    /// The configuration file the daemon was started with: copied into the session folder.
+    pub config_file: Option<PathBuf>,
 }
 
 /// What a run did.
@@ -132,6 +133,12 @@ struct Hub {
     pos_capture: Option<FileHandle>,
     nmea_capture: Option<FileHandle>,
     pos_ring: Vec<u8>,
+    /// POS data-port bytes received so far (`pos.bin`'s length while its capture is healthy).
+    pos_bytes: u64,
+    /// The site file's name in the session folder, once copied there.
+    site_copy: Option<String>,
+    /// How each finished recording replays: (file name, replay).
+    replays: HashMap<ScanId, (String, ReplayInfo)>,
     core: Acquisition,
     status: Status,
     site_name: String,
@@ -208,6 +215,14 @@ pub async fn run(
     let session = Session::create(&config.output.folder, &options.session_name)?;
     let (writer, mut write_failures) = Writer::start(WRITER_QUEUE).map_err(DaemonError::Writer)?;
     let events = open_capture(&writer, &session, "events.jsonl").await;
+    let site_copy = copy_inputs(
+        &writer,
+        session.folder(),
+        &config.site.file,
+        site.survey_csv.clone(),
+        options.config_file.clone(),
+    )
+    .await;
     let pos_capture = open_capture(&writer, &session, "pos.bin").await;
     let nmea_capture = if config.gnss.is_some() {
         open_capture(&writer, &session, "nmea.log").await
@@ -293,6 +308,9 @@ pub async fn run(
         pos_capture,
         nmea_capture,
         pos_ring: Vec::new(),
+        pos_bytes: 0,
+        site_copy,
+        replays: HashMap::new(),
         status,
         site_name: site.name.clone(),
         site_origin,
@@ -356,6 +374,53 @@ pub async fn run(
     let _ = hub.writer.run(|| ()).await;
     hub.outcome.status = hub.status.clone();
     Ok(hub.outcome)
+}
+
+/// Copies the site file (and its survey CSV when it names one by a relative path) and the
+/// daemon's configuration file into the session folder, on the writer thread, so that
+/// `onesite calibrate --session` finds everything there; the site file's name in the folder.
+async fn copy_inputs(
+    writer: &Writer,
+    folder: &std::path::Path,
+    site: &std::path::Path,
+    survey_csv: Option<PathBuf>,
+    config: Option<PathBuf>,
+) -> Option<String> {
+    let name = site.file_name()?.to_string_lossy().into_owned();
+    let (folder, site) = (folder.to_owned(), site.to_owned());
+    let copied = writer
+        .run(move || -> std::io::Result<String> {
+            std::fs::copy(&site, folder.join(&name))?;
+            let relative = survey_csv.filter(|p| {
+                p.is_relative()
+                    && p.components()
+                        .all(|c| matches!(c, std::path::Component::Normal(_)))
+            });
+            if let Some(csv) = relative {
+                let from = site.parent().unwrap_or(std::path::Path::new(".")).join(&csv);
+                let to = folder.join(&csv);
+                if let Some(parent) = to.parent() {
+                    std::fs::create_dir_all(parent)?;
+                }
+                std::fs::copy(from, to)?;
+            }
+            if let Some(config) = config {
+                std::fs::copy(config, folder.join("onesite.toml"))?;
+            }
+            Ok(name)
+        })
+        .await;
+    match copied {
+        Ok(Ok(name)) => Some(name),
+        Ok(Err(e)) => {
+            tracing::error!(error = %e, "cannot copy the site and configuration files into the session");
+            None
+        }
+        Err(e) => {
+            tracing::error!(error = %e, "cannot copy the site file into the session");
+            None
+        }
+    }
 }
 
 async fn open_capture(writer: &Writer, session: &Session, name: &str) -> Option<FileHandle> {
@@ -435,6 +500,7 @@ impl Hub {
     async fn on_pos(&mut self, ev: PosEvent) {
         match ev {
             PosEvent::Raw { bytes, .. } => {
+                self.pos_bytes += bytes.len() as u64;
                 self.pos_ring.extend_from_slice(&bytes);
                 if let Some(c) = &self.pos_capture {
                     if c.append(bytes).await.is_err() {
@@ -573,8 +639,15 @@ impl Hub {
                 scene,
                 raw_path,
                 raw_bytes,
+                replay,
             } => {
                 tracing::info!(%scan, path = %raw_path.display(), raw_bytes, "scene complete");
+                let name = raw_path
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                self.replays.clear();
+                self.replays.insert(scan, (name, replay));
                 let s = &scene.stats;
                 let report = SceneReport {
                     echoes_timed: s.echoes_timed(),
@@ -763,16 +836,76 @@ impl Hub {
         let week = self.week;
         let survey = self.survey.clone();
         let config = self.calib_config;
+        self.record_stop(stop, scan, &scene);
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
-                let (records, _) =
-                    pos_records_from_bytes(&bytes, week).map_err(|e| e.to_string())?;
-                calibrate_stop(&scene, &records, survey, config).map_err(|e| e.to_string())
+                calibrate_recorded_stop(&[&scene], &bytes, week, survey, config)
+                    .map_err(|e| e.to_string())
             })
             .await
             .unwrap_or_else(|e| Err(format!("the calibration task failed: {e}")));
             let _ = tx.send(Completion::Calibrated { stop, result }).await;
+        });
+    }
+
+    /// Writes `stop-NNN.toml` ([`StopReplay`]): what `onesite calibrate --session` needs to
+    /// calibrate this stop again to the same numbers.
+    fn record_stop(&mut self, stop: StopId, scan: ScanId, scene: &Scene) {
+        let (Some((file, replay)), Some(site), Some(first), Some(last)) = (
+            self.replays.get(&scan),
+            self.site_copy.clone(),
+            scene.stats.first_time,
+            scene.stats.last_time,
+        ) else {
+            return;
+        };
+        let scanner_week = match replay.label {
+            crate::timetag::TimeLabel::GpsWeek { week } => week,
+            crate::timetag::TimeLabel::UtcDay { .. } => return,
+        };
+        let record = StopReplay {
+            stop: stop.0,
+            scans: vec![file.clone()],
+            site,
+            pos: "pos.bin".into(),
+            pos_bytes: [
+                self.pos_bytes.saturating_sub(self.pos_ring.len() as u64),
+                self.pos_bytes,
+            ],
+            pos_week: self.week,
+            scanner_week,
+            replay_complete: replay.complete,
+            window_ns: [first.ns(), last.ns()],
+            untimed_echoes: scene.stats.echoes_untimed,
+            buffer: SceneBufferConfig {
+                threshold: scene.threshold,
+                max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
+            },
+            calibration: self.calib_config,
+        };
+        let text = match record.to_toml() {
+            Ok(t) => t,
+            Err(e) => {
+                tracing::error!(error = %e, "cannot write the stop's replay file");
+                return;
+            }
+        };
+        let path = self
+            .session
+            .folder()
+            .join(StopReplay::file_name(stop.0));
+        let writer = self.writer.clone();
+        tokio::spawn(async move {
+            let target = path.clone();
+            match writer
+                .run(move || write_atomically(&target, text.as_bytes()))
+                .await
+            {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => tracing::error!(path = %path.display(), error = %e, "stop file"),
+                Err(e) => tracing::error!(path = %path.display(), error = %e, "stop file"),
+            }
         });
     }
 

@@ -2,7 +2,10 @@
 //! stop offline. `pos.bin` (raw POS data-port bytes), `scan-NNN.rxp` (raw RXP of each scan),
 //! `nmea.log` (raw NMEA bytes), `events.jsonl` (state changes, how each stop ended, sync
 //! changes, counts of rejected frames) and `status.json` (the last status, replaced by a
-//! rename). The files are written by the daemon's writer thread (`daemon::writer`).
+//! rename); for `onesite calibrate --session`, a copy of the site file (and its survey CSV),
+//! of the configuration file (`onesite.toml`), and `stop-NNN.toml` for every calibrated stop
+//! ([`crate::calib::session_replay::StopReplay`]). The files are written by the daemon's
+//! writer thread (`daemon::writer`).
 //!
 //! A write that fails (disk full, folder unwritable) is reported once as an error, that one
 //! capture stops growing, and acquisition goes on: what was written before stays on disk.

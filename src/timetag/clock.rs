@@ -186,6 +186,12 @@ impl ClockModel {
         self.stats
     }
 
+    /// What has been added to the raw labels so far to unwrap them across label periods, ns
+    /// (a multiple of the period: one week after a week rollover of `pps_sync` labels).
+    pub fn label_offset_ns(&self) -> i64 {
+        self.label_offset_ns
+    }
+
     /// Drift of the current interval (rate / nominal - 1), ppm; `None` before two pulses.
     pub fn drift_ppm(&self) -> Option<f64> {
         let (a, b) = (self.older?, self.newest?);

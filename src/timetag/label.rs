@@ -40,6 +40,27 @@ impl TimeLabel {
         }
     }
 
+    /// The same labels counted from `offset_ns` later (a whole number of periods, as
+    /// [`super::ClockModel::label_offset_ns`] gives): a decoder that starts at a pulse the live
+    /// decoder had unwrapped by `offset_ns` gives the same GPS times with this label. `None`
+    /// when the offset is not a whole number of periods or the week or day leaves its range.
+    pub fn shifted(self, offset_ns: i64) -> Option<Self> {
+        if offset_ns % self.period_ns() != 0 {
+            return None;
+        }
+        let periods = offset_ns / self.period_ns();
+        match self {
+            Self::GpsWeek { week } => {
+                let week = u32::try_from(i64::from(week).checked_add(periods)?).ok()?;
+                (week <= MAX_WEEK).then_some(Self::GpsWeek { week })
+            }
+            Self::UtcDay { unix_day, leap_s } => Some(Self::UtcDay {
+                unix_day: unix_day.checked_add(periods)?,
+                leap_s,
+            }),
+        }
+    }
+
     /// GPS time of a label value (ns since the start of the first pulse's period, may exceed
     /// one period after a rollover), checked: an error when the week is above
     /// [`MAX_WEEK`], the label beyond ±[`onesite_core::time::MAX_CARRY_NS`], or the result
@@ -100,6 +121,29 @@ pub fn gps_week_of_utc(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shifted_labels_move_by_whole_periods() {
+        let w = TimeLabel::GpsWeek { week: 2000 };
+        assert_eq!(w.shifted(0), Some(w));
+        assert_eq!(w.shifted(NS_PER_WEEK), Some(TimeLabel::GpsWeek { week: 2001 }));
+        assert_eq!(w.shifted(-2 * NS_PER_WEEK), Some(TimeLabel::GpsWeek { week: 1998 }));
+        assert_eq!(w.shifted(NS_PER_S), None);
+        assert_eq!(TimeLabel::GpsWeek { week: 0 }.shifted(-NS_PER_WEEK), None);
+        let g = w.shifted(NS_PER_WEEK).unwrap().to_gps(5 * NS_PER_S).unwrap();
+        assert_eq!(g, w.to_gps(NS_PER_WEEK + 5 * NS_PER_S).unwrap());
+        let d = TimeLabel::UtcDay {
+            unix_day: 20_000,
+            leap_s: Some(18),
+        };
+        assert_eq!(
+            d.shifted(NS_PER_DAY),
+            Some(TimeLabel::UtcDay {
+                unix_day: 20_001,
+                leap_s: Some(18)
+            })
+        );
+    }
 
     #[test]
     fn civil_days() {

@@ -9,27 +9,29 @@ use std::path::PathBuf;
 
 use bytes::{Bytes, BytesMut};
 use onesite_acquisition::ScanId;
-use onesite_rxp::{Measurement, PacketId};
+use onesite_rxp::{Measurement, Packet, PacketId};
 use tokio::io::{AsyncRead, AsyncReadExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
 use super::{LinkChange, ValidSpan};
-use crate::calib::scene_rxp::push_echo_record;
+use crate::calib::scene_rxp::{push_echo_record, FrameGate};
 use crate::calib::{Scene, SceneBuffer, SceneBufferConfig};
 use crate::daemon::backoff::Backoff;
 use crate::daemon::clock::SharedClock;
 use crate::daemon::config::{LinkConfig, RxpSource};
 use crate::daemon::writer::{FileHandle, Writer};
-use crate::scan::{ScanConfig, ScanDecoder, ScanEvent};
+use crate::scan::{PpsReplay, ScanConfig, ScanDecoder, ScanEvent};
 use crate::timetag::{LockState, TimeLabel};
 
 /// Commands from the hub to the data task.
 #[derive(Debug)]
 pub enum ScannerCommand {
-    /// Record the next frame scan: raw bytes to `raw_path` (prefixed by the stream's header
-    /// packets, so the file is a valid `.rxp`), echoes into a scene buffer.
+    /// Record the next frame scan: raw bytes to `raw_path`, echoes into a scene buffer. The
+    /// file starts with the stream's header packets and the PPS packets that rebuild the live
+    /// clock model ([`crate::scan::replay`]), so it is a valid `.rxp` that decodes to the same
+    /// GPS times as the live stream did.
     Arm {
         /// The scan.
         scan: ScanId,
@@ -72,6 +74,8 @@ pub enum ScannerEvent {
         raw_path: PathBuf,
         /// Raw bytes written.
         raw_bytes: u64,
+        /// What decoding the file needs to give the live times.
+        replay: ReplayInfo,
     },
     /// The armed recording was lost (disconnect, disk error).
     SceneFailed {
@@ -82,6 +86,19 @@ pub enum ScannerEvent {
     },
     /// Packets rejected or undecodable so far.
     Rejected(u64),
+}
+
+/// How a recording replays: the label meaning to decode it with and how many PPS packets it
+/// starts with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayInfo {
+    /// The live label shifted by the live model's label unwrapping at the first replayed pulse
+    /// ([`TimeLabel::shifted`]): decode the recording with this.
+    pub label: TimeLabel,
+    /// PPS packets after the header packets.
+    pub pps_packets: usize,
+    /// Whether they rebuild the live clock model exactly ([`PpsReplay::is_complete`]).
+    pub complete: bool,
 }
 
 /// Where RXP bytes come from.
@@ -134,7 +151,9 @@ struct Recording {
     bytes: u64,
     buffer: SceneBuffer,
     raw_path: PathBuf,
-    frame_started: bool,
+    /// Which echoes make the scene: the same rule `onesite calibrate --session` applies.
+    gate: FrameGate,
+    replay: ReplayInfo,
 }
 
 /// A recording asked for and not yet started (it starts at the next measurement packet).
@@ -256,7 +275,9 @@ async fn read_stream(
     cancel: &CancellationToken,
 ) -> (String, Option<ScanId>) {
     let mut armed: Option<Armed> = None;
+    let label = config.label;
     let mut decoder = ScanDecoder::new(config);
+    let mut replay = PpsReplay::new();
     let mut pending = BytesMut::with_capacity(1 << 20);
     // Raw bytes not yet known to be past: `window` starts at stream offset `window_start`.
     let mut window = BytesMut::new();
@@ -300,6 +321,9 @@ async fn read_stream(
         };
         let host_ns = clock.now_ns();
         let bytes = &chunk[..n];
+        // The window always follows the stream (from the current packet on): the prologue,
+        // the start of a recording and the raw PPS packets are cut from it.
+        window.extend_from_slice(bytes);
         if let Some(rec) = &mut recording {
             rec.bytes += n as u64;
             if rec
@@ -317,8 +341,6 @@ async fn read_stream(
                     })
                     .await;
             }
-        } else {
-            window.extend_from_slice(bytes);
         }
         pending.extend_from_slice(bytes);
         loop {
@@ -335,7 +357,9 @@ async fn read_stream(
                 }
             };
             match event {
-                ScanEvent::Packet { offset, id, .. } => {
+                ScanEvent::Packet {
+                    offset, id, packet, ..
+                } => {
                     // Where this packet starts in `window`; 0 when the window was reset past
                     // it (never an underflow, never past the end).
                     let at = usize::try_from(offset.saturating_sub(window_start))
@@ -344,34 +368,53 @@ async fn read_stream(
                     if prologue.is_none() && !is_prologue_packet(id) {
                         prologue = Some(window[..at].to_vec());
                     }
-                    if recording.is_none() {
-                        if let (Some(a), Some(pro)) = (armed.as_ref(), prologue.as_ref()) {
-                            if !is_prologue_packet(id) {
-                                let a = a.clone();
-                                armed = None;
-                                match start_recording(writer, &a, pro, &window[at..]).await {
-                                    Ok(r) => recording = Some(r),
-                                    Err(reason) => {
-                                        let _ = tx
-                                            .send(ScannerEvent::SceneFailed {
-                                                scan: a.scan,
-                                                reason,
-                                            })
-                                            .await;
-                                    }
+                    let starts = recording.is_none()
+                        && armed.is_some()
+                        && prologue.is_some()
+                        && !is_prologue_packet(id);
+                    if starts {
+                        if let (Some(a), Some(pro)) = (armed.take(), prologue.as_ref()) {
+                            let info = ReplayInfo {
+                                label: label.shifted(replay.label_offset_ns()).unwrap_or(label),
+                                pps_packets: replay.packets(),
+                                complete: replay.is_complete(),
+                            };
+                            let head = [pro.as_slice(), &replay.prefix()].concat();
+                            match start_recording(writer, &a, &head, &window[at..], info).await {
+                                Ok(r) => recording = Some(r),
+                                Err(reason) => {
+                                    let _ = tx
+                                        .send(ScannerEvent::SceneFailed {
+                                            scan: a.scan,
+                                            reason,
+                                        })
+                                        .await;
                                 }
-                                window.clear();
-                                window_start = offset;
                             }
-                        } else if prologue.is_some() {
-                            // Nothing armed: forget the bytes before this packet.
-                            let _ = window.split_to(at);
-                            window_start = offset;
                         }
-                    } else {
-                        window.clear();
+                    }
+                    // After the recording's start: a PPS packet that starts a recording is in
+                    // its stream, not in its replay prefix.
+                    match packet.as_ref() {
+                        Packet::Header(_) => replay.clear(),
+                        Packet::PpsSync(_) => {
+                            let end = decoder.framer().stream_offset();
+                            let len = usize::try_from(end.saturating_sub(offset)).unwrap_or(0);
+                            if let Some(raw) = window.get(at..at.saturating_add(len)) {
+                                replay.on_packet(offset, raw);
+                            }
+                        }
+                        _ => {}
+                    }
+                    if prologue.is_some() {
+                        // Forget the bytes before this packet.
+                        let _ = window.split_to(at);
                         window_start = offset;
                     }
+                }
+                ScanEvent::Pps { pps, verdict } => {
+                    let label_offset = decoder.tagger().clock().label_offset_ns();
+                    replay.on_pps(pps.stream_offset, verdict, label_offset);
                 }
                 ScanEvent::Echo(rec) => {
                     if rec.lock != lock {
@@ -379,25 +422,25 @@ async fn read_stream(
                         let _ = tx.send(ScannerEvent::Lock(lock)).await;
                     }
                     if let Some(r) = &mut recording {
-                        if r.frame_started {
+                        if r.gate.keeps() {
                             push_echo_record(&mut r.buffer, &rec);
                         }
                     }
                 }
-                ScanEvent::Other(Measurement::FrameStart(_)) => {
-                    if let Some(r) = &mut recording {
-                        r.frame_started = true;
-                        let _ = tx.send(ScannerEvent::FrameStarted { scan: r.scan }).await;
+                other => {
+                    let Some(r) = &mut recording else { continue };
+                    match r.gate.on_event(&other) {
+                        Some(true) => {
+                            let _ = tx.send(ScannerEvent::FrameStarted { scan: r.scan }).await;
+                        }
+                        Some(false) => {
+                            if let Some(r) = recording.take() {
+                                finish_recording(r, tx).await;
+                            }
+                        }
+                        None => {}
                     }
                 }
-                ScanEvent::Other(Measurement::FrameStop | Measurement::MeasStop)
-                    if recording.as_ref().is_some_and(|r| r.frame_started) =>
-                {
-                    if let Some(r) = recording.take() {
-                        finish_recording(r, tx).await;
-                    }
-                }
-                _ => {}
             }
         }
         let stats = decoder.framer().stats();
@@ -412,7 +455,7 @@ async fn read_stream(
             reported_rejected = now_rejected;
             let _ = tx.send(ScannerEvent::Rejected(now_rejected)).await;
         }
-        if recording.is_none() && armed.is_none() && window.len() > (16 << 20) {
+        if window.len() > (16 << 20) {
             // No packet boundary seen for 16 MiB: the stream is garbage; keep memory bounded.
             window_start += window.len() as u64;
             window.clear();
@@ -429,11 +472,14 @@ async fn read_stream(
     (result, lost)
 }
 
+/// Creates the recording: `head` (the header packets and the PPS replay prefix), then the
+/// stream from the packet that starts it.
 async fn start_recording(
     writer: &Writer,
     armed: &Armed,
-    prologue: &[u8],
+    head: &[u8],
     from_packet: &[u8],
+    replay: ReplayInfo,
 ) -> Result<Recording, String> {
     let path = &armed.raw_path;
     let file = writer
@@ -446,7 +492,7 @@ async fn start_recording(
             path.display()
         )
     };
-    file.append(Bytes::copy_from_slice(prologue))
+    file.append(Bytes::copy_from_slice(head))
         .await
         .map_err(gone)?;
     file.append(Bytes::copy_from_slice(from_packet))
@@ -455,10 +501,11 @@ async fn start_recording(
     Ok(Recording {
         scan: armed.scan,
         file,
-        bytes: (prologue.len() + from_packet.len()) as u64,
+        bytes: (head.len() + from_packet.len()) as u64,
         buffer: SceneBuffer::new(armed.buffer),
         raw_path: path.clone(),
-        frame_started: false,
+        gate: FrameGate::first_frame(),
+        replay,
     })
 }
 
@@ -467,6 +514,7 @@ async fn finish_recording(r: Recording, tx: &mpsc::Sender<ScannerEvent>) {
     buffer.note_raw_bytes(r.bytes);
     let scene = buffer.finish();
     let scan = r.scan;
+    let replay = r.replay;
     match r.file.finish_recording().await {
         Ok((raw_path, raw_bytes)) => {
             let _ = tx
@@ -475,6 +523,7 @@ async fn finish_recording(r: Recording, tx: &mpsc::Sender<ScannerEvent>) {
                     scene: Box::new(scene),
                     raw_path,
                     raw_bytes,
+                    replay,
                 })
                 .await;
         }

@@ -1,0 +1,305 @@
+//! A session folder calibrated again offline, to the same numbers as the live run.
+//!
+//! When the daemon calibrates a stop it writes `stop-NNN.toml` ([`StopReplay`]) into the
+//! session folder beside `pos.bin`, the `scan-NNN.rxp` recordings and its copy of the site
+//! file: which scans, which bytes of `pos.bin` the live calibration read, the GPS weeks, the
+//! live scene's time window and the settings. `onesite calibrate --session DIR`
+//! ([`replay_session`]) reads the recordings with the daemon's frame gate
+//! ([`FrameGate::first_frame`]), and each recording starts with the PPS packets that rebuild
+//! the live clock model ([`crate::scan::replay`]), so the scene holds the same echoes with the
+//! same GPS times; both then go through [`calibrate_recorded_stop`], the one function the
+//! daemon calibrates with. The result equals the live one bit for bit.
+
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+
+use onesite_core::GpsTime;
+use serde::{Deserialize, Serialize};
+
+use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
+use super::pos_input::{pos_records_from_bytes, PosInputError};
+use super::scene::{Scene, SceneBufferConfig, SceneStats};
+use super::scene_rxp::{read_scene_gated, FrameGate};
+use super::site::{SiteError, SiteFile, SurveyedTarget};
+use crate::scan::ScanConfig;
+use crate::timetag::TimeLabel;
+
+/// What the daemon records of a calibrated stop (`stop-NNN.toml` in the session folder).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopReplay {
+    /// The stop's number (the acquisition core's stop id).
+    pub stop: u32,
+    /// Its recordings, file names in the session folder, in the order calibrated.
+    pub scans: Vec<String>,
+    /// The site file (with its survey CSV, if any), in the session folder.
+    pub site: String,
+    /// The POS recording, in the session folder.
+    pub pos: String,
+    /// The bytes of `pos` the live calibration decoded: `[first, end)`.
+    pub pos_bytes: [u64; 2],
+    /// The GPS week the POS records were timed with (POS Group 3).
+    pub pos_week: Option<u32>,
+    /// The GPS week to decode the recordings' PPS labels with: the live decoder's week
+    /// shifted by its label unwrapping at the first replayed pulse.
+    pub scanner_week: u32,
+    /// Whether each recording's PPS replay rebuilds the live clock model exactly (false only
+    /// after a long run of rejected pulses, see [`crate::scan::replay::MAX_REPLAY_BYTES`]).
+    pub replay_complete: bool,
+    /// GPS times of the first and last echo of the live scene, ns since the GPS epoch.
+    pub window_ns: [i64; 2],
+    /// Echoes without GPS time in the live scene.
+    pub untimed_echoes: u64,
+    /// The scene buffer's settings.
+    pub buffer: SceneBufferConfig,
+    /// The calibration's settings (site file and daemon configuration combined).
+    pub calibration: CalibrationConfig,
+}
+
+/// Why a session could not be replayed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SessionReplayError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file or folder.
+        path: PathBuf,
+        /// The error.
+        source: io::Error,
+    },
+    /// A stop file is not valid.
+    #[error("{path}: {source}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error.
+        source: toml::de::Error,
+    },
+    /// No stop file in the folder.
+    #[error(
+        "{dir} holds no stop-NNN.toml: no stop of this session was calibrated, or an older \
+         daemon wrote it (give --scene, --pos and --site instead)"
+    )]
+    NoStops {
+        /// The session folder.
+        dir: PathBuf,
+    },
+    /// The site file is unusable.
+    #[error(transparent)]
+    Site(#[from] SiteError),
+    /// The POS recording is shorter than what the live calibration read.
+    #[error("{path} holds {len} bytes, the live calibration read bytes {start} to {end}")]
+    PosTooShort {
+        /// The POS recording.
+        path: PathBuf,
+        /// Its length, bytes.
+        len: u64,
+        /// First byte read live.
+        start: u64,
+        /// End of the bytes read live.
+        end: u64,
+    },
+}
+
+/// Why a recorded stop could not be calibrated.
+#[derive(Debug, Clone, thiserror::Error)]
+#[non_exhaustive]
+pub enum StopCalibrationError {
+    /// The POS bytes could not be decoded.
+    #[error("POS recording: {0}")]
+    Pos(#[from] PosInputError),
+    /// The calibration was refused or failed.
+    #[error(transparent)]
+    Calibrate(#[from] CalibrateError),
+}
+
+impl StopReplay {
+    /// `stop-001.toml` for stop 1.
+    pub fn file_name(stop: u32) -> String {
+        format!("stop-{stop:03}.toml")
+    }
+
+    /// The file's text: a comment line, then the TOML.
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        Ok(format!(
+            "# written by the onesite daemon when it calibrated stop {}; \
+             `onesite calibrate --session DIR` replays it\n{}",
+            self.stop,
+            toml::to_string(self)?
+        ))
+    }
+
+    /// Reads a stop file.
+    pub fn read(path: &Path) -> Result<Self, SessionReplayError> {
+        let text = fs::read_to_string(path).map_err(|source| SessionReplayError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|source| SessionReplayError::Parse {
+            path: path.to_owned(),
+            source,
+        })
+    }
+
+    /// The live scene's window.
+    pub fn window(&self) -> (GpsTime, GpsTime) {
+        (
+            GpsTime::from_ns(self.window_ns[0]),
+            GpsTime::from_ns(self.window_ns[1]),
+        )
+    }
+
+    /// The decoder settings of the recordings.
+    pub fn scan_config(&self) -> ScanConfig {
+        ScanConfig {
+            label: TimeLabel::GpsWeek {
+                week: self.scanner_week,
+            },
+            ..ScanConfig::default()
+        }
+    }
+}
+
+/// Calibrates one stop from its scenes and the POS bytes: the daemon's calibration and
+/// `onesite calibrate --session`'s, so that the two cannot diverge.
+pub fn calibrate_recorded_stop(
+    scenes: &[&Scene],
+    pos_bytes: &[u8],
+    pos_week: Option<u32>,
+    survey: Vec<SurveyedTarget>,
+    config: CalibrationConfig,
+) -> Result<Calibration, StopCalibrationError> {
+    let (records, _) = pos_records_from_bytes(pos_bytes, pos_week)?;
+    let mut calibrator = Calibrator::new(config, survey);
+    for scene in scenes {
+        calibrator.add_stop(scene, &records)?;
+    }
+    Ok(calibrator.solve()?)
+}
+
+/// One stop of a session, calibrated again.
+#[derive(Debug)]
+pub struct ReplayedStop {
+    /// What the daemon recorded.
+    pub record: StopReplay,
+    /// The site's name.
+    pub site_name: String,
+    /// The statistics of each scene read.
+    pub scenes: Vec<SceneStats>,
+    /// Packets of the recordings that could not be decoded.
+    pub decode_errors: u64,
+    /// Whether the scenes' time window is the live one.
+    pub window_matches: bool,
+    /// The calibration, or why not.
+    pub result: Result<Calibration, StopCalibrationError>,
+}
+
+/// The stop files of a session folder, by stop number.
+pub fn stop_files(dir: &Path) -> Result<Vec<PathBuf>, SessionReplayError> {
+    let read_err = |source| SessionReplayError::Read {
+        path: dir.to_owned(),
+        source,
+    };
+    let mut found = Vec::new();
+    for entry in fs::read_dir(dir).map_err(read_err)? {
+        let name = entry.map_err(read_err)?.file_name();
+        let name = name.to_string_lossy();
+        let number = name
+            .strip_prefix("stop-")
+            .and_then(|n| n.strip_suffix(".toml"))
+            .and_then(|n| n.parse::<u32>().ok());
+        if let Some(n) = number {
+            found.push((n, dir.join(&*name)));
+        }
+    }
+    found.sort();
+    Ok(found.into_iter().map(|(_, p)| p).collect())
+}
+
+/// Calibrates every recorded stop of the session folder `dir` again, in stop order, each as
+/// the daemon did. `progress(file, bytes read)` follows the reading of each recording.
+pub fn replay_session(
+    dir: &Path,
+    mut progress: impl FnMut(&Path, u64),
+) -> Result<Vec<ReplayedStop>, SessionReplayError> {
+    let files = stop_files(dir)?;
+    if files.is_empty() {
+        return Err(SessionReplayError::NoStops {
+            dir: dir.to_owned(),
+        });
+    }
+    let read = |path: &Path| {
+        fs::read(path).map_err(|source| SessionReplayError::Read {
+            path: path.to_owned(),
+            source,
+        })
+    };
+    let mut pos_cache: Option<(PathBuf, Vec<u8>)> = None;
+    let mut out = Vec::with_capacity(files.len());
+    for file in files {
+        let record = StopReplay::read(&file)?;
+        let site_path = dir.join(&record.site);
+        let site = SiteFile::read(&site_path)?;
+        let survey = site.surveyed_targets(&site_path)?;
+        let pos_path = dir.join(&record.pos);
+        if pos_cache.as_ref().is_none_or(|(p, _)| *p != pos_path) {
+            pos_cache = Some((pos_path.clone(), read(&pos_path)?));
+        }
+        let pos = pos_cache.as_ref().map_or(&[][..], |(_, b)| b.as_slice());
+        let [start, end] = record.pos_bytes;
+        let Some(pos) = usize::try_from(start)
+            .ok()
+            .zip(usize::try_from(end).ok())
+            .and_then(|(s, e)| pos.get(s..e))
+        else {
+            return Err(SessionReplayError::PosTooShort {
+                path: pos_path,
+                len: pos.len() as u64,
+                start,
+                end,
+            });
+        };
+        let mut scenes = Vec::with_capacity(record.scans.len());
+        let mut decode_errors = 0;
+        for scan in &record.scans {
+            let path = dir.join(scan);
+            let input = fs::File::open(&path).map_err(|source| SessionReplayError::Read {
+                path: path.clone(),
+                source,
+            })?;
+            let (scene, errors) = read_scene_gated(
+                input,
+                record.scan_config(),
+                record.buffer,
+                FrameGate::first_frame(),
+                |n| progress(&path, n),
+            )
+            .map_err(|source| SessionReplayError::Read {
+                path: path.clone(),
+                source,
+            })?;
+            decode_errors += errors;
+            scenes.push(scene);
+        }
+        let window = (
+            scenes.iter().filter_map(|s| s.stats.first_time).min(),
+            scenes.iter().filter_map(|s| s.stats.last_time).max(),
+        );
+        let live = record.window();
+        let window_matches = window == (Some(live.0), Some(live.1));
+        let refs: Vec<&Scene> = scenes.iter().collect();
+        let result =
+            calibrate_recorded_stop(&refs, pos, record.pos_week, survey, record.calibration);
+        out.push(ReplayedStop {
+            site_name: site.name.clone(),
+            scenes: scenes.into_iter().map(|s| s.stats).collect(),
+            decode_errors,
+            window_matches,
+            result,
+            record,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,150 @@
+//! The live calibration equals `onesite calibrate --session` on the folder the live run wrote:
+//! the daemon against the simulators over loopback (the demo's session on the small
+//! scenario), then the session replayed through the library and through the binary.
+#![cfg(feature = "demo")]
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::Command;
+use std::sync::Arc;
+use std::time::Duration;
+
+use onesite::calib::file::CalibrationFile;
+use onesite::calib::session_replay::{replay_session, StopReplay};
+use onesite::calib::Calibration;
+use onesite::daemon::clock::SystemClock;
+use onesite::daemon::run::{run, RunOptions, RunOutcome};
+use onesite::demo::{daemon_config, demo_session, prepare_site};
+use onesite_acquisition::StopOutcome;
+use onesite_sim::scenario::Scenario;
+use tokio_util::sync::CancellationToken;
+
+fn small_scenario() -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/small.toml");
+    Scenario::from_file(&path).unwrap()
+}
+
+/// The demo's run (its session plan, its configuration) on `sc`, at `speed`.
+async fn demo_run(sc: Scenario, seed: u64, speed: f64) -> (RunOutcome, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let site = prepare_site(&sc, seed, dir.path()).unwrap();
+    let sims = onesite_sim::servers::start_all(sc.clone(), seed, speed)
+        .await
+        .unwrap();
+    let config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
+    let cancel = CancellationToken::new();
+    let stop = cancel.clone();
+    let watchdog = tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_secs(150)).await;
+        stop.cancel();
+    });
+    let options = RunOptions {
+        session_name: "s".into(),
+        session: demo_session(&sc),
+        ..RunOptions::default()
+    };
+    let outcome = run(config, Arc::new(SystemClock), options, cancel)
+        .await
+        .unwrap();
+    watchdog.abort();
+    sims.shutdown().await;
+    (outcome, dir)
+}
+
+fn used(cal: &Calibration) -> BTreeSet<String> {
+    cal.targets
+        .iter()
+        .filter(|t| t.used)
+        .map(|t| t.id.clone())
+        .collect()
+}
+
+/// Largest |difference| of the lever arm (m) and of the angles (deg).
+fn max_differences(a: &Calibration, b: &Calibration) -> (f64, f64) {
+    let dl = (a.lever_arm_m - b.lever_arm_m).abs().max();
+    let da = (a.angles_rad - b.angles_rad).map(f64::to_degrees).abs().max();
+    (dl, da)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session() {
+    let (outcome, dir) = demo_run(small_scenario(), 3, 10.0).await;
+    let (live, live_path) = outcome.calibration.as_ref().unwrap_or_else(|| {
+        panic!(
+            "no calibration; stops {:?}; status {}",
+            outcome.failures(),
+            outcome.status
+        )
+    });
+    let session = outcome.session.clone();
+    assert!(session.join("site.toml").exists(), "the site file was not copied");
+    assert!(session.join("targets.csv").exists(), "the survey was not copied");
+    let done = outcome
+        .stops
+        .iter()
+        .find(|s| s.outcome == StopOutcome::Done)
+        .unwrap();
+    let record = StopReplay::read(&session.join(StopReplay::file_name(done.stop.0))).unwrap();
+    assert!(record.replay_complete);
+    assert_eq!(record.scans, vec![format!("scan-{:03}.rxp", done.scan.unwrap().0)]);
+
+    // Through the library.
+    let replayed = replay_session(&session, |_, _| {}).unwrap();
+    let stop = replayed
+        .iter()
+        .find(|r| r.record.stop == done.stop.0)
+        .unwrap();
+    let offline = stop.result.as_ref().unwrap();
+    let (dl, da) = max_differences(live, offline);
+    println!(
+        "live {} targets {:?}, offline {} targets {:?}; max differences {dl:e} m, {da:e} deg; \
+         untimed echoes live {} offline {}; echoes {}",
+        used(live).len(),
+        used(live),
+        used(offline).len(),
+        used(offline),
+        live.untimed_echoes(),
+        offline.untimed_echoes(),
+        stop.scenes[0].echoes_seen,
+    );
+    assert!(dl <= 1e-9, "lever arm differs by {dl} m");
+    assert!(da <= 1e-9, "angles differ by {da} deg");
+    assert_eq!(used(live), used(offline));
+    assert_eq!(live.untimed_echoes(), offline.untimed_echoes());
+    assert_eq!(live.untimed_echoes(), record.untimed_echoes);
+    assert!(stop.window_matches);
+    assert_eq!(stop.decode_errors, 0);
+    // The whole scene, statistics and all, is the live one.
+    assert_eq!(live.stops[0].scene_stats, stop.scenes[0]);
+    assert_eq!(live.pps_locked(), offline.pps_locked());
+    assert_eq!(live.unlocked_fraction(), offline.unlocked_fraction());
+
+    // Through the binary: the calibration file's numbers are the live file's.
+    let out = dir.path().join("offline/calibration.toml");
+    let run = Command::new(env!("CARGO_BIN_EXE_onesite"))
+        .arg("calibrate")
+        .arg("--session")
+        .arg(&session)
+        .arg("-o")
+        .arg(&out)
+        .args(["--created", "2026-12-17T00:00:00Z"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        run.status.success(),
+        "{}\n{stderr}",
+        String::from_utf8_lossy(&run.stdout)
+    );
+    assert!(stderr.contains("without GPS time"), "{stderr}");
+    let a = CalibrationFile::read(live_path).unwrap();
+    let b = CalibrationFile::read(&out).unwrap();
+    for k in 0..3 {
+        assert!((a.mounting.lever_arm_m[k] - b.mounting.lever_arm_m[k]).abs() <= 1e-9);
+        assert!((a.mounting.boresight_deg[k] - b.mounting.boresight_deg[k]).abs() <= 1e-9);
+    }
+    assert_eq!(a.mounting, b.mounting);
+    assert_eq!(a.uncertainty, b.uncertainty);
+    assert_eq!(a.quality, b.quality);
+    assert_eq!(a.targets, b.targets);
+}
