@@ -109,6 +109,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
             session_name: "session".into(),
             session: demo_session(&scenario),
             phase: Some(phase_tx),
+            ..RunOptions::default()
         };
         let cancel = CancellationToken::new();
         let timeout = cancel.clone();

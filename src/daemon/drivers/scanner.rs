@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use bytes::{Bytes, BytesMut};
 use onesite_acquisition::ScanId;
-use onesite_rxp::{Measurement, Packet, PacketId};
+use onesite_rxp::{Packet, PacketId};
 use tokio::io::{AsyncRead, AsyncReadExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
