@@ -31,9 +31,13 @@ struct Cut {
     prefix_packets: usize,
 }
 
-/// Decodes `stream` as the daemon's scanner driver does and returns the packets' offsets and
-/// ids, and the cut before the first packet `pick` chooses.
-fn cut_stream(stream: &[u8], week: u32, pick: impl Fn(&[(u64, PacketId)]) -> u64) -> Cut {
+/// A packet of the stream: its offset, id and the echoes the decoder gave after it (before the
+/// next packet).
+type PacketRow = (u64, PacketId, u64);
+
+/// Decodes `stream` as the daemon's scanner driver does and cuts it before the packet `pick`
+/// chooses.
+fn cut_stream(stream: &[u8], week: u32, pick: impl Fn(&[PacketRow]) -> u64) -> Cut {
     let config = ScanConfig {
         label: TimeLabel::GpsWeek { week },
         emit_packets: true,
@@ -43,14 +47,20 @@ fn cut_stream(stream: &[u8], week: u32, pick: impl Fn(&[(u64, PacketId)]) -> u64
     let mut d = ScanDecoder::new(config);
     let mut buf = BytesMut::from(stream);
     while let Some(ev) = d.decode_eof(&mut buf).unwrap() {
-        if let ScanEvent::Packet { offset, id, .. } = ev {
-            packets.push((offset, id));
+        match ev {
+            ScanEvent::Packet { offset, id, .. } => packets.push((offset, id, 0)),
+            ScanEvent::Echo(_) => {
+                if let Some(last) = packets.last_mut() {
+                    last.2 += 1;
+                }
+            }
+            _ => {}
         }
     }
     let cut = pick(&packets);
     let prologue_end = packets
         .iter()
-        .find(|(_, id)| !is_prologue(*id))
+        .find(|(_, id, _)| !is_prologue(*id))
         .map(|p| p.0)
         .unwrap() as usize;
     // Again, feeding the replay tracker the way the driver does, up to the cut.
@@ -128,21 +138,20 @@ fn a_recording_cut_mid_rotation_counts_its_untimed_echoes_and_the_prefix_restore
     let week = week_of(&cap);
     let full = read(&cap.scan_rxp, week);
     assert_eq!(full.stats.echoes_untimed, 0, "{:?}", full.stats);
-    // Half-way through the frame scan, at a line start (no shot open there).
+    // Half-way through the frame scan, at the line start (no shot open there) before the
+    // first echo past the middle (the scene has empty sectors: the sky).
     let cut = cut_stream(&cap.scan_rxp, week, |packets| {
-        let start = packets
+        let find = |want: PacketId| packets.iter().position(|(_, id, _)| *id == want).unwrap();
+        let (start, stop) = (find(PacketId::FRAME_START_UP), find(PacketId::FRAME_STOP));
+        let middle = (packets[start].0 + packets[stop].0) / 2;
+        let echo = packets
             .iter()
-            .find(|(_, id)| *id == PacketId::FRAME_START_UP)
-            .unwrap()
-            .0;
-        let stop = packets
+            .position(|(o, _, echoes)| *o >= middle && *echoes > 0)
+            .unwrap();
+        packets[..echo]
             .iter()
-            .find(|(_, id)| *id == PacketId::FRAME_STOP)
-            .unwrap()
-            .0;
-        packets
-            .iter()
-            .find(|(o, id)| *id == PacketId::LINE_START_UP && *o >= (start + stop) / 2)
+            .rev()
+            .find(|(_, id, _)| *id == PacketId::LINE_START_UP)
             .unwrap()
             .0
     });
@@ -168,7 +177,8 @@ fn a_recording_cut_mid_rotation_counts_its_untimed_echoes_and_the_prefix_restore
     assert!(replayed.stats.pps_locked());
     // The same echoes with the same times as the whole stream's last ones.
     let n = replayed.points.len();
-    assert!(n > 1000);
+    assert!(n > 10, "{n}");
+    assert_eq!(replayed.stats.last_time, full.stats.last_time);
     assert_eq!(replayed.points[..], full.points[full.points.len() - n..]);
 }
 
@@ -185,7 +195,7 @@ fn the_calibration_file_counts_untimed_echoes_and_the_prefix_gives_the_whole_str
     let cut = cut_stream(&cap.scan_rxp, week, |packets| {
         packets
             .iter()
-            .find(|(_, id)| *id == PacketId::FRAME_START_UP)
+            .find(|(_, id, _)| *id == PacketId::FRAME_START_UP)
             .unwrap()
             .0
     });
