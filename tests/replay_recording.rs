@@ -166,7 +166,10 @@ fn a_recording_cut_mid_rotation_counts_its_untimed_echoes_and_the_prefix_restore
     );
     assert!(s.echoes_untimed > 1000, "{s:?}");
     assert!(!s.pps_locked());
-    assert_eq!(s.echoes_not_locked(), s.echoes_untimed + s.echoes_not_pps_locked);
+    assert_eq!(
+        s.echoes_not_locked(),
+        s.echoes_untimed + s.echoes_not_pps_locked
+    );
     assert!(s.unlocked_fraction() >= s.echoes_untimed as f64 / s.echoes_seen as f64);
 
     let replayed = read(&cut.with_prefix, week);
@@ -204,7 +207,8 @@ fn the_calibration_file_counts_untimed_echoes_and_the_prefix_gives_the_whole_str
     assert!(untimed > 1000, "{:?}", bare.stats);
 
     // The default limit (0) refuses it, naming the untimed echoes.
-    let err = calibrate_stop(&bare, &pos, survey.clone(), CalibrationConfig::default()).unwrap_err();
+    let err =
+        calibrate_stop(&bare, &pos, survey.clone(), CalibrationConfig::default()).unwrap_err();
     match &err {
         CalibrateError::Stop {
             source: StopError::ScannerNotPpsLocked { untimed: u, .. },
@@ -223,12 +227,15 @@ fn the_calibration_file_counts_untimed_echoes_and_the_prefix_gives_the_whole_str
     let file = cal.to_file("2026-12-17T00:00:00Z", "small");
     assert_eq!(file.quality.untimed_echoes, untimed);
     assert!(!file.quality.pps_locked);
-    assert!(
-        file.quality.unlocked_echo_fraction >= untimed as f64 / bare.stats.echoes_seen as f64
-    );
+    assert!(file.quality.unlocked_echo_fraction >= untimed as f64 / bare.stats.echoes_seen as f64);
     let text = toml::to_string(&file).unwrap();
-    assert!(text.contains(&format!("untimed_echoes = {untimed}")), "{text}");
-    assert!(cal.summary().contains(&format!("{untimed} echoes without GPS time")));
+    assert!(
+        text.contains(&format!("untimed_echoes = {untimed}")),
+        "{text}"
+    );
+    assert!(cal
+        .summary()
+        .contains(&format!("{untimed} echoes without GPS time")));
 
     // With the prefix: the whole stream's calibration, bit for bit.
     let replayed = read(&cut.with_prefix, week);

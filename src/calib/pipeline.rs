@@ -232,7 +232,10 @@ impl Calibration {
 
     /// Echoes without GPS time over the stops (not in the scenes: counted only).
     pub fn untimed_echoes(&self) -> u64 {
-        self.stops.iter().map(|s| s.scene_stats.echoes_untimed).sum()
+        self.stops
+            .iter()
+            .map(|s| s.scene_stats.echoes_untimed)
+            .sum()
     }
 
     /// The largest fraction of echoes without a PPS-locked GPS time (holdover or none) over

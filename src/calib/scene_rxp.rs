@@ -10,23 +10,25 @@ use nalgebra::Vector3;
 use onesite_rxp::{Measurement, RxpError};
 
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
-use crate::extract::ScenePoint;
 use crate::scan::feed::{read_ahead, SliceFeeder};
 use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
 /// Offers one time-tagged echo to the buffer: echoes without GPS time are only counted;
-/// echoes in holdover are kept but count as not PPS-locked.
+/// echoes in holdover are kept but count as not PPS-locked. The same statistics as
+/// [`push_tagged_echo`] (the range is the echo's, not the norm of its position), so that the
+/// daemon's scene and the replayed one are equal.
 pub fn push_echo_record(buffer: &mut SceneBuffer, rec: &EchoRecord) {
     match rec.gps {
         Some(time) => {
-            let point = ScenePoint {
+            buffer.push_lazy(
                 time,
-                xyz_l_m: Vector3::from(rec.xyz_socs_m),
-                reflectance_db: rec.reflectance_db,
-                amplitude_db: rec.amplitude_db,
-            };
-            buffer.push(point, rec.lock == LockState::Locked);
+                rec.lock == LockState::Locked,
+                rec.range_m,
+                rec.reflectance_db,
+                rec.amplitude_db,
+                || Vector3::from(rec.xyz_socs_m),
+            );
         }
         None => buffer.push_untimed(),
     }

@@ -30,7 +30,11 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "DIR", conflicts_with_all = ["scenes", "pos", "threshold_db", "amplitude", "week"])]
     pub session: Option<PathBuf>,
     /// A recorded 3D scan of one stop (`.rxp`); repeat for several stops.
-    #[arg(long = "scene", required_unless_present = "session", value_name = "STOP.rxp")]
+    #[arg(
+        long = "scene",
+        required_unless_present = "session",
+        value_name = "STOP.rxp"
+    )]
     pub scenes: Vec<PathBuf>,
     /// The POS LV recording covering the scans (raw `$GRP` stream).
     #[arg(long, value_name = "POS.bin", required_unless_present = "session")]

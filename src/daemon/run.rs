@@ -397,7 +397,10 @@ async fn copy_inputs(
                         .all(|c| matches!(c, std::path::Component::Normal(_)))
             });
             if let Some(csv) = relative {
-                let from = site.parent().unwrap_or(std::path::Path::new(".")).join(&csv);
+                let from = site
+                    .parent()
+                    .unwrap_or(std::path::Path::new("."))
+                    .join(&csv);
                 let to = folder.join(&csv);
                 if let Some(parent) = to.parent() {
                     std::fs::create_dir_all(parent)?;
@@ -891,10 +894,7 @@ impl Hub {
                 return;
             }
         };
-        let path = self
-            .session
-            .folder()
-            .join(StopReplay::file_name(stop.0));
+        let path = self.session.folder().join(StopReplay::file_name(stop.0));
         let writer = self.writer.clone();
         tokio::spawn(async move {
             let target = path.clone();

@@ -126,11 +126,21 @@ mod tests {
     fn shifted_labels_move_by_whole_periods() {
         let w = TimeLabel::GpsWeek { week: 2000 };
         assert_eq!(w.shifted(0), Some(w));
-        assert_eq!(w.shifted(NS_PER_WEEK), Some(TimeLabel::GpsWeek { week: 2001 }));
-        assert_eq!(w.shifted(-2 * NS_PER_WEEK), Some(TimeLabel::GpsWeek { week: 1998 }));
+        assert_eq!(
+            w.shifted(NS_PER_WEEK),
+            Some(TimeLabel::GpsWeek { week: 2001 })
+        );
+        assert_eq!(
+            w.shifted(-2 * NS_PER_WEEK),
+            Some(TimeLabel::GpsWeek { week: 1998 })
+        );
         assert_eq!(w.shifted(NS_PER_S), None);
         assert_eq!(TimeLabel::GpsWeek { week: 0 }.shifted(-NS_PER_WEEK), None);
-        let g = w.shifted(NS_PER_WEEK).unwrap().to_gps(5 * NS_PER_S).unwrap();
+        let g = w
+            .shifted(NS_PER_WEEK)
+            .unwrap()
+            .to_gps(5 * NS_PER_S)
+            .unwrap();
         assert_eq!(g, w.to_gps(NS_PER_WEEK + 5 * NS_PER_S).unwrap());
         let d = TimeLabel::UtcDay {
             unix_day: 20_000,
