@@ -9,6 +9,7 @@ pub mod provenance;
 mod report;
 pub mod scene;
 pub mod scene_rxp;
+pub mod session_replay;
 pub mod site;
 pub mod stop;
 
