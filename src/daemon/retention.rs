@@ -180,7 +180,8 @@ mod tests {
             // The running session alone is over the budget: everything else goes, it stays.
             (limits(None, Some(10)), D, vec![A, B, C]),
             // Both limits: the stricter one rules.
-            (limits(Some(3), Some(600)), D, vec![A, B]),
+            (limits(Some(3), Some(700)), D, vec![A, B]),
+            (limits(Some(3), Some(600)), D, vec![A, B, C]),
             (limits(Some(2), Some(10_000)), D, vec![A, B]),
         ];
         for (limits, running, want) in cases {
