@@ -112,13 +112,16 @@ pub struct Deleted {
     pub bytes: u64,
 }
 
+/// The session folders that could not be deleted, each with its error.
+pub type Undeleted = Vec<(PathBuf, io::Error)>;
+
 /// Deletes the session folders below `parent` beyond `limits` (see [`plan`]); returns what was
 /// deleted and, for each folder that could not be, the error.
 pub fn apply(
     parent: &Path,
     running: &str,
     limits: Limits,
-) -> io::Result<(Vec<Deleted>, Vec<(PathBuf, io::Error)>)> {
+) -> io::Result<(Vec<Deleted>, Undeleted)> {
     let entries = list(parent)?;
     let mut deleted = Vec::new();
     let mut failed = Vec::new();
