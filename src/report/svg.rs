@@ -317,7 +317,7 @@ impl Plot {
 
     /// An arrow from a data point, `(dx, dy)` in px on the page (right, down).
     pub fn arrow(&mut self, x: f64, y: f64, dx: f64, dy: f64) {
-        if !self.contains(x, y) || !(dx.is_finite() && dy.is_finite()) {
+        if !(self.contains(x, y) && dx.is_finite() && dy.is_finite()) {
             return;
         }
         let (x0, y0) = (self.px(x), self.py(y));
