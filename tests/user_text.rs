@@ -353,13 +353,7 @@ fn simulated_session_commands_print_no_debug_text_and_wrong_files_are_named() {
             "is a CSV file, not a station file (TOML)",
         ),
         (
-            vec![
-                &"survey",
-                &"--station",
-                &station,
-                &"--obs",
-                &scan,
-            ],
+            vec![&"survey", &"--station", &station, &"--obs", &scan],
             "is an RXP stream, not an observations file (CSV or Leica GSI)",
         ),
     ];

@@ -96,16 +96,13 @@ pub fn homogeneous(r: &Matrix3<f64>, t: &Vector3<f64>) -> Matrix4<f64> {
 }
 
 /// A number as written in the exports: 12 decimals (1e-12 m, 1e-12 of a rotation element),
-/// no `-0`.
+/// trailing zeros dropped, no `-0`.
 fn num(v: f64) -> String {
     let s = format!("{v:.12}");
-    if s.trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
-        s.trim_start_matches('-').to_owned()
-    } else {
-        s
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    match s {
+        "-0" | "" => "0".to_owned(),
+        s => s.to_owned(),
     }
 }
 
