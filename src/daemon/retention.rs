@@ -112,13 +112,17 @@ pub struct Deleted {
     pub bytes: u64,
 }
 
-/// Deletes the session folders below `parent` beyond `limits` (see [`plan`]); returns what was
-/// deleted and, for each folder that could not be, the error.
-pub fn apply(
-    parent: &Path,
-    running: &str,
-    limits: Limits,
-) -> io::Result<(Vec<Deleted>, Vec<(PathBuf, io::Error)>)> {
+/// What [`apply`] did.
+#[derive(Debug, Default)]
+pub struct Pruned {
+    /// The folders deleted, oldest first.
+    pub deleted: Vec<Deleted>,
+    /// The folders that could not be deleted, with the error.
+    pub failed: Vec<(PathBuf, io::Error)>,
+}
+
+/// Deletes the session folders below `parent` beyond `limits` (see [`plan`]).
+pub fn apply(parent: &Path, running: &str, limits: Limits) -> io::Result<Pruned> {
     let entries = list(parent)?;
     let mut deleted = Vec::new();
     let mut failed = Vec::new();
@@ -133,7 +137,7 @@ pub fn apply(
             Err(e) => failed.push((path, e)),
         }
     }
-    Ok((deleted, failed))
+    Ok(Pruned { deleted, failed })
 }
 
 #[cfg(test)]
@@ -233,7 +237,7 @@ mod tests {
         assert_eq!(c.bytes, 3005);
         // At most 3 sessions within 4 kB: A goes for the count, B for the budget (C and D hold
         // 3020 bytes).
-        let (deleted, failed) = apply(
+        let Pruned { deleted, failed } = apply(
             dir.path(),
             D,
             Limits {

@@ -910,7 +910,7 @@ impl Hub {
                 tokio::task::spawn_blocking(move || retention::apply(&parent, &running, limits))
                     .await;
             match result {
-                Ok(Ok((deleted, failed))) => {
+                Ok(Ok(retention::Pruned { deleted, failed })) => {
                     for d in deleted {
                         tracing::info!(folder = %d.path.display(), bytes = d.bytes, "old session deleted");
                         let host_time_ns = self.clock.now_ns();
