@@ -1054,7 +1054,7 @@ impl Hub {
                 tokio::task::spawn_blocking(move || retention::apply(&parent, &running, limits))
                     .await;
             match result {
-                Ok(Ok((deleted, failed))) => {
+                Ok(Ok(retention::Pruned { deleted, failed })) => {
                     for d in deleted {
                         tracing::info!(folder = %d.path.display(), bytes = d.bytes, "old session deleted");
                         self.log(LogEvent::SessionDeleted {
