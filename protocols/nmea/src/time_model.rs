@@ -7,6 +7,8 @@
 //!   the caller uses, e.g. `CLOCK_REALTIME` read by the PPS driver);
 //! - [`TimeModel::on_sentence`]: a parsed [`TimeSentence`] with the host time its line was
 //!   received;
+//! - [`TimeModel::on_dated_edge`]: an edge with its UTC already attached (gpsd's `PPS`
+//!   report), the same as an edge plus a dated sentence received at it;
 //! - [`TimeModel::status`] / [`TimeModel::advance`]: the caller's "now" on the same clock.
 //!
 //! The model never reads a clock. Events may be delivered in any order (the PPS and serial
@@ -46,7 +48,7 @@
 use std::collections::VecDeque;
 
 use crate::date::SECONDS_PER_DAY;
-use crate::sentence::{SentenceKind, TimeSentence};
+use crate::sentence::TimeSentence;
 use crate::time_status::{
     EdgeFix, Inconsistency, Lock, OffsetStats, TimeModelStats, TimeStatus, UtcSecond,
 };
@@ -109,7 +111,8 @@ impl Default for TimeModelConfig {
 #[derive(Debug, Clone, Copy)]
 struct Label {
     rx_ns: i64,
-    kind: SentenceKind,
+    /// Preference as a date source: a dated edge (gpsd's PPS) 3, else the sentence's rank.
+    date_rank: u8,
     utc: UtcSecond,
 }
 
@@ -209,6 +212,39 @@ impl TimeModel {
             None => self.stats.ignored_sentences += 1,
         }
         self.advance(rx_host_ns);
+    }
+
+    /// A PPS edge that arrives with the UTC second it starts, as gpsd's `PPS` report gives
+    /// it: `edge_host_ns` on the host clock and `utc_unix_ns` (Unix ns, UTC) of the same
+    /// instant. A fraction of a second in `utc_unix_ns` moves the edge on the host clock by
+    /// the same amount, so the offset (UTC minus host) is kept exactly. The edge then goes
+    /// through the same pairing and checks as [`on_pps_edge`](Self::on_pps_edge) with a
+    /// sentence received at the edge (a dated one, preferred over any sentence's date).
+    pub fn on_dated_edge(&mut self, edge_host_ns: i64, utc_unix_ns: i64) {
+        let unix_s = utc_unix_ns.div_euclid(NS_PER_S);
+        let edge = edge_host_ns.saturating_sub(utc_unix_ns.rem_euclid(NS_PER_S));
+        let days = unix_s.div_euclid(SECONDS_PER_DAY);
+        let second_of_day = u32::try_from(unix_s.rem_euclid(SECONDS_PER_DAY)).unwrap_or(0);
+        let Some(date) = crate::date::Date::from_days_since_unix_epoch(days) else {
+            self.stats.ignored_sentences += 1;
+            self.on_pps_edge(edge);
+            return;
+        };
+        let label = Label {
+            rx_ns: edge,
+            date_rank: 3,
+            utc: UtcSecond {
+                date: Some(date),
+                second_of_day,
+            },
+        };
+        let at = self.labels.partition_point(|l| l.rx_ns <= edge);
+        self.labels.insert(at, label);
+        if self.labels.len() > MAX_PENDING {
+            self.labels.pop_front();
+            self.stats.orphan_sentences += 1;
+        }
+        self.on_pps_edge(edge);
     }
 
     /// Lets host time pass: settles every edge whose pairing interval closed before
@@ -338,7 +374,7 @@ impl TimeModel {
         let second_of_day = u32::try_from(tod / NS_PER_S as u64).ok()?;
         Some(Label {
             rx_ns,
-            kind: s.kind,
+            date_rank: s.kind.date_rank(),
             utc: UtcSecond {
                 date: s.date,
                 second_of_day,
@@ -532,7 +568,7 @@ fn merge(claimed: &[Label]) -> Result<Option<UtcSecond>, Inconsistency> {
     let date = claimed
         .iter()
         .filter(|l| l.utc.date.is_some())
-        .max_by_key(|l| l.kind.date_rank())
+        .max_by_key(|l| l.date_rank)
         .and_then(|l| l.utc.date);
     Ok(Some(UtcSecond {
         date,
