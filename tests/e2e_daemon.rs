@@ -140,13 +140,22 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
     assert_close_to_truth(&outcome, &truth);
     assert_eq!(outcome.status.pos_rejected, 0, "{}", outcome.status);
     assert_eq!(outcome.status.rxp_rejected, 0, "{}", outcome.status);
+    // The host-time path: the simulator's gpsd, PPS on the host clock with its simulated error.
+    let st = &outcome.status;
+    assert_eq!(st.gnss_time, "locked", "{st}");
+    let error_ns = small_scenario().gnss.host_clock_error_s * 1e9;
+    let offset = st.host_offset_ns.unwrap() as f64;
+    assert!((offset - error_ns).abs() < 150e3, "host offset {offset} ns, simulated {error_ns}");
+    assert!(st.host_jitter_ns.unwrap() > 0.0, "{st}");
+    assert_eq!(st.gnss_fix.as_deref(), Some("3d"), "{st}");
+    assert!(st.to_string().contains("GNSS locked (host +0."), "{st}");
     let session = dir.path().join("sessions/s");
     for f in [
         "pos.bin",
         "scan-001.rxp",
         "events.jsonl",
         "status.json",
-        "nmea.log",
+        "gpsd.log",
     ] {
         let len = std::fs::metadata(session.join(f))
             .map(|m| m.len())

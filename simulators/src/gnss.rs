@@ -31,6 +31,21 @@ pub enum GnssEvent {
     },
 }
 
+/// The receiver's position and velocity at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    /// Latitude, degrees (WGS-84).
+    pub latitude_deg: f64,
+    /// Longitude, degrees (WGS-84).
+    pub longitude_deg: f64,
+    /// Height above the WGS-84 ellipsoid, m.
+    pub height_m: f64,
+    /// Speed over ground, m/s.
+    pub speed_m_s: f64,
+    /// Course over ground, degrees from true north, when moving (above 0.1 m/s).
+    pub course_deg: Option<f64>,
+}
+
 /// The stepper.
 pub struct GnssSim {
     model: PosModel,
@@ -77,6 +92,30 @@ impl GnssSim {
         self.pps_lost.as_ref().is_some_and(|w| w.contains(t_s))
     }
 
+    /// The receiver's fix at simulated time `t_s` (what its sentences and gpsd's `TPV` carry).
+    pub fn fix_at(&self, t_s: f64) -> Fix {
+        let pose = self.model.true_pose(t_s);
+        let st = self.model.trajectory().state_at(t_s);
+        let speed = st.velocity_s.norm();
+        Fix {
+            latitude_deg: pose.lat_lon_h[0],
+            longitude_deg: pose.lat_lon_h[1],
+            height_m: pose.lat_lon_h[2],
+            speed_m_s: speed,
+            course_deg: (speed > 0.1).then(|| st.heading_rad.to_degrees().rem_euclid(360.0)),
+        }
+    }
+
+    /// GPS - UTC, s, as the receiver reports it.
+    pub fn leap_seconds(&self) -> i32 {
+        self.leap_s
+    }
+
+    /// The satellites the receiver uses.
+    pub fn satellites(&self) -> u8 {
+        self.satellites
+    }
+
     /// The three sentences for the edge at `edge_t_s`.
     pub fn sentences(&self, edge_t_s: f64) -> String {
         let gps = self.gps_of(edge_t_s);
@@ -88,19 +127,17 @@ impl GnssSim {
         let tod = utc_ns.rem_euclid(i128::from(NS_PER_DAY)) as u64;
         let date = Date::from_days_since_unix_epoch(days)
             .unwrap_or_else(|| Date::new(1980, 1, 6).expect("valid date"));
-        let pose = self.model.true_pose(edge_t_s);
-        let st = self.model.trajectory().state_at(edge_t_s);
-        let speed = st.velocity_s.norm();
+        let fix = self.fix_at(edge_t_s);
         let mut text = encode_zda(date, tod);
         text.push_str(&encode_gga(&GgaFields {
             talker: Talker::GP,
             time_of_day_ns: tod,
-            latitude_deg: pose.lat_lon_h[0],
-            longitude_deg: pose.lat_lon_h[1],
+            latitude_deg: fix.latitude_deg,
+            longitude_deg: fix.longitude_deg,
             quality: 4,
             satellites: u32::from(self.satellites),
             hdop: 0.8,
-            altitude_m: pose.lat_lon_h[2] - GEOID_SEPARATION_M,
+            altitude_m: fix.height_m - GEOID_SEPARATION_M,
             geoid_separation_m: GEOID_SEPARATION_M,
         }));
         text.push_str(&encode_rmc(&RmcFields {
@@ -108,10 +145,10 @@ impl GnssSim {
             time_of_day_ns: tod,
             date,
             valid: true,
-            latitude_deg: pose.lat_lon_h[0],
-            longitude_deg: pose.lat_lon_h[1],
-            speed_knots: speed * 3600.0 / 1852.0,
-            course_deg: (speed > 0.1).then(|| st.heading_rad.to_degrees().rem_euclid(360.0)),
+            latitude_deg: fix.latitude_deg,
+            longitude_deg: fix.longitude_deg,
+            speed_knots: fix.speed_m_s * 3600.0 / 1852.0,
+            course_deg: fix.course_deg,
         }));
         text
     }

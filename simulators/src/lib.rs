@@ -11,6 +11,7 @@
 
 pub mod capture;
 pub mod gnss;
+pub mod gpsd_feed;
 pub mod pos_model;
 pub mod pos_sim;
 pub mod raycast;

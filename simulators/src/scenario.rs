@@ -394,7 +394,7 @@ fn default_satellites() -> u8 {
     12
 }
 
-/// The GNSS time source (NMEA + PPS).
+/// The GNSS time source (NMEA + PPS, and gpsd's JSON reports).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Gnss {
@@ -402,6 +402,22 @@ pub struct Gnss {
     pub leap_seconds: i32,
     /// Delay of the NMEA sentences after the PPS edge they refer to, s.
     pub nmea_delay_s: f64,
+    /// The simulated host clock's error: host clock minus GNSS UTC, s (what the daemon's
+    /// gpsd time source should measure). gpsd's `PPS` clock times are the host clock at each
+    /// true UTC second plus this error and the jitter.
+    #[serde(default = "default_host_clock_error_s")]
+    pub host_clock_error_s: f64,
+    /// Standard deviation of the host time stamps of the PPS edges, s.
+    #[serde(default = "default_host_pps_jitter_s")]
+    pub host_pps_jitter_s: f64,
+}
+
+fn default_host_clock_error_s() -> f64 {
+    4.0e-4
+}
+
+fn default_host_pps_jitter_s() -> f64 {
+    2.0e-5
 }
 
 impl Default for Gnss {
@@ -409,6 +425,8 @@ impl Default for Gnss {
         Gnss {
             leap_seconds: 18,
             nmea_delay_s: 0.1,
+            host_clock_error_s: default_host_clock_error_s(),
+            host_pps_jitter_s: default_host_pps_jitter_s(),
         }
     }
 }

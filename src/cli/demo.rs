@@ -135,6 +135,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
             for r in outcome.failures() {
                 println!("before it: {r}");
             }
+            println!("status: {}", outcome.status);
             Ok(ExitCode::SUCCESS)
         }
         None => {

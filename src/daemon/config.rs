@@ -58,6 +58,16 @@ pub enum ConfigError {
         /// The allowed range.
         reason: &'static str,
     },
+    /// A key that another setting requires is absent.
+    #[error("{path}: `{key}` is missing: {reason}")]
+    Missing {
+        /// The file.
+        path: PathBuf,
+        /// The dotted key.
+        key: &'static str,
+        /// Why it is needed.
+        reason: &'static str,
+    },
 }
 
 /// The whole daemon configuration.
@@ -68,7 +78,7 @@ pub struct Config {
     pub pos: PosConfig,
     /// The scanner connection.
     pub scanner: ScannerConfig,
-    /// NMEA + PPS time input (optional: its absence is reported, not an error).
+    /// GNSS time input, NMEA + PPS or gpsd (optional: its absence is reported, not an error).
     #[serde(default)]
     pub gnss: Option<GnssConfig>,
     /// Stop detection thresholds.
@@ -274,18 +284,44 @@ pub enum PpsSource {
     },
 }
 
-/// NMEA + PPS time input.
+/// Where the daemon's GNSS time comes from (`gnss.source`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeSource {
+    /// NMEA from `gnss.serial` and PPS edges from `gnss.pps`.
+    #[default]
+    Serial,
+    /// gpsd's JSON reports (`PPS`, `TPV`) from `gnss.gpsd_address`: gpsd owns the serial port
+    /// and the PPS device.
+    Gpsd,
+}
+
+/// GNSS time input (`[gnss]`): NMEA + PPS from a serial port, or gpsd.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub struct GnssConfig {
-    /// Serial device carrying NMEA (ZDA, RMC, GGA).
-    pub serial: PathBuf,
+    /// Which input (`"serial"`, the default, or `"gpsd"`).
+    #[serde(default)]
+    pub source: TimeSource,
+    /// Serial device carrying NMEA (ZDA, RMC, GGA); required with `source = "serial"`.
+    #[serde(default)]
+    pub serial: Option<PathBuf>,
     /// Baud rate.
     #[serde(default = "default_baud")]
     pub baud: u32,
-    /// Where PPS edges come from.
+    /// Where PPS edges come from (`source = "serial"`).
     #[serde(default = "default_pps")]
     pub pps: PpsSource,
+    /// gpsd's TCP address (`source = "gpsd"`; default `127.0.0.1:2947`).
+    #[serde(default = "default_gpsd_address")]
+    pub gpsd_address: SocketAddr,
+    /// Watch only this gpsd device (e.g. `/dev/ttyS0`); all devices when absent.
+    #[serde(default)]
+    pub gpsd_device: Option<String>,
+}
+
+fn default_gpsd_address() -> SocketAddr {
+    SocketAddr::from(([127, 0, 0, 1], onesite_gpsd::DEFAULT_PORT))
 }
 
 fn default_baud() -> u32 {
@@ -477,6 +513,15 @@ impl Config {
                 ));
             }
         }
+        if let Some(g) = &self.gnss {
+            if g.source == TimeSource::Serial && g.serial.is_none() {
+                return Err(ConfigError::Missing {
+                    path: path.to_owned(),
+                    key: "gnss.serial",
+                    reason: "gnss.source = \"serial\" (the default) reads NMEA from it; set it, or gnss.source = \"gpsd\"",
+                });
+            }
+        }
         if d.time_scale <= 0.0 {
             return Err(invalid(
                 "deadlines.time_scale",
@@ -568,6 +613,22 @@ calibration_file = "calibration.toml"
         assert_eq!(c.pos.groups, vec![1, 2, 3, 7, 10]);
         assert_eq!(c.pos.data_port, PosDataPort::RealTime);
         assert!(c.gnss.is_none());
+    }
+
+    #[test]
+    fn the_gnss_time_source_is_serial_or_gpsd() {
+        let gpsd = format!("{GOOD}\n[gnss]\nsource = \"gpsd\"\n");
+        let g = Config::parse(&gpsd, Path::new("x.toml")).unwrap().gnss.unwrap();
+        assert_eq!(g.source, TimeSource::Gpsd);
+        assert_eq!(g.gpsd_address.to_string(), "127.0.0.1:2947");
+        let serial = format!("{GOOD}\n[gnss]\nserial = \"/dev/ttyS1\"\n");
+        let g = Config::parse(&serial, Path::new("x.toml")).unwrap().gnss.unwrap();
+        assert_eq!(g.source, TimeSource::Serial);
+        let missing = format!("{GOOD}\n[gnss]\nbaud = 4800\n");
+        let err = Config::parse(&missing, Path::new("x.toml")).unwrap_err();
+        assert!(err.to_string().contains("gnss.serial"), "{err}");
+        let typo = format!("{GOOD}\n[gnss]\nsource = \"gpsd-json\"\n");
+        assert!(Config::parse(&typo, Path::new("x.toml")).is_err());
     }
 
     #[test]

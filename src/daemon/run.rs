@@ -23,7 +23,9 @@ use tokio_util::sync::CancellationToken;
 
 use super::clock::SharedClock;
 use super::config::Config;
+use super::config::TimeSource;
 use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
+use super::drivers::gpsd::{self, GpsdEvent};
 use super::drivers::pos::{self, PosEvent};
 use super::drivers::scanner::{self, DataTask, ScannerCommand, ScannerEvent};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
@@ -209,10 +211,11 @@ pub async fn run(
     let (writer, mut write_failures) = Writer::start(WRITER_QUEUE).map_err(DaemonError::Writer)?;
     let events = open_capture(&writer, &session, "events.jsonl").await;
     let pos_capture = open_capture(&writer, &session, "pos.bin").await;
-    let nmea_capture = if config.gnss.is_some() {
-        open_capture(&writer, &session, "nmea.log").await
-    } else {
-        None
+    // The GNSS input's raw bytes: NMEA from the serial port, or gpsd's JSON lines.
+    let nmea_capture = match config.gnss.as_ref().map(|g| g.source) {
+        Some(TimeSource::Serial) => open_capture(&writer, &session, "nmea.log").await,
+        Some(TimeSource::Gpsd) => open_capture(&writer, &session, "gpsd.log").await,
+        None => None,
     };
 
     let (pos_tx, mut pos_rx) = mpsc::channel::<PosEvent>(4096);
@@ -261,6 +264,21 @@ pub async fn run(
     }
     drop(pos_tx);
     let (mut gnss_rx, mut pps_rx) = start_gnss(&config, &clock);
+    let mut gpsd_rx = match &config.gnss {
+        Some(g) if g.source == TimeSource::Gpsd => {
+            let (tx, rx) = mpsc::channel::<GpsdEvent>(256);
+            handles.push(tokio::spawn(gpsd::run(
+                g.gpsd_address,
+                g.gpsd_device.clone(),
+                config.links,
+                clock.clone(),
+                tx,
+                tasks.clone(),
+            )));
+            Some(rx)
+        }
+        _ => None,
+    };
 
     let core = Acquisition::new(acquisition_config(&config, &calib_config, options.session));
     let status = Status {
@@ -324,6 +342,7 @@ pub async fn run(
             Some(done) = done_rx.recv() => hub.on_completion(done).await,
             Some(ev) = recv_opt(&mut gnss_rx) => hub.on_gnss(ev).await,
             Some(edge) = recv_opt(&mut pps_rx) => hub.on_pps(edge).await,
+            Some(ev) = recv_opt(&mut gpsd_rx) => hub.on_gpsd(ev).await,
             Some(f) = write_failures.recv() => hub.on_write_failure(f).await,
             () = sleep_opt(wake) => hub.feed(Event::Timer),
             _ = tick.tick() => hub.write_status().await,
@@ -860,6 +879,29 @@ impl Hub {
         }
     }
 
+    async fn on_gpsd(&mut self, ev: GpsdEvent) {
+        match ev {
+            GpsdEvent::Raw { bytes, .. } => {
+                if let Some(c) = &self.nmea_capture {
+                    if c.append(bytes).await.is_err() {
+                        self.nmea_capture = None;
+                    }
+                }
+            }
+            GpsdEvent::Pps {
+                utc_unix_ns,
+                edge_host_ns,
+            } => {
+                if let Some(model) = self.gnss_model.as_mut() {
+                    model.on_dated_edge(edge_host_ns, utc_unix_ns);
+                }
+            }
+            GpsdEvent::Fix { mode, .. } => self.status.gnss_fix = Some(fix_name(mode).into()),
+            GpsdEvent::Rejected(n) => self.status.nmea_rejected = n,
+            GpsdEvent::Link(link) => self.on_link(link).await,
+        }
+    }
+
     async fn on_pps(&mut self, edge: Result<PpsEdge, super::pps::PpsError>) {
         match edge {
             Ok(e) => {
@@ -900,8 +942,10 @@ impl Hub {
         self.status.state = self.core.state().to_string();
         if let Some(model) = self.gnss_model.as_mut() {
             let s = model.status(now);
-            self.status.gnss_time = format!("{s:?}").chars().take(60).collect();
-            self.status.host_offset_ns = model.offset_stats().map(|o| -o.offset_ns);
+            self.status.gnss_time = super::status::time_state(&s);
+            let stats = model.offset_stats();
+            self.status.host_offset_ns = stats.map(|o| -o.offset_ns);
+            self.status.host_jitter_ns = stats.map(|o| o.jitter_rms_ns);
         }
         let text = serde_json::to_vec_pretty(&self.status).unwrap_or_default();
         let path = self.session.folder().join("status.json");
@@ -920,7 +964,10 @@ fn start_gnss(
     let Some(g) = &config.gnss else {
         return (None, None);
     };
-    let lines = spawn_serial_reader(g.serial.clone(), g.baud, clock.clone());
+    let Some(serial) = g.serial.clone().filter(|_| g.source == TimeSource::Serial) else {
+        return (None, None);
+    };
+    let lines = spawn_serial_reader(serial.clone(), g.baud, clock.clone());
     let pps = match &g.pps {
         super::config::PpsSource::None => None,
         #[cfg(target_os = "linux")]
@@ -930,12 +977,8 @@ fn start_gnss(
         #[cfg(not(target_os = "linux"))]
         super::config::PpsSource::Kernel { .. } => None,
         super::config::PpsSource::Dcd => {
-            match serialport::new(g.serial.display().to_string(), g.baud).open() {
-                Ok(port) => Some(super::pps::spawn_dcd_pps(
-                    port,
-                    g.serial.clone(),
-                    clock.clone(),
-                )),
+            match serialport::new(serial.display().to_string(), g.baud).open() {
+                Ok(port) => Some(super::pps::spawn_dcd_pps(port, serial, clock.clone())),
                 Err(e) => {
                     tracing::error!(error = %e, "cannot open the serial port for DCD");
                     None
@@ -956,6 +999,16 @@ async fn recv_opt<T>(rx: &mut Option<mpsc::Receiver<T>>) -> Option<T> {
             }
         },
         None => std::future::pending().await,
+    }
+}
+
+/// The status word of a gpsd fix mode.
+fn fix_name(mode: onesite_gpsd::FixMode) -> &'static str {
+    match mode {
+        onesite_gpsd::FixMode::Unknown => "unknown",
+        onesite_gpsd::FixMode::NoFix => "no-fix",
+        onesite_gpsd::FixMode::TwoD => "2d",
+        onesite_gpsd::FixMode::ThreeD => "3d",
     }
 }
 

@@ -3,6 +3,7 @@
 
 use std::fmt;
 
+use onesite_nmea::{Inconsistency, TimeStatus};
 use serde::{Deserialize, Serialize};
 
 /// The daemon's status as written to `status.json` and printed by `onesite status`.
@@ -22,15 +23,22 @@ pub struct Status {
     pub scanner_link: bool,
     /// Scanner clock state: "locked", "holdover", "unlocked" or "no-data".
     pub scanner_clock: String,
-    /// NMEA/PPS time model state, or "absent" when no GNSS input is configured.
+    /// GNSS time model state (NMEA + PPS or gpsd; [`time_state`]), or "absent" when no GNSS
+    /// input is configured.
     pub gnss_time: String,
-    /// Host clock minus GNSS time, ns, when known.
+    /// Host clock minus GNSS time (UTC), ns, when known.
     pub host_offset_ns: Option<i64>,
+    /// RMS of the host offsets about their fitted line over the recent edges, ns.
+    #[serde(default)]
+    pub host_jitter_ns: Option<f64>,
+    /// gpsd's fix mode (`no-fix`, `2d`, `3d`, `unknown`), when the input is gpsd.
+    #[serde(default)]
+    pub gnss_fix: Option<String>,
     /// Frames rejected so far on the POS stream.
     pub pos_rejected: u64,
     /// RXP packets rejected plus bytes skipped as garbage, so far.
     pub rxp_rejected: u64,
-    /// Lines rejected so far on the NMEA stream.
+    /// Lines rejected so far on the GNSS input (NMEA lines, or gpsd's JSON lines).
     pub nmea_rejected: u64,
     /// Speed of the vehicle, m/s.
     pub speed_m_s: Option<f64>,
@@ -71,7 +79,14 @@ impl fmt::Display for Status {
             self.gnss_time,
         )?;
         if let Some(o) = self.host_offset_ns {
-            write!(f, " (host {:+.3} ms)", o as f64 * 1e-6)?;
+            write!(f, " (host {:+.3} ms", o as f64 * 1e-6)?;
+            if let Some(j) = self.host_jitter_ns {
+                write!(f, ", jitter {:.3} ms", j * 1e-6)?;
+            }
+            write!(f, ")")?;
+        }
+        if let Some(fix) = &self.gnss_fix {
+            write!(f, " fix {fix}")?;
         }
         if let Some(s) = self.speed_m_s {
             write!(f, " | {s:.2} m/s")?;
@@ -88,6 +103,38 @@ impl fmt::Display for Status {
             write!(f, " | last refusal: {r}")?;
         }
         Ok(())
+    }
+}
+
+/// The time model's state in a few words, e.g. `locked`, `acquiring 2/3`, `no-pps`,
+/// `inconsistent: offset jumped 12.000 ms`.
+pub fn time_state(s: &TimeStatus) -> String {
+    let ms = |ns: i64| ns as f64 * 1e-6;
+    match s {
+        TimeStatus::Locked(_) => "locked".into(),
+        TimeStatus::NoPps { .. } => "no-pps".into(),
+        TimeStatus::NoTimeSentence { unlabelled_edges } => {
+            format!("no-time-label for {unlabelled_edges} edges")
+        }
+        TimeStatus::Acquiring {
+            consistent_edges,
+            needed,
+        } => format!("acquiring {consistent_edges}/{needed}"),
+        TimeStatus::NoDate { .. } => "no-date".into(),
+        TimeStatus::Inconsistent { reason, .. } => match reason {
+            Inconsistency::EdgeInterval { deviation_ns, .. } => format!(
+                "inconsistent: edge interval {:+.3} ms off a whole second",
+                ms(*deviation_ns)
+            ),
+            Inconsistency::SecondStep {
+                edge_step_s,
+                label_step_s,
+            } => format!("inconsistent: edges {edge_step_s} s apart, time {label_step_s} s"),
+            Inconsistency::OffsetJump { jump_ns, .. } => {
+                format!("inconsistent: offset jumped {:+.3} ms", ms(*jump_ns))
+            }
+            _ => "inconsistent: sentences for one edge disagree".into(),
+        },
     }
 }
 
@@ -115,6 +162,28 @@ mod tests {
         );
         assert!(!line.contains('\n'));
         assert!(!s.all_synced());
+    }
+
+    #[test]
+    fn a_locked_time_source_shows_offset_jitter_and_fix() {
+        let s = Status {
+            state: "driving".into(),
+            gnss_time: "locked".into(),
+            host_offset_ns: Some(412_000),
+            host_jitter_ns: Some(21_000.0),
+            gnss_fix: Some("3d".into()),
+            ..Status::default()
+        };
+        let line = s.to_string();
+        assert!(
+            line.contains("GNSS locked (host +0.412 ms, jitter 0.021 ms) fix 3d |"),
+            "{line}"
+        );
+        let acquiring = TimeStatus::Acquiring {
+            consistent_edges: 2,
+            needed: 3,
+        };
+        assert_eq!(time_state(&acquiring), "acquiring 2/3");
     }
 
     #[test]

@@ -106,13 +106,17 @@ pub fn daemon_config(
                 phi_step_deg: fov.phi_step_deg,
             },
         },
+        // The host-time path end to end: the simulator's gpsd (PPS + TPV on the host clock);
+        // the NMEA pseudo-terminal stays open for `gnss.source = "serial"`.
         gnss: sims
-            .gnss_tty
-            .as_ref()
-            .map(|tty| crate::daemon::config::GnssConfig {
-                serial: tty.clone(),
+            .gnss_gpsd
+            .map(|address| crate::daemon::config::GnssConfig {
+                source: crate::daemon::config::TimeSource::Gpsd,
+                serial: sims.gnss_tty.clone(),
                 baud: 9600,
                 pps: crate::daemon::config::PpsSource::None,
+                gpsd_address: address,
+                gpsd_device: None,
             }),
         stop: StopConfig::default(),
         // The stop where the POS aligns lies 30 m before the site: outside this fence.

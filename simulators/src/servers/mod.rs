@@ -10,9 +10,11 @@
 //! dropped after 30 s of simulated silence), `pos.realtime` and `pos.logging` (TCP, one client
 //! each), `pos.display` (UDP: send any datagram to it to subscribe, then receive the 1 Hz
 //! display datagrams), `scanner.control` (TCP, ASCII), `scanner.data` (TCP, RXP from a fresh
-//! header on every connection), `gnss.tty` (the pseudo-terminal's path) and the PPS events
-//! through [`SimHandles::pps_events`].
+//! header on every connection), `gnss.tty` (the pseudo-terminal's path), the PPS events
+//! through [`SimHandles::pps_events`], and `gnss.gpsd` (TCP, gpsd's JSON protocol: `TPV` and
+//! `PPS` reports on the host's real-time clock, [`crate::gpsd_feed`]).
 
+mod gpsd;
 mod pos;
 mod scanner;
 mod wire;
@@ -89,6 +91,8 @@ pub struct SimHandles {
     pub scanner_data: Option<SocketAddr>,
     /// Path of the GNSS pseudo-terminal (open it as a serial port).
     pub gnss_tty: Option<PathBuf>,
+    /// The simulated gpsd (TCP, gpsd's JSON protocol; its time is the host's real time).
+    pub gnss_gpsd: Option<SocketAddr>,
     pps: broadcast::Sender<PpsEvent>,
     sim_time: watch::Receiver<f64>,
     shutdown: watch::Sender<bool>,
@@ -122,6 +126,7 @@ impl SimHandles {
         add("pos.display", &self.pos_display);
         add("scanner.control", &self.scanner_control);
         add("scanner.data", &self.scanner_data);
+        add("gnss.gpsd", &self.gnss_gpsd);
         if let Some(p) = &self.gnss_tty {
             v.push(("gnss.tty".into(), p.display().to_string()));
         }

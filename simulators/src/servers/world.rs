@@ -1,7 +1,8 @@
 //! The world task: one simulated clock for every stepper, paced by the speed factor.
 
 use super::wire::{offer, serve_data_port, Corrupter, Slot};
-use super::{pos, scanner, ServerError, SimHandles, Which};
+use super::{gpsd, pos, scanner, ServerError, SimHandles, Which};
+use crate::gpsd_feed::GpsdFeed;
 use crate::gnss::{GnssEvent, GnssSim};
 use crate::pos_sim::PosSim;
 use crate::scanner::ScannerSim;
@@ -121,6 +122,7 @@ pub(crate) async fn start(
         scanner_control: None,
         scanner_data: None,
         gnss_tty: None,
+        gnss_gpsd: None,
         pps: pps_tx,
         sim_time: time_rx.clone(),
         shutdown: shutdown_tx,
@@ -206,6 +208,20 @@ pub(crate) async fn start(
         });
         outputs.nmea = Some(tx);
         gnss = Some(GnssSim::new(&sc, seed));
+        let listener = bind("gnss.gpsd").await?;
+        h.gnss_gpsd = local(&listener);
+        let device: Arc<str> = h
+            .gnss_tty
+            .as_ref()
+            .map_or_else(|| "/dev/gnss0".into(), |p| p.display().to_string().into());
+        let (feed_tx, _) = broadcast::channel(64);
+        tasks.push(tokio::spawn(gpsd::serve(listener, feed_tx.clone(), device.clone())));
+        tasks.push(tokio::spawn(gpsd::run_feed(
+            GpsdFeed::new(&sc, seed, &device),
+            sc.gnss.nmea_delay_s,
+            time_rx.clone(),
+            feed_tx,
+        )));
     }
     let faults = sc.faults.clone();
     tasks.push(tokio::spawn(run_world(

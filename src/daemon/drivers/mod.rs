@@ -3,6 +3,7 @@
 //! decoded frames; the pure crates do the decoding, the hub decides.
 
 pub mod gnss;
+pub mod gpsd;
 pub mod pos;
 pub mod scanner;
 pub mod scanner_control;

@@ -1,0 +1,204 @@
+//! GNSS time from gpsd: a TCP client of gpsd's JSON protocol (`../shared/reference/gpsd.md`).
+//! On each connection it sends `?WATCH={"enable":true,"json":true,"pps":true}` and reads the
+//! reports: every `PPS` gives the GNSS UTC of an edge and the host clock at it (gpsd took that
+//! time stamp from the kernel PPS device), which go to the same time model as the kernel-PPS
+//! path; `TPV` gives the fix. It reconnects with the `[links]` back-off.
+
+use std::net::SocketAddr;
+
+use bytes::{Bytes, BytesMut};
+use onesite_gpsd::{encode_watch, FixMode, Report, ReportDecoder, Watch, PROTO_MAJOR};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpStream;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+use tracing::Instrument;
+
+use super::{Held, LinkChange, ValidSpan};
+use crate::daemon::backoff::Backoff;
+use crate::daemon::clock::SharedClock;
+use crate::daemon::config::LinkConfig;
+
+/// The link name of the gpsd connection (the acquisition core's GNSS link).
+pub const LINK: &str = "gnss";
+
+/// What the gpsd client reports to the hub.
+#[derive(Debug, Clone)]
+pub enum GpsdEvent {
+    /// Raw bytes as read (for the session's `gpsd.log`).
+    Raw {
+        /// The bytes.
+        bytes: Bytes,
+        /// Host receive time, ns.
+        host_ns: i64,
+    },
+    /// A `PPS` report: one edge on both clocks.
+    Pps {
+        /// GNSS UTC of the edge, Unix ns (no leap seconds).
+        utc_unix_ns: i64,
+        /// Host clock at the edge, ns since the Unix epoch, as gpsd stamped it.
+        edge_host_ns: i64,
+    },
+    /// A `TPV` report.
+    Fix {
+        /// Fix mode.
+        mode: FixMode,
+        /// UTC of the fix, Unix ns, if sent.
+        utc_unix_ns: Option<i64>,
+        /// GPS - UTC, s, if the receiver knows it.
+        leap_seconds: Option<i32>,
+        /// Host receive time, ns.
+        host_ns: i64,
+    },
+    /// Lines lost so far on this connection (framing and decoding).
+    Rejected(u64),
+    /// The connection came up or went down.
+    Link(LinkChange),
+}
+
+/// Runs the gpsd client until cancelled.
+pub async fn run(
+    address: SocketAddr,
+    device: Option<String>,
+    links: LinkConfig,
+    clock: SharedClock,
+    tx: mpsc::Sender<GpsdEvent>,
+    cancel: CancellationToken,
+) {
+    let span = tracing::info_span!("gnss.gpsd", addr = %address);
+    async move {
+        let mut backoff = Backoff::from_config(&links);
+        let watch = Watch {
+            enable: Some(true),
+            json: Some(true),
+            pps: Some(true),
+            device,
+            ..Watch::default()
+        };
+        // A refused connection is reported once, not at every retry.
+        let mut reported_down = false;
+        while !cancel.is_cancelled() {
+            let connect = tokio::select! {
+                () = cancel.cancelled() => break,
+                r = TcpStream::connect(address) => r,
+            };
+            match connect {
+                Ok(stream) => {
+                    link(&tx, &clock, true, format!("connected to gpsd at {address}")).await;
+                    let held = hold(stream, &watch, &clock, &tx, &cancel).await;
+                    backoff.held_valid(held.valid);
+                    link(&tx, &clock, false, held.why).await;
+                    reported_down = true;
+                }
+                Err(e) if !reported_down => {
+                    let why = format!("cannot connect to gpsd at {address}: {e}");
+                    link(&tx, &clock, false, why).await;
+                    reported_down = true;
+                }
+                Err(e) => tracing::debug!(error = %e, "gpsd connect failed"),
+            }
+            let delay = backoff.next_delay();
+            tokio::select! {
+                () = cancel.cancelled() => break,
+                () = tokio::time::sleep(delay) => {}
+            }
+        }
+    }
+    .instrument(span)
+    .await;
+}
+
+async fn link(tx: &mpsc::Sender<GpsdEvent>, clock: &SharedClock, up: bool, what: String) {
+    let change = LinkChange {
+        link: LINK,
+        up,
+        what,
+        host_ns: clock.now_ns(),
+    };
+    let _ = tx.send(GpsdEvent::Link(change)).await;
+}
+
+/// Holds one connection: sends the watch request, reads reports until the peer closes, a
+/// read fails, gpsd speaks an incompatible protocol, or the hub stops.
+async fn hold(
+    mut stream: TcpStream,
+    watch: &Watch,
+    clock: &SharedClock,
+    tx: &mpsc::Sender<GpsdEvent>,
+    cancel: &CancellationToken,
+) -> Held {
+    let mut valid = ValidSpan::default();
+    if let Err(e) = stream.write_all(encode_watch(watch).as_bytes()).await {
+        return valid.end(format!("cannot send the watch request to gpsd: {e}"));
+    }
+    let mut decoder = ReportDecoder::new();
+    let mut buf = BytesMut::with_capacity(16 * 1024);
+    let mut rejected = 0;
+    loop {
+        let n = tokio::select! {
+            () = cancel.cancelled() => return valid.end("stopped"),
+            r = stream.read_buf(&mut buf) => r,
+        };
+        let host_ns = clock.now_ns();
+        match n {
+            Ok(0) => return valid.end("gpsd closed the connection"),
+            Ok(n) => {
+                let bytes = Bytes::copy_from_slice(&buf[buf.len() - n..]);
+                if tx.send(GpsdEvent::Raw { bytes, host_ns }).await.is_err() {
+                    return valid.end("stopped");
+                }
+            }
+            Err(e) => return valid.end(format!("gpsd read failed: {e}")),
+        }
+        loop {
+            let report = match decoder.decode(&mut buf) {
+                Ok(Some(r)) => r,
+                Ok(None) => break,
+                Err(error) => {
+                    tracing::debug!(%error, "gpsd line rejected");
+                    continue;
+                }
+            };
+            let event = match report {
+                Report::Version(v) if v.proto_major != PROTO_MAJOR => {
+                    return valid.end(format!(
+                        "gpsd {} speaks protocol {}.{}, this daemon speaks {PROTO_MAJOR}.x",
+                        v.release, v.proto_major, v.proto_minor
+                    ));
+                }
+                Report::Pps(p) => match (p.real_unix_ns(), p.clock_unix_ns()) {
+                    (Some(utc_unix_ns), Some(edge_host_ns)) => {
+                        valid.saw(host_ns);
+                        GpsdEvent::Pps {
+                            utc_unix_ns,
+                            edge_host_ns,
+                        }
+                    }
+                    _ => continue,
+                },
+                Report::Tpv(t) => {
+                    valid.saw(host_ns);
+                    GpsdEvent::Fix {
+                        mode: t.mode,
+                        utc_unix_ns: t.time_unix_ns,
+                        leap_seconds: t.leapseconds,
+                        host_ns,
+                    }
+                }
+                Report::Error(e) => {
+                    tracing::warn!(message = %e.message, "gpsd refused a request");
+                    continue;
+                }
+                _ => continue,
+            };
+            if tx.send(event).await.is_err() {
+                return valid.end("stopped");
+            }
+        }
+        let now_rejected = decoder.stats().rejected();
+        if now_rejected != rejected {
+            rejected = now_rejected;
+            let _ = tx.send(GpsdEvent::Rejected(rejected)).await;
+        }
+    }
+}
