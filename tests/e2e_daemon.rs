@@ -145,7 +145,10 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
     assert_eq!(st.gnss_time, "locked", "{st}");
     let error_ns = small_scenario().gnss.host_clock_error_s * 1e9;
     let offset = st.host_offset_ns.unwrap() as f64;
-    assert!((offset - error_ns).abs() < 150e3, "host offset {offset} ns, simulated {error_ns}");
+    assert!(
+        (offset - error_ns).abs() < 150e3,
+        "host offset {offset} ns, simulated {error_ns}"
+    );
     assert!(st.host_jitter_ns.unwrap() > 0.0, "{st}");
     assert_eq!(st.gnss_fix.as_deref(), Some("3d"), "{st}");
     assert!(st.to_string().contains("GNSS locked (host +0."), "{st}");

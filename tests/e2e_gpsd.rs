@@ -71,7 +71,12 @@ async fn the_daemons_gpsd_source_locks_on_the_simulators_gpsd_and_measures_the_h
                 last_edge = edge_host_ns;
                 edges += 1;
             }
-            GpsdEvent::Fix { mode, leap_seconds, utc_unix_ns, .. } => {
+            GpsdEvent::Fix {
+                mode,
+                leap_seconds,
+                utc_unix_ns,
+                ..
+            } => {
                 assert_eq!(mode, FixMode::ThreeD);
                 assert_eq!(leap_seconds, Some(sc.gnss.leap_seconds));
                 assert!(utc_unix_ns.is_some());
@@ -92,7 +97,10 @@ async fn the_daemons_gpsd_source_locks_on_the_simulators_gpsd_and_measures_the_h
     };
     // UTC minus host = minus the host's error; 6 settled edges with 50 us jitter.
     let error_ns = -(lock.offset.offset_ns as f64);
-    assert!((error_ns - (-2.5e6)).abs() < 250e3, "host error {error_ns} ns");
+    assert!(
+        (error_ns - (-2.5e6)).abs() < 250e3,
+        "host error {error_ns} ns"
+    );
     let rms = lock.offset.jitter_rms_ns;
     assert!(rms > 5e3 && rms < 200e3, "jitter {rms} ns");
 }
@@ -176,7 +184,9 @@ async fn real_gpsd_on_the_simulators_pty_reports_its_time_and_position() {
         json: Some(true),
         ..Watch::default()
     };
-    sock.write_all(encode_watch(&watch).as_bytes()).await.unwrap();
+    sock.write_all(encode_watch(&watch).as_bytes())
+        .await
+        .unwrap();
     let mut decoder = ReportDecoder::new();
     let mut buf = BytesMut::new();
     let (mut version, mut tpvs) = (None, Vec::new());
@@ -190,7 +200,9 @@ async fn real_gpsd_on_the_simulators_pty_reports_its_time_and_position() {
         while let Some(r) = decoder.decode(&mut buf).unwrap() {
             match r {
                 Report::Version(v) => version = Some(v),
-                Report::Tpv(t) if t.mode == FixMode::ThreeD && t.time_unix_ns.is_some() => tpvs.push(t),
+                Report::Tpv(t) if t.mode == FixMode::ThreeD && t.time_unix_ns.is_some() => {
+                    tpvs.push(t)
+                }
                 _ => {}
             }
         }
@@ -198,7 +210,12 @@ async fn real_gpsd_on_the_simulators_pty_reports_its_time_and_position() {
     let sim_now_s = *sims.sim_time().borrow();
     sims.shutdown().await;
     let v = version.expect("VERSION first");
-    assert_eq!(v.proto_major, onesite_gpsd::PROTO_MAJOR, "gpsd {}", v.release);
+    assert_eq!(
+        v.proto_major,
+        onesite_gpsd::PROTO_MAJOR,
+        "gpsd {}",
+        v.release
+    );
     assert_eq!(decoder.stats().rejected(), 0);
     // The simulator's clock: GPS time = scenario start + simulated time; UTC = GPS - leap.
     let start_gps = onesite_core::GpsTime::from_week_sow(sc.start.gps_week, sc.start.sow_s);
@@ -209,14 +226,29 @@ async fn real_gpsd_on_the_simulators_pty_reports_its_time_and_position() {
         let utc = t.time_unix_ns.unwrap();
         assert_eq!(utc % 1_000_000_000, 0, "a fix on the whole second");
         let t_s = (utc + leap_ns - epoch_ns - start_gps.ns()) as f64 * 1e-9;
-        assert!((0.0..=sim_now_s + 0.5).contains(&t_s), "fix at {t_s} s, simulation at {sim_now_s} s");
+        assert!(
+            (0.0..=sim_now_s + 0.5).contains(&t_s),
+            "fix at {t_s} s, simulation at {sim_now_s} s"
+        );
         let want = receiver.fix_at(t_s);
         let (lat, lon) = (t.lat.unwrap(), t.lon.unwrap());
         // NMEA carries minutes to 5 decimals (about 2 cm): 1e-6 degrees is 11 cm.
-        assert!((lat - want.latitude_deg).abs() < 1e-6, "lat {lat} vs {}", want.latitude_deg);
-        assert!((lon - want.longitude_deg).abs() < 1e-6, "lon {lon} vs {}", want.longitude_deg);
+        assert!(
+            (lat - want.latitude_deg).abs() < 1e-6,
+            "lat {lat} vs {}",
+            want.latitude_deg
+        );
+        assert!(
+            (lon - want.longitude_deg).abs() < 1e-6,
+            "lon {lon} vs {}",
+            want.longitude_deg
+        );
         if let Some(h) = t.alt_hae_m {
-            assert!((h - want.height_m).abs() < 0.2, "height {h} vs {}", want.height_m);
+            assert!(
+                (h - want.height_m).abs() < 0.2,
+                "height {h} vs {}",
+                want.height_m
+            );
         }
     }
 }

@@ -108,25 +108,24 @@ impl GpsdFeed {
             proto_minor: 14,
         })
     }
-
 }
 
 /// The answer to a `?WATCH={...}`: `DEVICES` (the one receiver, at `device`), then the `WATCH`
 /// in force.
 pub fn watch_reply(device: &str, watch: &Watch) -> [Report; 2] {
-        [
-            Report::Devices(Devices {
-                devices: vec![Device {
-                    path: Some(device.to_owned()),
-                    driver: Some("NMEA0183".into()),
-                    flags: Some(1),
-                    native: Some(0),
-                    bps: Some(9600),
-                    ..Device::default()
-                }],
-            }),
-            Report::Watch(watch.clone()),
-        ]
+    [
+        Report::Devices(Devices {
+            devices: vec![Device {
+                path: Some(device.to_owned()),
+                driver: Some("NMEA0183".into()),
+                flags: Some(1),
+                native: Some(0),
+                bps: Some(9600),
+                ..Device::default()
+            }],
+        }),
+        Report::Watch(watch.clone()),
+    ]
 }
 
 /// `x` rounded to `1 / scale` (gpsd prints fixed decimals).

@@ -618,11 +618,17 @@ calibration_file = "calibration.toml"
     #[test]
     fn the_gnss_time_source_is_serial_or_gpsd() {
         let gpsd = format!("{GOOD}\n[gnss]\nsource = \"gpsd\"\n");
-        let g = Config::parse(&gpsd, Path::new("x.toml")).unwrap().gnss.unwrap();
+        let g = Config::parse(&gpsd, Path::new("x.toml"))
+            .unwrap()
+            .gnss
+            .unwrap();
         assert_eq!(g.source, TimeSource::Gpsd);
         assert_eq!(g.gpsd_address.to_string(), "127.0.0.1:2947");
         let serial = format!("{GOOD}\n[gnss]\nserial = \"/dev/ttyS1\"\n");
-        let g = Config::parse(&serial, Path::new("x.toml")).unwrap().gnss.unwrap();
+        let g = Config::parse(&serial, Path::new("x.toml"))
+            .unwrap()
+            .gnss
+            .unwrap();
         assert_eq!(g.source, TimeSource::Serial);
         let missing = format!("{GOOD}\n[gnss]\nbaud = 4800\n");
         let err = Config::parse(&missing, Path::new("x.toml")).unwrap_err();

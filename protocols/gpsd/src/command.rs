@@ -147,7 +147,10 @@ mod tests {
             ..Watch::default()
         };
         let text = encode_watch(&w);
-        assert_eq!(text, "?WATCH={\"enable\":true,\"json\":true,\"pps\":true};\n");
+        assert_eq!(
+            text,
+            "?WATCH={\"enable\":true,\"json\":true,\"pps\":true};\n"
+        );
         assert!(text.len() <= MAX_COMMAND_LEN);
         let mut f = CommandFramer::new();
         let mut buf = BytesMut::from(text.as_bytes());

@@ -225,15 +225,15 @@ impl GpsdFramer {
                         Scan::Lf(i)
                     };
                 }
-                b'\r' if buf.get(i + 1).is_some_and(|&n| n != b'\n') => {
-                    return Scan::Invalid(i, b)
-                }
+                b'\r' if buf.get(i + 1).is_some_and(|&n| n != b'\n') => return Scan::Invalid(i, b),
                 b'\r' | b'\t' => {}
                 _ if b < 0x20 || b == 0x7f => return Scan::Invalid(i, b),
                 _ => {}
             }
         }
-        if buf.len() > MAX_LINE_LEN + 1 || (buf.len() == MAX_LINE_LEN + 1 && buf[MAX_LINE_LEN] != b'\r') {
+        if buf.len() > MAX_LINE_LEN + 1
+            || (buf.len() == MAX_LINE_LEN + 1 && buf[MAX_LINE_LEN] != b'\r')
+        {
             return Scan::TooLong;
         }
         // A trailing CR is checked again with the byte after it.

@@ -21,7 +21,9 @@ mod report;
 mod stream;
 mod utc;
 
-pub use command::{encode_watch, parse_command, Command, CommandError, CommandFramer, MAX_COMMAND_LEN};
+pub use command::{
+    encode_watch, parse_command, Command, CommandError, CommandFramer, MAX_COMMAND_LEN,
+};
 pub use decode::{decode_report, ReportError};
 pub use encode::encode_report;
 pub use framer::{FrameError, FramerStats, GpsdFramer, GpsdLine, MAX_LINE_LEN};

@@ -201,18 +201,10 @@ pub struct Tpv {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lon: Option<f64>,
     /// Height above the WGS-84 ellipsoid, m.
-    #[serde(
-        default,
-        rename = "altHAE",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, rename = "altHAE", skip_serializing_if = "Option::is_none")]
     pub alt_hae_m: Option<f64>,
     /// Height above mean sea level, m.
-    #[serde(
-        default,
-        rename = "altMSL",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, rename = "altMSL", skip_serializing_if = "Option::is_none")]
     pub alt_msl_m: Option<f64>,
     /// Altitude, m (deprecated in gpsd 3.20 in favour of `altHAE`/`altMSL`; MSL).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -68,6 +68,9 @@ mod tests {
     #[test]
     fn before_1970_and_garbage() {
         assert_eq!(format_utc(-1), "1969-12-31T23:59:59.999Z");
-        assert!(matches!(parse_utc("yesterday"), Err(UtcError::Syntax { .. })));
+        assert!(matches!(
+            parse_utc("yesterday"),
+            Err(UtcError::Syntax { .. })
+        ));
     }
 }

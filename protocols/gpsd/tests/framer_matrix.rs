@@ -18,7 +18,11 @@ fn run(stream: &[u8], cuts: &[usize]) -> (Vec<String>, Vec<FrameError>, GpsdFram
     let (mut lines, mut errors) = (Vec::new(), Vec::new());
     let mut from = 0;
     let mut drain = |f: &mut GpsdFramer, buf: &mut BytesMut, eof: bool| loop {
-        let r = if eof { f.decode_eof(buf) } else { f.decode(buf) };
+        let r = if eof {
+            f.decode_eof(buf)
+        } else {
+            f.decode(buf)
+        };
         match r {
             Ok(Some(l)) => lines.push(l.as_str().unwrap().to_owned()),
             Ok(None) => break,
@@ -35,7 +39,10 @@ fn run(stream: &[u8], cuts: &[usize]) -> (Vec<String>, Vec<FrameError>, GpsdFram
 }
 
 fn joined(term: &str) -> Vec<u8> {
-    LINES.iter().flat_map(|l| format!("{l}{term}").into_bytes()).collect()
+    LINES
+        .iter()
+        .flat_map(|l| format!("{l}{term}").into_bytes())
+        .collect()
 }
 
 #[test]
@@ -78,14 +85,27 @@ fn a_control_byte_costs_its_line_only() {
     let stream = format!("{}\n{bad}\n{}\n", LINES[0], LINES[3]);
     let (lines, errors, f) = run(stream.as_bytes(), &[]);
     assert_eq!(lines, [LINES[0], LINES[3]]);
-    assert!(matches!(errors[..], [FrameError::InvalidByte { byte: 1, offset: 11, .. }]), "{errors:?}");
+    assert!(
+        matches!(
+            errors[..],
+            [FrameError::InvalidByte {
+                byte: 1,
+                offset: 11,
+                ..
+            }]
+        ),
+        "{errors:?}"
+    );
     assert_eq!(f.stats().invalid_byte, 1);
 }
 
 #[test]
 fn an_overlong_line_is_dropped_with_its_tail_and_the_next_line_survives() {
     // A long line full of nested objects: its `{` are no resynchronisation points.
-    let long = format!("{{\"class\":\"SKY\",\"x\":[{}]}}", "{\"a\":1},".repeat(MAX_LINE_LEN / 8 + 10));
+    let long = format!(
+        "{{\"class\":\"SKY\",\"x\":[{}]}}",
+        "{\"a\":1},".repeat(MAX_LINE_LEN / 8 + 10)
+    );
     for cut_step in [1usize, 4096, usize::MAX] {
         let stream = format!("{}\n{long}\n{}\n", LINES[0], LINES[1]);
         let cuts: Vec<usize> = if cut_step == usize::MAX {
@@ -95,7 +115,13 @@ fn an_overlong_line_is_dropped_with_its_tail_and_the_next_line_survives() {
         };
         let (lines, errors, f) = run(stream.as_bytes(), &cuts);
         assert_eq!(lines, [LINES[0], LINES[1]], "step {cut_step}");
-        assert_eq!(errors, [FrameError::LineTooLong { max: MAX_LINE_LEN, dropped: MAX_LINE_LEN + 1 }]);
+        assert_eq!(
+            errors,
+            [FrameError::LineTooLong {
+                max: MAX_LINE_LEN,
+                dropped: MAX_LINE_LEN + 1
+            }]
+        );
         assert_eq!(f.stats().rejected_bytes, long.len() as u64 + 1);
         assert_eq!(f.stats().garbage_bytes, 0);
     }
@@ -103,7 +129,10 @@ fn an_overlong_line_is_dropped_with_its_tail_and_the_next_line_survives() {
 
 #[test]
 fn a_line_of_exactly_the_cap_passes_with_either_terminator() {
-    let body = format!("{{\"class\":\"X\",\"p\":\"{}\"}}", "a".repeat(MAX_LINE_LEN - 20));
+    let body = format!(
+        "{{\"class\":\"X\",\"p\":\"{}\"}}",
+        "a".repeat(MAX_LINE_LEN - 20)
+    );
     assert_eq!(body.len(), MAX_LINE_LEN);
     for term in ["\n", "\r\n"] {
         let stream = format!("{body}{term}");

@@ -91,7 +91,9 @@ fn unknown_classes_and_members_are_kept_not_refused() {
     let sky = r#"{"class":"SKY","device":"/dev/pts/1","satellites":[{"PRN":5,"el":31,"az":86,"ss":45,"used":true}]}"#;
     assert_eq!(
         decode_report(sky.as_bytes()).unwrap(),
-        Report::Other { class: "SKY".into() }
+        Report::Other {
+            class: "SKY".into()
+        }
     );
     let pps_plus = r#"{"class":"PPS","device":"/dev/pps0","real_sec":1,"real_nsec":0,"clock_sec":1,"clock_nsec":5,"precision":-20,"shm":"NTP2","qErr":-1234,"future":[1,2]}"#;
     let Report::Pps(p) = decode_report(pps_plus.as_bytes()).unwrap() else {
@@ -106,9 +108,57 @@ fn unknown_classes_and_members_are_kept_not_refused() {
 #[case::no_class(r#"{"mode":3}"#, "no \"class\"")]
 #[case::bad_mode(r#"{"class":"TPV","mode":7}"#, "mode 7 is not 0 to 3")]
 #[case::bad_time(r#"{"class":"TPV","mode":3,"time":"noon"}"#, "not an ISO 8601")]
-#[case::pps_nsec(r#"{"class":"PPS","real_sec":1,"real_nsec":1000000000,"clock_sec":1,"clock_nsec":0}"#, "real_nsec is 1000000000")]
+#[case::pps_nsec(
+    r#"{"class":"PPS","real_sec":1,"real_nsec":1000000000,"clock_sec":1,"clock_nsec":0}"#,
+    "real_nsec is 1000000000"
+)]
 #[case::pps_missing(r#"{"class":"PPS","real_sec":1}"#, "PPS report refused")]
 fn refusals_say_what_is_wrong(#[case] wire: &str, #[case] expected: &str) {
     let err = decode_report(wire.as_bytes()).unwrap_err();
     assert!(err.to_string().contains(expected), "{err}");
+}
+
+/// What gpsd 3.22 (Debian 12) sent on a pseudo-terminal fed with ZDA, GGA and RMC, after
+/// `?WATCH={"enable":true,"json":true};` (captured 2026-12-17).
+const REAL_GPSD_3_22: [&str; 5] = [
+    r#"{"class":"VERSION","release":"3.22","rev":"3.22","proto_major":3,"proto_minor":14}"#,
+    r#"{"class":"DEVICES","devices":[{"class":"DEVICE","path":"/dev/pts/0","activated":"2026-12-17T02:23:07.567Z","native":0,"bps":38400,"parity":"N","stopbits":1,"cycle":1.00}]}"#,
+    r#"{"class":"WATCH","enable":true,"json":true,"nmea":false,"raw":0,"scaled":false,"timing":false,"split24":false,"pps":false}"#,
+    r#"{"class":"DEVICE","path":"/dev/pts/0","driver":"NMEA0183","activated":"2026-12-17T02:23:08.565Z","native":0,"bps":38400,"parity":"N","stopbits":1,"cycle":1.00}"#,
+    r#"{"class":"TPV","device":"/dev/pts/0","status":3,"mode":3,"time":"2026-12-17T02:23:09.000Z","ept":0.005,"lat":48.210033000,"lon":16.363449000,"altHAE":210.0000,"altMSL":165.0000,"alt":165.0000,"magvar":4.5,"speed":0.000,"climb":0.000,"geoidSep":45.000,"eph":15.200}"#,
+];
+
+#[test]
+fn what_real_gpsd_3_22_sends_decodes() {
+    let r: Vec<Report> = REAL_GPSD_3_22
+        .iter()
+        .map(|l| decode_report(l.as_bytes()).unwrap())
+        .collect();
+    let Report::Version(v) = &r[0] else {
+        panic!("{:?}", r[0])
+    };
+    assert_eq!((v.release.as_str(), v.proto_major), ("3.22", 3));
+    let Report::Devices(d) = &r[1] else {
+        panic!("{:?}", r[1])
+    };
+    assert_eq!(d.devices[0].path.as_deref(), Some("/dev/pts/0"));
+    assert_eq!(d.devices[0].cycle, Some(1.0));
+    let Report::Watch(w) = &r[2] else {
+        panic!("{:?}", r[2])
+    };
+    assert_eq!((w.enable, w.pps), (Some(true), Some(false)));
+    let Report::Device(d) = &r[3] else {
+        panic!("{:?}", r[3])
+    };
+    assert_eq!(d.driver.as_deref(), Some("NMEA0183"));
+    let Report::Tpv(t) = &r[4] else {
+        panic!("{:?}", r[4])
+    };
+    assert_eq!(t.mode, FixMode::ThreeD);
+    assert_eq!(t.time_unix_ns, Some(1_797_474_189_000_000_000));
+    assert_eq!((t.lat, t.lon), (Some(48.210033), Some(16.363449)));
+    assert_eq!(
+        (t.alt_hae_m, t.alt_msl_m, t.eph),
+        (Some(210.0), Some(165.0), Some(15.2))
+    );
 }

@@ -87,10 +87,12 @@ fn report() -> impl Strategy<Value = Report> {
             speed: Some(speed),
             ..Tpv::default()
         })),
-        "[A-Z]{3,8}".prop_filter("a known class", |c| !matches!(
-            c.as_str(),
-            "VERSION" | "DEVICES" | "DEVICE" | "WATCH" | "TPV" | "PPS" | "TOFF" | "ERROR"
-        )).prop_map(|class| Report::Other { class }),
+        "[A-Z]{3,8}"
+            .prop_filter("a known class", |c| !matches!(
+                c.as_str(),
+                "VERSION" | "DEVICES" | "DEVICE" | "WATCH" | "TPV" | "PPS" | "TOFF" | "ERROR"
+            ))
+            .prop_map(|class| Report::Other { class }),
     ]
 }
 

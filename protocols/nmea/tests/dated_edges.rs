@@ -40,7 +40,10 @@ fn dated_edges_lock_with_the_offset_and_jitter_of_the_host_clock() {
     };
     // The newest edge is not settled yet (its pairing interval is open).
     assert_eq!(lock.unix_seconds, UTC0_S + 38);
-    assert!((lock.offset.offset_ns - offset).abs() < 5 * sigma as i64, "{lock:?}");
+    assert!(
+        (lock.offset.offset_ns - offset).abs() < 5 * sigma as i64,
+        "{lock:?}"
+    );
     let rms = lock.offset.jitter_rms_ns;
     assert!(rms > 0.5 * sigma && rms < 1.6 * sigma, "jitter {rms} ns");
     assert_eq!(lock.offset.samples, 32);
@@ -72,7 +75,11 @@ fn a_second_that_skips_ahead_of_the_edges_is_inconsistent() {
     model.advance(last + 2 * S);
     match model.status(last + S) {
         TimeStatus::Inconsistent {
-            reason: Inconsistency::SecondStep { edge_step_s: 1, label_step_s: 2 },
+            reason:
+                Inconsistency::SecondStep {
+                    edge_step_s: 1,
+                    label_step_s: 2,
+                },
             ..
         } => {}
         other => panic!("expected a second-step inconsistency, got {other:?}"),

@@ -68,7 +68,11 @@ pub(crate) async fn run_feed(
 }
 
 /// Accepts clients until the listener fails.
-pub(crate) async fn serve(listener: TcpListener, tx: broadcast::Sender<FeedLine>, device: Arc<str>) {
+pub(crate) async fn serve(
+    listener: TcpListener,
+    tx: broadcast::Sender<FeedLine>,
+    device: Arc<str>,
+) {
     loop {
         let Ok((sock, _)) = listener.accept().await else {
             return;
@@ -78,11 +82,7 @@ pub(crate) async fn serve(listener: TcpListener, tx: broadcast::Sender<FeedLine>
     }
 }
 
-async fn client(
-    mut sock: TcpStream,
-    mut feed: broadcast::Receiver<FeedLine>,
-    device: Arc<str>,
-) {
+async fn client(mut sock: TcpStream, mut feed: broadcast::Receiver<FeedLine>, device: Arc<str>) {
     if sock
         .write_all(encode_report(&GpsdFeed::version()).as_bytes())
         .await
@@ -128,12 +128,7 @@ async fn client(
 }
 
 /// gpsd's answer to one request, appended to `out`; a `?WATCH={...}` updates `policy`.
-fn answer(
-    text: &str,
-    policy: &mut Watch,
-    device: &str,
-    out: &mut String,
-) {
+fn answer(text: &str, policy: &mut Watch, device: &str, out: &mut String) {
     let replies: Vec<Report> = match parse_command(text) {
         Ok(Command::Watch(Some(w))) => {
             merge(policy, w);

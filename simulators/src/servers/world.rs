@@ -2,8 +2,8 @@
 
 use super::wire::{offer, serve_data_port, Corrupter, Slot};
 use super::{gpsd, pos, scanner, ServerError, SimHandles, Which};
-use crate::gpsd_feed::GpsdFeed;
 use crate::gnss::{GnssEvent, GnssSim};
+use crate::gpsd_feed::GpsdFeed;
 use crate::pos_sim::PosSim;
 use crate::scanner::ScannerSim;
 use crate::scenario::{FieldOfView, Scenario, Window};
@@ -215,7 +215,11 @@ pub(crate) async fn start(
             .as_ref()
             .map_or_else(|| "/dev/gnss0".into(), |p| p.display().to_string().into());
         let (feed_tx, _) = broadcast::channel(64);
-        tasks.push(tokio::spawn(gpsd::serve(listener, feed_tx.clone(), device.clone())));
+        tasks.push(tokio::spawn(gpsd::serve(
+            listener,
+            feed_tx.clone(),
+            device.clone(),
+        )));
         tasks.push(tokio::spawn(gpsd::run_feed(
             GpsdFeed::new(&sc, seed, &device),
             sc.gnss.nmea_delay_s,
