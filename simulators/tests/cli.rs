@@ -58,7 +58,7 @@ fn all_prints_one_line_per_endpoint() {
     let stdout = child.stdout.take().unwrap();
     let mut lines = std::io::BufReader::new(stdout).lines();
     let mut names = Vec::new();
-    for _ in 0..7 {
+    for _ in 0..8 {
         let l = lines.next().unwrap().unwrap();
         let (name, addr) = l.split_once(' ').unwrap();
         if name != "gnss.tty" {
@@ -76,6 +76,7 @@ fn all_prints_one_line_per_endpoint() {
         "pos.display",
         "scanner.control",
         "scanner.data",
+        "gnss.gpsd",
         "gnss.tty",
     ] {
         assert!(names.iter().any(|x| x == n), "{n} missing in {names:?}");
