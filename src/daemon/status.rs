@@ -22,15 +22,22 @@ pub struct Status {
     pub scanner_link: bool,
     /// Scanner clock state: "locked", "holdover", "unlocked" or "no-data".
     pub scanner_clock: String,
-    /// NMEA/PPS time model state, or "absent" when no GNSS input is configured.
+    /// GNSS time model state (NMEA + PPS or gpsd; the time model's `Display`), or "absent" when no GNSS
+    /// input is configured.
     pub gnss_time: String,
-    /// Host clock minus GNSS time, ns, when known.
+    /// Host clock minus GNSS time (UTC), ns, when known.
     pub host_offset_ns: Option<i64>,
+    /// RMS of the host offsets about their fitted line over the recent edges, ns.
+    #[serde(default)]
+    pub host_jitter_ns: Option<f64>,
+    /// gpsd's fix mode (`no-fix`, `2d`, `3d`, `unknown`), when the input is gpsd.
+    #[serde(default)]
+    pub gnss_fix: Option<String>,
     /// Frames rejected so far on the POS stream.
     pub pos_rejected: u64,
     /// RXP packets rejected plus bytes skipped as garbage, so far.
     pub rxp_rejected: u64,
-    /// Lines rejected so far on the NMEA stream.
+    /// Lines rejected so far on the GNSS input (NMEA lines, or gpsd's JSON lines).
     pub nmea_rejected: u64,
     /// Speed of the vehicle, m/s.
     pub speed_m_s: Option<f64>,
@@ -71,7 +78,14 @@ impl fmt::Display for Status {
             self.gnss_time,
         )?;
         if let Some(o) = self.host_offset_ns {
-            write!(f, " (host {:+.3} ms)", o as f64 * 1e-6)?;
+            write!(f, " (host {:+.3} ms", o as f64 * 1e-6)?;
+            if let Some(j) = self.host_jitter_ns {
+                write!(f, ", jitter {:.3} ms", j * 1e-6)?;
+            }
+            write!(f, ")")?;
+        }
+        if let Some(fix) = &self.gnss_fix {
+            write!(f, " fix {fix}")?;
         }
         if let Some(s) = self.speed_m_s {
             write!(f, " | {s:.2} m/s")?;
@@ -94,6 +108,7 @@ impl fmt::Display for Status {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use onesite_nmea::TimeStatus;
 
     #[test]
     fn one_readable_line() {
@@ -115,6 +130,28 @@ mod tests {
         );
         assert!(!line.contains('\n'));
         assert!(!s.all_synced());
+    }
+
+    #[test]
+    fn a_locked_time_source_shows_offset_jitter_and_fix() {
+        let s = Status {
+            state: "driving".into(),
+            gnss_time: "locked".into(),
+            host_offset_ns: Some(412_000),
+            host_jitter_ns: Some(21_000.0),
+            gnss_fix: Some("3d".into()),
+            ..Status::default()
+        };
+        let line = s.to_string();
+        assert!(
+            line.contains("GNSS locked (host +0.412 ms, jitter 0.021 ms) fix 3d |"),
+            "{line}"
+        );
+        let acquiring = TimeStatus::Acquiring {
+            consistent_edges: 2,
+            needed: 3,
+        };
+        assert_eq!(acquiring.to_string(), "acquiring (2 of 3 edges)");
     }
 
     #[test]
