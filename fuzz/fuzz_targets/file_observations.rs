@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use libfuzzer_sys::fuzz_target;
-use onesite::survey_io::{parse_observations_csv, parse_station_toml, reduce, SurveyInput};
+use onesite::survey_io::{parse_observations_csv, parse_station_file, reduce, SurveyInput};
 
 const STATION: &str = include_str!("../../config/survey/two_setups.toml");
 
@@ -16,9 +16,10 @@ fuzz_target!(|data: &[u8]| {
             return;
         }
     };
-    let Ok(setups) = parse_station_toml(STATION, Path::new("station.toml")) else {
+    let Ok(file) = parse_station_file(STATION, Path::new("station.toml")) else {
         return;
     };
+    let (setups, frame) = (file.setups, file.frame);
     let mut rows = rows;
     for row in &mut rows {
         if row.setup.is_none() {
@@ -28,6 +29,7 @@ fuzz_target!(|data: &[u8]| {
     let input = SurveyInput {
         station_path: PathBuf::from("station.toml"),
         setups,
+        frame,
         obs_paths: vec![PathBuf::from("obs.csv")],
         rows,
     };

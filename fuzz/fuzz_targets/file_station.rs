@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use libfuzzer_sys::fuzz_target;
-use onesite::survey_io::{parse_observations_csv, parse_station_toml, reduce, SurveyInput};
+use onesite::survey_io::{parse_observations_csv, parse_station_file, reduce, SurveyInput};
 
 fuzz_target!(|data: &[u8]| {
     let (station, obs) = match data.iter().position(|&b| b == 0) {
@@ -14,9 +14,10 @@ fuzz_target!(|data: &[u8]| {
     let Ok(station) = std::str::from_utf8(station) else {
         return;
     };
-    let Ok(setups) = parse_station_toml(station, Path::new("station.toml")) else {
+    let Ok(file) = parse_station_file(station, Path::new("station.toml")) else {
         return;
     };
+    let (setups, frame) = (file.setups, file.frame);
     let obs = String::from_utf8_lossy(obs);
     let Ok(mut rows) = parse_observations_csv(&obs, Path::new("obs.csv")) else {
         return;
@@ -32,6 +33,7 @@ fuzz_target!(|data: &[u8]| {
     let input = SurveyInput {
         station_path: PathBuf::from("station.toml"),
         setups,
+        frame,
         obs_paths: vec![PathBuf::from("obs.csv")],
         rows,
     };
