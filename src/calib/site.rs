@@ -142,7 +142,7 @@ pub enum SiteError {
         error: csv::Error,
     },
     /// A target has neither ECEF nor complete geodetic coordinates, or a non-finite one.
-    #[error("{path}: target {id:?} has no complete finite coordinates")]
+    #[error("{path}: target `{id}` has no complete finite coordinates")]
     NoCoordinates {
         /// The file.
         path: PathBuf,
@@ -150,7 +150,7 @@ pub enum SiteError {
         id: String,
     },
     /// Two targets share an id.
-    #[error("{path}: target id {id:?} appears twice")]
+    #[error("{path}: target id `{id}` appears twice")]
     DuplicateId {
         /// The file.
         path: PathBuf,
@@ -171,7 +171,7 @@ pub enum SiteError {
         message: String,
     },
     /// A target whose coordinates cannot be taken to WGS-84.
-    #[error("{path}: target {id:?}: {error}")]
+    #[error("{path}: target `{id}`: {error}")]
     Point {
         /// The file.
         path: PathBuf,
@@ -220,7 +220,7 @@ fn resolve(t: &SiteTarget, frame: &InputFrame, path: &Path) -> Result<Vector3<f6
                 path: path.to_owned(),
                 key: "crs",
                 message: format!(
-                    "target {:?} is given as grid e_m, n_m but the site file has no `crs`",
+                    "target `{}` is given as grid e_m, n_m but the site file has no `crs`",
                     t.id
                 ),
             })
@@ -281,7 +281,7 @@ pub fn read_survey_csv_in(
         if !(sigma_m.is_finite() && sigma_m > 0.0) {
             return Err(SiteError::Invalid {
                 path: path.to_owned(),
-                key: format!("sigma_m of target {:?}", row.id),
+                key: format!("sigma_m of target `{}`", row.id),
                 value: sigma_m,
                 reason: "must be a finite number above 0",
             });
@@ -510,7 +510,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "s.toml: field `crs`: target \"A\" is given as grid e_m, n_m but the site file has no `crs`"
+            "s.toml: field `crs`: target `A` is given as grid e_m, n_m but the site file has no `crs`"
         );
     }
 

@@ -456,7 +456,7 @@ fn lock_index(l: LockState) -> usize {
 
 fn parse_date(text: &str) -> Result<(i32, u32, u32), String> {
     let parts: Vec<&str> = text.split('-').collect();
-    let bad = || format!("{text:?} is not a date YYYY-MM-DD");
+    let bad = || format!("`{text}` is not a date YYYY-MM-DD");
     let [y, m, d] = parts.as_slice() else {
         return Err(bad());
     };

@@ -161,7 +161,7 @@ enum PointFileError {
     },
     #[error("{file}:1: header has no column `{column}` (expected id,x,y,z)")]
     MissingColumn { file: String, column: &'static str },
-    #[error("{file}:{line}: field `{field}`: cannot read {value:?} as a number of metres")]
+    #[error("{file}:{line}: field `{field}`: cannot read `{value}` as a number of metres")]
     BadNumber {
         file: String,
         line: u64,
@@ -177,7 +177,7 @@ enum PointFileError {
     },
     #[error("{file}:{line}: field `id` is empty")]
     EmptyId { file: String, line: u64 },
-    #[error("{file}:{line}: id {id:?} already used on line {first_line}")]
+    #[error("{file}:{line}: id `{id}` already used on line {first_line}")]
     DuplicateId {
         file: String,
         line: u64,

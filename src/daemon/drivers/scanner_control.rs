@@ -52,7 +52,7 @@ pub enum ControlError {
         message: String,
     },
     /// The instrument is not the expected one.
-    #[error("the instrument identifies as {ident:?}, not a VZ-400")]
+    #[error("the instrument identifies as `{ident}`, not a VZ-400")]
     WrongInstrument {
         /// What `INST_IDENT` returned.
         ident: String,
