@@ -1,6 +1,9 @@
 //! What the acquisition core is configured with: stop thresholds, the scan it commands and the
 //! deadlines derived from it, and when a session is over.
 
+use crate::pattern::{ScanPattern, ScannerLimits};
+use crate::windows::FineScanConfig;
+
 /// When the vehicle counts as stopped, and when as driving again.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StopThresholds {
@@ -28,22 +31,35 @@ impl Default for StopThresholds {
     }
 }
 
-/// The scan the core commands at a stop, as far as its timing goes.
+/// How a calibration stop is scanned.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ScanPlan {
-    /// Shots the programmed field of view takes (lines x shots per line).
-    pub shots: u64,
-    /// The measurement program's pulse rate, Hz.
-    pub measurement_rate_hz: f64,
+pub enum Procedure {
+    /// One dense panorama (the paper's procedure): its targets are extracted and calibrated.
+    Panorama(ScanPattern),
+    /// A coarse panorama that finds and matches the targets, then one fine window per target;
+    /// the fine windows are extracted and calibrated.
+    CoarseFine {
+        /// The coarse panorama.
+        coarse: ScanPattern,
+        /// How the windows are planned.
+        fine: FineScanConfig,
+    },
 }
 
-impl ScanPlan {
-    /// The scan's programmed duration at its measurement rate, s of instrument time.
-    pub fn duration_s(&self) -> f64 {
-        if self.measurement_rate_hz > 0.0 && self.measurement_rate_hz.is_finite() {
-            self.shots as f64 / self.measurement_rate_hz
-        } else {
-            0.0
+impl Procedure {
+    /// The first scan of a stop.
+    pub fn first_pattern(&self) -> ScanPattern {
+        match self {
+            Procedure::Panorama(p) => *p,
+            Procedure::CoarseFine { coarse, .. } => *coarse,
+        }
+    }
+
+    /// The procedure's name in logs (`panorama`, `coarse_fine`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Procedure::Panorama(_) => "panorama",
+            Procedure::CoarseFine { .. } => "coarse_fine",
         }
     }
 }
@@ -101,8 +117,10 @@ pub struct SessionPlan {
 pub struct AcquisitionConfig {
     /// Stop detection.
     pub stop: StopThresholds,
-    /// The scan commanded at a stop.
-    pub scan: ScanPlan,
+    /// How a stop is scanned.
+    pub procedure: Procedure,
+    /// The scanner's limits (the scans' expected durations and their deadlines follow).
+    pub limits: ScannerLimits,
     /// Phase deadlines.
     pub deadlines: Deadlines,
     /// Largest fraction of a scene's timed echoes allowed without a PPS-locked time.
@@ -119,10 +137,8 @@ impl Default for AcquisitionConfig {
     fn default() -> Self {
         Self {
             stop: StopThresholds::default(),
-            scan: ScanPlan {
-                shots: 3334 * 12_000,
-                measurement_rate_hz: 122_000.0,
-            },
+            procedure: Procedure::Panorama(ScanPattern::default()),
+            limits: ScannerLimits::default(),
             deadlines: Deadlines::default(),
             max_unlocked_fraction: 1e-4,
             session: SessionPlan::default(),
@@ -132,16 +148,28 @@ impl Default for AcquisitionConfig {
 }
 
 impl AcquisitionConfig {
-    /// The scan's deadline after its command, host ns: the programmed duration at the
-    /// measurement rate (scaled to host time), plus the margins.
-    pub fn scan_deadline_ns(&self) -> i64 {
+    /// Expected duration of scanning `pattern`, s of scanner time: the head's worst turn to
+    /// its first azimuth (half a revolution) plus its lines ([`ScannerLimits`]).
+    pub fn expected_scan_s(&self, pattern: &ScanPattern) -> f64 {
+        let l = &self.limits;
+        let slew = if l.head_rate_max_deg_s > 0.0 {
+            180.0 / l.head_rate_max_deg_s
+        } else {
+            0.0
+        };
+        slew + l.scan_duration_s(pattern)
+    }
+
+    /// The deadline of a scan of `pattern` after its command, host ns: its expected duration
+    /// (scaled to host time), plus the margins.
+    pub fn scan_deadline_ns(&self, pattern: &ScanPattern) -> i64 {
         let d = &self.deadlines;
         let scale = if d.time_scale > 0.0 && d.time_scale.is_finite() {
             d.time_scale
         } else {
             1.0
         };
-        let s = self.scan.duration_s() / scale * (1.0 + d.scan_margin_fraction.max(0.0))
+        let s = self.expected_scan_s(pattern) / scale * (1.0 + d.scan_margin_fraction.max(0.0))
             + d.scan_margin_s.max(0.0);
         seconds_to_ns(s)
     }
@@ -164,19 +192,21 @@ mod tests {
 
     #[test]
     fn scan_deadline_is_duration_plus_margins_in_host_time() {
-        let mut c = AcquisitionConfig {
-            scan: ScanPlan {
-                shots: 1_220_000,
-                measurement_rate_hz: 122_000.0,
-            },
-            ..AcquisitionConfig::default()
+        // 1000 lines of 1220 shots at 122 kHz: 10 ms a line, 10 s, plus a 3 s turn
+        let pattern = ScanPattern {
+            theta_min_deg: 30.0,
+            theta_max_deg: 130.0,
+            theta_step_deg: 100.0 / 1220.0,
+            phi_min_deg: 0.0,
+            phi_max_deg: 124.875,
+            phi_step_deg: 0.125,
         };
+        let mut c = AcquisitionConfig::default();
+        assert!((c.expected_scan_s(&pattern) - 13.0).abs() < 1e-9);
         c.deadlines.scan_margin_fraction = 0.5;
         c.deadlines.scan_margin_s = 2.0;
-        assert_eq!(c.scan_deadline_ns(), 17_000_000_000);
+        assert_eq!(c.scan_deadline_ns(&pattern), 21_500_000_000);
         c.deadlines.time_scale = 10.0;
-        assert_eq!(c.scan_deadline_ns(), 3_500_000_000);
-        c.scan.measurement_rate_hz = 0.0;
-        assert_eq!(c.scan_deadline_ns(), 2_000_000_000);
+        assert_eq!(c.scan_deadline_ns(&pattern), 3_950_000_000);
     }
 }

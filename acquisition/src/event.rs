@@ -6,6 +6,7 @@ use std::fmt;
 use onesite_core::GpsTime;
 
 use crate::state::{ScanId, StopId};
+use crate::windows::CoarseResult;
 
 /// What the navigation solution says at one instant (POS Group 1 with the week of Group 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -181,6 +182,14 @@ pub enum Event {
         scan: ScanId,
         /// What it holds.
         report: SceneReport,
+    },
+    /// The targets of the coarse panorama of `stop` were found and matched to the survey (or
+    /// not).
+    TargetsFound {
+        /// The stop.
+        stop: StopId,
+        /// The matched targets and the surveyed ones not found, or why none could be.
+        result: Result<CoarseResult, ExternalError>,
     },
     /// The calibration of `stop` finished.
     Calibrated {

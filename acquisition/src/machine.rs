@@ -4,10 +4,12 @@ use std::collections::VecDeque;
 
 use onesite_core::GpsTime;
 
-use crate::config::{seconds_to_ns, AcquisitionConfig};
+use crate::config::{seconds_to_ns, AcquisitionConfig, Procedure};
 use crate::event::{Event, ExternalError, Link, NavSample, ScannerClock, SceneReport};
+use crate::pattern::ScanPattern;
 use crate::reason::{Abandonment, Refusal};
-use crate::state::{ScanId, ScanRun, State, StopId, StopOutcome, StopRecord};
+use crate::state::{ScanId, ScanKind, ScanRun, State, StopId, StopOutcome, StopRecord};
+use crate::windows::{plan_windows, windows_duration_s, CoarseResult, WindowScan};
 
 /// Stop records kept (the newest); older ones are only counted.
 const MAX_STOP_RECORDS: usize = 1024;
@@ -24,6 +26,18 @@ pub enum Command {
     StartScan {
         /// The scan.
         scan: ScanId,
+        /// The field of view to program.
+        pattern: ScanPattern,
+    },
+    /// Find the targets in the coarse panorama `scan` of `stop` and match them to the survey
+    /// (with the POS solution of the window); answer [`Event::TargetsFound`].
+    FindTargets {
+        /// The stop.
+        stop: StopId,
+        /// The coarse scan.
+        scan: ScanId,
+        /// The coarse scan's window, GPS time.
+        window: (GpsTime, GpsTime),
     },
     /// Stop the scanner's measurement.
     AbortScan {
@@ -35,14 +49,18 @@ pub enum Command {
         /// The scan.
         scan: ScanId,
     },
-    /// Calibrate `stop` from the scene of `scan` and the POS records of the window.
+    /// Calibrate `stop` from the scene of `scan` (the panorama, or the coarse panorama whose
+    /// targets `fine` re-scanned) and the POS records of the window.
     Calibrate {
         /// The stop.
         stop: StopId,
-        /// The scan whose scene is used.
+        /// The panorama, or the coarse panorama.
         scan: ScanId,
-        /// The scan window, GPS time.
+        /// The stop's window, GPS time: from the first scan command to the last scan's end.
         window: (GpsTime, GpsTime),
+        /// The fine windows, in scan order (empty for the single panorama); the targets are
+        /// extracted from these.
+        fine: Vec<FineScan>,
     },
     /// Write the calibration of `stop` to the calibration file.
     WriteCalibration {
@@ -60,9 +78,31 @@ pub enum Command {
     },
 }
 
+/// A fine window scanned at a stop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FineScan {
+    /// The scan.
+    pub scan: ScanId,
+    /// Its plan.
+    pub window: WindowScan,
+}
+
 /// Something worth logging.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Notice {
+    /// The coarse panorama's targets were found and their fine windows planned.
+    WindowsPlanned {
+        /// The stop.
+        stop: StopId,
+        /// The windows, in scan order.
+        windows: Vec<WindowScan>,
+        /// Surveyed targets the coarse panorama did not find.
+        missing: Vec<String>,
+        /// Detected targets that got no window, with why.
+        unplanned: Vec<String>,
+        /// Expected scanning time of the windows, s.
+        expected_s: f64,
+    },
     /// The state changed.
     State {
         /// GPS time of the last navigation solution, if any.
@@ -98,6 +138,24 @@ impl Links {
     }
 }
 
+/// The scans of the stop in progress.
+#[derive(Debug, Clone)]
+struct StopProgress {
+    stop: StopId,
+    /// The panorama or coarse panorama.
+    first_scan: ScanId,
+    /// GPS time of the first scan command.
+    window_start: GpsTime,
+    /// Windows still to scan, in order.
+    pending: VecDeque<WindowScan>,
+    /// The window being scanned.
+    current: Option<WindowScan>,
+    /// Windows scanned.
+    done: Vec<FineScan>,
+    /// Windows planned.
+    planned: u32,
+}
+
 /// The acquisition core. See the crate documentation.
 #[derive(Debug)]
 pub struct Acquisition {
@@ -111,6 +169,7 @@ pub struct Acquisition {
     scanner_clock: Option<ScannerClock>,
     disk_available: Option<u64>,
     armed: Option<ScanId>,
+    progress: Option<StopProgress>,
     stops_declared: u32,
     scans_commanded: u32,
     calibrated_this_visit: bool,
@@ -135,6 +194,7 @@ impl Acquisition {
             scanner_clock: None,
             disk_available: None,
             armed: None,
+            progress: None,
             stops_declared: 0,
             scans_commanded: 0,
             calibrated_this_visit: false,
@@ -212,9 +272,9 @@ impl Acquisition {
                 }
                 Some(t.min(self.last_nav_ns.saturating_add(self.nav_silence_ns())))
             }
-            State::Calibrating { deadline_ns, .. } | State::Writing { deadline_ns, .. } => {
-                Some(*deadline_ns)
-            }
+            State::FindingTargets { deadline_ns, .. }
+            | State::Calibrating { deadline_ns, .. }
+            | State::Writing { deadline_ns, .. } => Some(*deadline_ns),
             _ => None,
         }
     }
@@ -272,6 +332,7 @@ impl Acquisition {
                 }
             }
             Event::SceneComplete { scan, report } => self.on_scene_complete(scan, report),
+            Event::TargetsFound { stop, result } => self.on_targets_found(stop, result),
             Event::Calibrated { stop, result } => self.on_calibrated(stop, result),
             Event::CalibrationWritten { stop, result } => self.on_written(stop, result),
             Event::Timer => {}
@@ -322,6 +383,11 @@ impl Acquisition {
                     None
                 }
             }
+            State::FindingTargets { deadline_ns, .. } if now >= *deadline_ns => {
+                Some(Abandonment::TargetSearchDeadline {
+                    deadline_s: self.config.deadlines.calibration_s,
+                })
+            }
             State::Calibrating { deadline_ns, .. } if now >= *deadline_ns => {
                 Some(Abandonment::CalibrationDeadline {
                     deadline_s: self.config.deadlines.calibration_s,
@@ -369,9 +435,11 @@ impl Acquisition {
         }
         if nav.alignment != 0 {
             match &mut self.state {
-                State::Scanning(_) => self.refuse(Refusal::PosLeftNavigation {
-                    alignment: nav.alignment,
-                }),
+                State::Scanning(_) | State::FindingTargets { .. } => {
+                    self.refuse(Refusal::PosLeftNavigation {
+                        alignment: nav.alignment,
+                    })
+                }
                 State::Calibrating { .. } | State::Writing { .. } => {}
                 State::WaitingForPos { alignment } => *alignment = Some(nav.alignment),
                 _ => self.go(State::WaitingForPos {
@@ -398,7 +466,7 @@ impl Acquisition {
                     self.start_scan(nav);
                 }
             }
-            State::Scanning(_) => {
+            State::Scanning(_) | State::FindingTargets { .. } => {
                 if moving {
                     self.refuse(Refusal::MovedDuringScan {
                         speed_m_s: nav.speed_m_s,
@@ -456,15 +524,41 @@ impl Acquisition {
                 return;
             }
         }
+        let (kind, pattern) = match self.config.procedure {
+            Procedure::Panorama(p) => (ScanKind::Panorama, p),
+            Procedure::CoarseFine { coarse, .. } => (ScanKind::Coarse, coarse),
+        };
+        let scan = self.begin_scan(stop, kind, pattern, nav.time);
+        self.progress = Some(StopProgress {
+            stop,
+            first_scan: scan,
+            window_start: nav.time,
+            pending: VecDeque::new(),
+            current: None,
+            done: Vec::new(),
+            planned: 0,
+        });
+    }
+
+    /// Commands one scan of `stop`: arm its recording, program and start it.
+    fn begin_scan(
+        &mut self,
+        stop: StopId,
+        kind: ScanKind,
+        pattern: ScanPattern,
+        window_start: GpsTime,
+    ) -> ScanId {
         self.scans_commanded += 1;
         let scan = ScanId(self.scans_commanded);
         let now = self.now_ns;
         let run = ScanRun {
             stop,
             scan,
+            kind,
+            pattern,
             commanded_ns: now,
-            window_start: nav.time,
-            deadline_ns: now.saturating_add(self.config.scan_deadline_ns()),
+            window_start,
+            deadline_ns: now.saturating_add(self.config.scan_deadline_ns(&pattern)),
             armed: false,
             started: false,
             frame_started: false,
@@ -474,7 +568,114 @@ impl Acquisition {
         self.armed = Some(scan);
         self.go(State::Scanning(run));
         self.commands.push_back(Command::ArmRecording { scan });
-        self.commands.push_back(Command::StartScan { scan });
+        self.commands
+            .push_back(Command::StartScan { scan, pattern });
+        scan
+    }
+
+    /// Scans the next planned window, or calibrates when none is left.
+    fn next_window(&mut self) {
+        let Some(progress) = self.progress.as_mut() else {
+            return;
+        };
+        let stop = progress.stop;
+        let window_start = progress.window_start;
+        let Some(window) = progress.pending.pop_front() else {
+            let fine = std::mem::take(&mut progress.done);
+            let first = progress.first_scan;
+            self.calibrate(stop, first, fine);
+            return;
+        };
+        let kind = ScanKind::Fine {
+            target: window.target.clone(),
+            index: progress.done.len() as u32 + 1,
+            of: progress.planned,
+        };
+        let pattern = window.pattern;
+        progress.current = Some(window);
+        if !self.links.scanner_data {
+            self.end_stop(
+                stop,
+                Some(progress_first(&self.progress)),
+                StopOutcome::Abandoned(Abandonment::LinkLost {
+                    link: Link::ScannerData,
+                }),
+            );
+            return;
+        }
+        self.begin_scan(stop, kind, pattern, window_start);
+    }
+
+    /// Commands the calibration of `stop` from its scans.
+    fn calibrate(&mut self, stop: StopId, scan: ScanId, fine: Vec<FineScan>) {
+        let start = self
+            .progress
+            .as_ref()
+            .map(|p| p.window_start)
+            .or(self.last_nav.map(|n| n.time));
+        let Some(start) = start else {
+            return;
+        };
+        let end = self.last_nav.map_or(start, |n| n.time);
+        let window = (start, end.max(start));
+        let deadline_ns = self
+            .now_ns
+            .saturating_add(seconds_to_ns(self.config.deadlines.calibration_s));
+        self.go(State::Calibrating {
+            stop,
+            scan,
+            window,
+            deadline_ns,
+        });
+        self.commands.push_back(Command::Calibrate {
+            stop,
+            scan,
+            window,
+            fine,
+        });
+    }
+
+    fn on_targets_found(&mut self, stop: StopId, result: Result<CoarseResult, ExternalError>) {
+        match self.state {
+            State::FindingTargets { stop: current, .. } if current == stop => {}
+            _ => {
+                self.ignored_events += 1;
+                return;
+            }
+        }
+        let Procedure::CoarseFine { coarse, fine } = self.config.procedure else {
+            return;
+        };
+        let found = match result {
+            Ok(found) => found,
+            Err(e) => {
+                self.refuse(Refusal::CoarseScan(e));
+                return;
+            }
+        };
+        let head = coarse.phi_max_deg.rem_euclid(360.0);
+        let (windows, errors) =
+            plan_windows(&found.detections, &coarse, &fine, &self.config.limits, head);
+        let expected_s = windows_duration_s(&windows, &self.config.limits, head);
+        self.commands.push_back(Command::Log(Notice::WindowsPlanned {
+            stop,
+            windows: windows.clone(),
+            missing: found.missing.clone(),
+            unplanned: errors.iter().map(|e| e.to_string()).collect(),
+            expected_s,
+        }));
+        if windows.is_empty() {
+            self.refuse(Refusal::NoFineWindows {
+                detected: found.detections.len(),
+                missing: found.missing.len(),
+            });
+            return;
+        }
+        if let Some(p) = self.progress.as_mut() {
+            p.planned = windows.len() as u32;
+            p.pending = windows.into();
+        }
+        self.next_window();
     }
 
     fn on_scene_complete(&mut self, scan: ScanId, report: SceneReport) {
@@ -496,22 +697,34 @@ impl Acquisition {
             });
             return;
         }
-        let end = self.last_nav.map_or(run.window_start, |n| n.time);
-        let window = (run.window_start, end.max(run.window_start));
-        let deadline_ns = self
-            .now_ns
-            .saturating_add(seconds_to_ns(self.config.deadlines.calibration_s));
-        self.go(State::Calibrating {
-            stop: run.stop,
-            scan,
-            window,
-            deadline_ns,
-        });
-        self.commands.push_back(Command::Calibrate {
-            stop: run.stop,
-            scan,
-            window,
-        });
+        match run.kind {
+            ScanKind::Panorama => self.calibrate(run.stop, scan, Vec::new()),
+            ScanKind::Coarse => {
+                let end = self.last_nav.map_or(run.window_start, |n| n.time);
+                let window = (run.window_start, end.max(run.window_start));
+                let deadline_ns = self
+                    .now_ns
+                    .saturating_add(seconds_to_ns(self.config.deadlines.calibration_s));
+                self.go(State::FindingTargets {
+                    stop: run.stop,
+                    scan,
+                    deadline_ns,
+                });
+                self.commands.push_back(Command::FindTargets {
+                    stop: run.stop,
+                    scan,
+                    window,
+                });
+            }
+            ScanKind::Fine { .. } => {
+                if let Some(p) = self.progress.as_mut() {
+                    if let Some(window) = p.current.take() {
+                        p.done.push(FineScan { scan, window });
+                    }
+                }
+                self.next_window();
+            }
+        }
     }
 
     fn on_calibrated(
@@ -567,8 +780,10 @@ impl Acquisition {
 
     /// Ends the stop in progress (scanning, calibrating or writing).
     fn end_current(&mut self, outcome: StopOutcome) {
+        let first = self.progress.as_ref().map(|p| p.first_scan);
         let (stop, scan) = match &self.state {
-            State::Scanning(run) => (run.stop, Some(run.scan)),
+            State::Scanning(run) => (run.stop, first.or(Some(run.scan))),
+            State::FindingTargets { stop, scan, .. } => (*stop, Some(*scan)),
             State::Calibrating { stop, scan, .. } => (*stop, Some(*scan)),
             State::Writing { stop, .. } => (*stop, None),
             _ => return,
@@ -585,6 +800,7 @@ impl Acquisition {
     }
 
     fn end_stop(&mut self, stop: StopId, scan: Option<ScanId>, outcome: StopOutcome) {
+        self.progress = None;
         let record = StopRecord {
             stop,
             scan,
@@ -615,4 +831,9 @@ impl Acquisition {
             });
         }
     }
+}
+
+/// The first scan of the stop in progress (0 when none).
+fn progress_first(progress: &Option<StopProgress>) -> ScanId {
+    progress.as_ref().map_or(ScanId(0), |p| p.first_scan)
 }

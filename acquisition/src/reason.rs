@@ -43,6 +43,15 @@ pub enum Refusal {
     },
     /// The calibration's own tests refused the stop (geometry, targets, POS quality).
     Calibration(ExternalError),
+    /// The coarse panorama's targets could not be found or matched to the survey.
+    CoarseScan(ExternalError),
+    /// No target found in the coarse panorama could be given a fine window.
+    NoFineWindows {
+        /// Targets the coarse panorama found and matched.
+        detected: usize,
+        /// Surveyed targets it did not find.
+        missing: usize,
+    },
 }
 
 /// Bytes as the edge shows them: `12.3 GB`, `456 MB` (decimal units, three significant digits
@@ -99,6 +108,12 @@ impl fmt::Display for Refusal {
                 bytes_text(*needed_bytes)
             ),
             Refusal::Calibration(e) => write!(f, "calibration refused: {e}"),
+            Refusal::CoarseScan(e) => write!(f, "the coarse panorama found no targets: {e}"),
+            Refusal::NoFineWindows { detected, missing } => write!(
+                f,
+                "none of the {detected} targets of the coarse panorama could be given a fine \
+                 window ({missing} surveyed targets not found)"
+            ),
         }
     }
 }
@@ -133,6 +148,11 @@ pub enum Abandonment {
     NavSilent {
         /// Silence allowed, s of host time.
         limit_s: f64,
+    },
+    /// Finding the coarse panorama's targets did not finish in time.
+    TargetSearchDeadline {
+        /// The deadline, s.
+        deadline_s: f64,
     },
     /// The calibration did not finish in time.
     CalibrationDeadline {
@@ -177,6 +197,10 @@ impl fmt::Display for Abandonment {
             Abandonment::NavSilent { limit_s } => write!(
                 f,
                 "no POS navigation solution for {limit_s:.1} s during the scan"
+            ),
+            Abandonment::TargetSearchDeadline { deadline_s } => write!(
+                f,
+                "finding the coarse panorama's targets did not finish within {deadline_s:.0} s"
             ),
             Abandonment::CalibrationDeadline { deadline_s } => write!(
                 f,

@@ -4,6 +4,7 @@ use std::fmt;
 
 use onesite_core::GpsTime;
 
+use crate::pattern::ScanPattern;
 use crate::reason::{Abandonment, Refusal};
 
 /// A calibration stop, numbered from 1 in the order the core declared them.
@@ -27,6 +28,36 @@ impl fmt::Display for ScanId {
     }
 }
 
+/// Which scan of a stop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScanKind {
+    /// The dense panorama of the single-scan procedure.
+    Panorama,
+    /// The coarse panorama that finds the targets.
+    Coarse,
+    /// The fine window of one target.
+    Fine {
+        /// The target's id.
+        target: String,
+        /// 1-based number of the window.
+        index: u32,
+        /// Windows planned at the stop.
+        of: u32,
+    },
+}
+
+impl fmt::Display for ScanKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScanKind::Panorama => f.write_str("panorama"),
+            ScanKind::Coarse => f.write_str("coarse panorama"),
+            ScanKind::Fine { target, index, of } => {
+                write!(f, "fine window {index} of {of}, target {target}")
+            }
+        }
+    }
+}
+
 /// A scan in progress.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScanRun {
@@ -34,6 +65,10 @@ pub struct ScanRun {
     pub stop: StopId,
     /// The scan.
     pub scan: ScanId,
+    /// Which scan of the stop this is.
+    pub kind: ScanKind,
+    /// The pattern programmed.
+    pub pattern: ScanPattern,
     /// Host time of the scan command, ns.
     pub commanded_ns: i64,
     /// GPS time of the navigation solution at the command: the start of the scan window.
@@ -69,6 +104,15 @@ pub enum State {
     },
     /// The scan is commanded and being recorded.
     Scanning(ScanRun),
+    /// The coarse panorama is complete; its targets are being found and matched.
+    FindingTargets {
+        /// The stop.
+        stop: StopId,
+        /// The coarse scan.
+        scan: ScanId,
+        /// Host time after which it is abandoned, ns.
+        deadline_ns: i64,
+    },
     /// The scene is complete; the calibration runs.
     Calibrating {
         /// The stop.
@@ -116,6 +160,7 @@ impl State {
             State::Driving => "driving",
             State::Settling { .. } => "settling",
             State::Scanning(_) => "scanning",
+            State::FindingTargets { .. } => "finding-targets",
             State::Calibrating { .. } => "calibrating",
             State::Writing { .. } => "writing",
             State::Done { .. } => "done",
@@ -130,9 +175,11 @@ impl fmt::Display for State {
         match self {
             State::Refused { reason, .. } => write!(f, "refused ({reason})"),
             State::Abandoned { reason, .. } => write!(f, "abandoned ({reason})"),
-            State::Scanning(run) => match run.progress_percent {
-                Some(p) => write!(f, "scanning ({p:.0} %)"),
-                None => f.write_str("scanning"),
+            State::Scanning(run) => match (&run.kind, run.progress_percent) {
+                (ScanKind::Panorama, Some(p)) => write!(f, "scanning ({p:.0} %)"),
+                (ScanKind::Panorama, None) => f.write_str("scanning"),
+                (kind, Some(p)) => write!(f, "scanning ({kind}, {p:.0} %)"),
+                (kind, None) => write!(f, "scanning ({kind})"),
             },
             other => f.write_str(other.name()),
         }

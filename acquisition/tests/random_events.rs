@@ -121,13 +121,15 @@ impl Checker {
                     prop_assert_eq!(self.armed, Some(scan));
                     self.armed = None;
                 }
-                Command::StartScan { scan } => {
+                Command::StartScan { scan, .. } => {
                     let State::Scanning(run) = self.core.state() else {
                         return Err(TestCaseError::fail("StartScan outside scanning"));
                     };
                     self.scan_deadlines.insert(scan, run.deadline_ns);
                 }
-                Command::Calibrate { stop, scan, window } => {
+                Command::Calibrate {
+                    stop, scan, window, ..
+                } => {
                     prop_assert!(
                         self.locked_scenes.contains(&scan),
                         "calibrating {scan:?} without a complete locked scene"
@@ -173,8 +175,21 @@ impl Checker {
 
 fn config() -> onesite_acquisition::AcquisitionConfig {
     let mut c = onesite_acquisition::AcquisitionConfig::default();
-    c.scan.shots = 5_000_000;
-    c.scan.measurement_rate_hz = 1_000_000.0;
+    c.limits = onesite_acquisition::ScannerLimits {
+        measurement_rate_hz: 80_000.0,
+        line_rate_max_hz: 1000.0,
+        head_rate_max_deg_s: f64::INFINITY,
+        ..Default::default()
+    };
+    // 5 s of 10 ms lines
+    c.procedure = onesite_acquisition::Procedure::Panorama(onesite_acquisition::ScanPattern {
+        theta_min_deg: 30.0,
+        theta_max_deg: 130.0,
+        theta_step_deg: 0.125,
+        phi_min_deg: 0.0,
+        phi_max_deg: 62.375,
+        phi_step_deg: 0.125,
+    });
     c.deadlines.scan_margin_s = 2.0;
     c.deadlines.scene_drain_s = 1.0;
     c.deadlines.nav_silence_s = 2.0;
@@ -274,7 +289,7 @@ fn random_sequences_reach_calibration() {
         );
         while let Some(c) = core.poll_command() {
             match c {
-                Command::StartScan { scan } => core.handle(
+                Command::StartScan { scan, .. } => core.handle(
                     Event::SceneComplete {
                         scan,
                         report: SceneReport {

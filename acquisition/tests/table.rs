@@ -20,7 +20,7 @@ fn locked_scene() -> SceneReport {
 fn scans_started(cmds: &[Command]) -> Vec<ScanId> {
     cmds.iter()
         .filter_map(|c| match c {
-            Command::StartScan { scan } => Some(*scan),
+            Command::StartScan { scan, .. } => Some(*scan),
             _ => None,
         })
         .collect()

@@ -4,19 +4,41 @@
 #![allow(dead_code)]
 
 use onesite_acquisition::{
-    Acquisition, AcquisitionConfig, Command, Event, Link, NavSample, ScanPlan, SessionPlan,
+    Acquisition, AcquisitionConfig, Command, Event, Link, NavSample, Procedure, ScanPattern,
+    ScannerLimits, SessionPlan,
 };
 use onesite_core::GpsTime;
 
 pub const S: i64 = 1_000_000_000;
 
-/// A config whose scan lasts 10 s at 1 MHz with a 5 s margin: deadline 15 s.
+/// Limits under which a line takes 10 ms and the head turns at once.
+pub fn fast_limits() -> ScannerLimits {
+    ScannerLimits {
+        measurement_rate_hz: 80_000.0,
+        line_rate_max_hz: 1000.0,
+        head_rate_max_deg_s: f64::INFINITY,
+        ..ScannerLimits::default()
+    }
+}
+
+/// A full-field pattern of `seconds` of scanning under [`fast_limits`] (100 lines a second
+/// of 800 shots, steps exact in binary).
+pub fn timed_pattern(seconds: f64) -> ScanPattern {
+    ScanPattern {
+        theta_min_deg: 30.0,
+        theta_max_deg: 130.0,
+        theta_step_deg: 0.125,
+        phi_min_deg: 0.0,
+        phi_max_deg: (seconds * 100.0 - 1.0) * 0.125,
+        phi_step_deg: 0.125,
+    }
+}
+
+/// A config whose scan lasts 10 s with a 5 s margin: deadline 15 s.
 pub fn config() -> AcquisitionConfig {
     let mut c = AcquisitionConfig {
-        scan: ScanPlan {
-            shots: 10_000_000,
-            measurement_rate_hz: 1_000_000.0,
-        },
+        procedure: Procedure::Panorama(timed_pattern(10.0)),
+        limits: fast_limits(),
         ..AcquisitionConfig::default()
     };
     c.deadlines.scan_margin_fraction = 0.0;
