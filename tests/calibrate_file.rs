@@ -42,6 +42,7 @@ fn paper_example(created: &str) -> CalibrationFile {
             pps_locked: true,
             unlocked_echo_fraction: 0.0,
             untimed_echoes: 0,
+            stop_scan_s: None,
         },
         exports: ExportsSection::new(&r, &t),
         targets: vec![
@@ -57,6 +58,8 @@ fn paper_example(created: &str) -> CalibrationFile {
                 radius_m: 0.0498,
                 range_m: 3.74,
                 incidence_deg: 12.5,
+                fine_step_deg: None,
+                coarse_points: None,
             },
             TargetRow {
                 id: "T2".into(),
@@ -70,6 +73,8 @@ fn paper_example(created: &str) -> CalibrationFile {
                 radius_m: 0.0,
                 range_m: 0.0,
                 incidence_deg: 0.0,
+                fine_step_deg: None,
+                coarse_points: None,
             },
         ],
         tolerances: None,

@@ -26,14 +26,14 @@ mod state;
 mod windows;
 
 pub use config::{AcquisitionConfig, Deadlines, Procedure, SessionPlan, StopThresholds};
-pub use pattern::{PatternError, ScanPattern, ScannerLimits};
-pub use windows::{
-    plan_window, plan_windows, windows_duration_s, CoarseDetection, CoarseResult, FineScanConfig,
-    WindowError, WindowScan,
-};
 pub use event::{
     CalibrationSummary, Event, ExternalError, Link, NavSample, ScannerClock, SceneReport,
 };
 pub use machine::{Acquisition, Command, FineScan, Notice};
+pub use pattern::{PatternError, ScanPattern, ScannerLimits};
 pub use reason::{Abandonment, Refusal};
 pub use state::{ScanId, ScanKind, ScanRun, State, StopId, StopOutcome, StopRecord};
+pub use windows::{
+    plan_window, plan_windows, windows_duration_s, CoarseDetection, CoarseResult, FineScanConfig,
+    WindowError, WindowScan,
+};

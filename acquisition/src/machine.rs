@@ -657,13 +657,14 @@ impl Acquisition {
         let (windows, errors) =
             plan_windows(&found.detections, &coarse, &fine, &self.config.limits, head);
         let expected_s = windows_duration_s(&windows, &self.config.limits, head);
-        self.commands.push_back(Command::Log(Notice::WindowsPlanned {
-            stop,
-            windows: windows.clone(),
-            missing: found.missing.clone(),
-            unplanned: errors.iter().map(|e| e.to_string()).collect(),
-            expected_s,
-        }));
+        self.commands
+            .push_back(Command::Log(Notice::WindowsPlanned {
+                stop,
+                windows: windows.clone(),
+                missing: found.missing.clone(),
+                unplanned: errors.iter().map(|e| e.to_string()).collect(),
+                expected_s,
+            }));
         if windows.is_empty() {
             self.refuse(Refusal::NoFineWindows {
                 detected: found.detections.len(),

@@ -73,7 +73,10 @@ fn saturate(n: f64) -> u64 {
 impl ScanPattern {
     /// Lines (azimuth steps, both ends included).
     pub fn lines(&self) -> u64 {
-        saturate(count(self.phi_max_deg - self.phi_min_deg, self.phi_step_deg))
+        saturate(count(
+            self.phi_max_deg - self.phi_min_deg,
+            self.phi_step_deg,
+        ))
     }
 
     /// Shots of one line inside the pattern (zenith steps, both ends included).
@@ -117,7 +120,9 @@ impl fmt::Display for ScanPattern {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields, default)]
 pub struct ScannerLimits {
-    /// Effective measurements per second of the program (122,000 in high speed).
+    /// Effective measurements per second of the program (122,000 in high speed); not read
+    /// from a file (the daemon's `scanner.measurement_rate_hz` sets it).
+    #[serde(skip)]
     pub measurement_rate_hz: f64,
     /// The zenith range the mirror sweeps on every line, deg.
     pub line_field_deg: [f64; 2],
@@ -244,7 +249,9 @@ pub enum PatternError {
     #[error("the scan pattern has an angle that is not a finite number")]
     NotFinite,
     /// The zenith step is outside the scanner's range.
-    #[error("zenith step {step_deg:.4} deg is outside the scanner's {min_deg:.4}..{max_deg:.3} deg")]
+    #[error(
+        "zenith step {step_deg:.4} deg is outside the scanner's {min_deg:.4}..{max_deg:.3} deg"
+    )]
     ThetaStep {
         /// The step, deg.
         step_deg: f64,
@@ -254,7 +261,9 @@ pub enum PatternError {
         max_deg: f64,
     },
     /// The azimuth step is outside the scanner's range.
-    #[error("azimuth step {step_deg:.4} deg is outside the scanner's {min_deg:.4}..{max_deg:.3} deg")]
+    #[error(
+        "azimuth step {step_deg:.4} deg is outside the scanner's {min_deg:.4}..{max_deg:.3} deg"
+    )]
     PhiStep {
         /// The step, deg.
         step_deg: f64,

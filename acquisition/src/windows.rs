@@ -130,8 +130,7 @@ pub fn plan_window(
 ) -> Result<WindowScan, WindowError> {
     let [x, y, z] = d.centre_l_m;
     let range = (x * x + y * y + z * z).sqrt();
-    if !range.is_finite() || range <= d.radius_m || !d.radius_m.is_finite() || d.radius_m <= 0.0
-    {
+    if !range.is_finite() || range <= d.radius_m || !d.radius_m.is_finite() || d.radius_m <= 0.0 {
         return Err(WindowError::BadDetection {
             id: d.id.clone(),
             range_m: range,
@@ -176,10 +175,12 @@ pub fn plan_window(
         phi_max_deg: phi_min + 2.0 * half_phi,
         phi_step_deg: phi_step,
     };
-    limits.check(&pattern).map_err(|source| WindowError::Pattern {
-        id: d.id.clone(),
-        source,
-    })?;
+    limits
+        .check(&pattern)
+        .map_err(|source| WindowError::Pattern {
+            id: d.id.clone(),
+            source,
+        })?;
     let expected_points = std::f64::consts::PI * disc * disc * incidence.cos()
         / (theta_step.to_radians() * phi_step.to_radians() * sin_theta);
     Ok(WindowScan {
@@ -188,7 +189,9 @@ pub fn plan_window(
         expected_points,
         coarse_points: d.points,
         coarse_centre_l_m: d.centre_l_m,
-        search_radius_m: d.radius_m + config.margin_sigmas * sigma + 0.5 * half.to_radians() * range,
+        search_radius_m: d.radius_m
+            + config.margin_sigmas * sigma
+            + 0.5 * half.to_radians() * range,
     })
 }
 
@@ -265,7 +268,10 @@ mod tests {
         let near = plan_window(&at("A", 5.0, 90.0, 40.0), &coarse(), &config, &limits).unwrap();
         let far = plan_window(&at("B", 25.0, 90.0, 40.0), &coarse(), &config, &limits).unwrap();
         // a = asin(0.05 / 25) = 0.1146 deg; d = a sqrt(pi / 400) = 0.01016 deg
-        assert!((far.pattern.theta_step_deg - 0.010_156).abs() < 1e-5, "{far}");
+        assert!(
+            (far.pattern.theta_step_deg - 0.010_156).abs() < 1e-5,
+            "{far}"
+        );
         assert!((near.pattern.theta_step_deg / far.pattern.theta_step_deg - 5.0).abs() < 1e-3);
         for w in [&near, &far] {
             assert!((w.expected_points - 400.0).abs() < 1.0, "{w}");
@@ -320,7 +326,10 @@ mod tests {
         let limits = ScannerLimits::default();
         let config = FineScanConfig::default();
         let w = plan_window(&at("A", 10.0, 90.0, 0.05), &coarse(), &config, &limits).unwrap();
-        assert!(w.pattern.phi_min_deg > 359.0 && w.pattern.phi_min_deg < 360.0, "{w}");
+        assert!(
+            w.pattern.phi_min_deg > 359.0 && w.pattern.phi_min_deg < 360.0,
+            "{w}"
+        );
         assert!(w.pattern.phi_max_deg > 360.0);
         let centre = w.pattern.phi_centre_deg();
         assert!(centre < 0.06 || centre > 359.99, "{centre}");

@@ -129,7 +129,10 @@ fn coarse_then_one_window_per_target_then_one_calibration() {
     assert_eq!(scan, coarse);
     assert_eq!(fine.len(), 3);
     assert_eq!(fine[0].window.target, "T3");
-    assert!(window.1.seconds_since(window.0) >= 2.0, "the window spans every scan");
+    assert!(
+        window.1.seconds_since(window.0) >= 2.0,
+        "the window spans every scan"
+    );
 }
 
 #[test]
@@ -183,7 +186,10 @@ fn moving_while_targets_are_found_refuses() {
     h.drive(0.3, 2.0);
     let out = outcome(&h.take());
     assert!(
-        matches!(out, Some(StopOutcome::Refused(Refusal::MovedDuringScan { .. }))),
+        matches!(
+            out,
+            Some(StopOutcome::Refused(Refusal::MovedDuringScan { .. }))
+        ),
         "{out:?}"
     );
     // a late answer is counted, not acted on

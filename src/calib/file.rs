@@ -112,6 +112,10 @@ pub struct QualitySection {
     /// that starts before the scanner clock's second PPS pulse, a PPS lost beyond holdover).
     #[serde(default)]
     pub untimed_echoes: u64,
+    /// Scanning time of the stop, from the first scan command to the end of the last scan
+    /// (the coarse panorama and every fine window, the head's turns between them), s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_scan_s: Option<f64>,
 }
 
 /// `[[targets]]`: one row per surveyed or extracted target and stop.
@@ -143,6 +147,12 @@ pub struct TargetRow {
     pub range_m: f64,
     /// Incidence angle (deg).
     pub incidence_deg: f64,
+    /// Zenith step of the target's fine window, deg (absent without fine windows).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fine_step_deg: Option<f64>,
+    /// Points of the target in the coarse panorama (absent without fine windows).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coarse_points: Option<u32>,
 }
 
 /// A whole calibration file.

@@ -14,6 +14,7 @@ use onesite_core::solver::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::fine::{fine_extraction, FineNote, FineWindow};
 use super::scene::{Scene, SceneStats};
 use super::site::SurveyedTarget;
 use super::stop::{solve_stop, PosRecords, StopError, StopLimits, StopSolution};
@@ -143,6 +144,8 @@ pub struct PreparedStop {
     pub matches: Vec<(usize, usize)>,
     /// Confidence of the correspondence (1: no other motion explains any pair).
     pub match_confidence: f64,
+    /// The fine windows of a coarse + fine stop (empty for a single panorama).
+    pub fine: Vec<FineNote>,
 }
 
 /// One row of the per-target report.
@@ -170,6 +173,10 @@ pub struct TargetReport {
     pub range_m: f64,
     /// Incidence angle (rad).
     pub incidence_rad: f64,
+    /// Zenith step of the target's fine window, deg (`None`: no fine window).
+    pub fine_step_deg: Option<f64>,
+    /// Points of the target in the coarse panorama (`None`: no fine window).
+    pub coarse_points: Option<u32>,
 }
 
 /// A solved calibration.
@@ -206,6 +213,9 @@ pub struct Calibration {
     pub stops: Vec<PreparedStop>,
     /// Per-target report.
     pub targets: Vec<TargetReport>,
+    /// Scanning time of the stop, from the first scan command to the end of the last scan, s
+    /// (set by the caller that knows it).
+    pub stop_scan_s: Option<f64>,
 }
 
 fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
@@ -302,6 +312,38 @@ impl Calibrator {
         self.add_prepared(solution, extraction, stats.clone())
     }
 
+    /// Adds one coarse + fine stop: the POS solution over the whole stop (the coarse scan's
+    /// first echo to the last window's last), the targets extracted from the fine windows
+    /// ([`fine_extraction`]), paired with the survey as any stop.
+    pub fn add_stop_windows(
+        &mut self,
+        coarse: &Scene,
+        windows: &[(&FineWindow, &Scene)],
+        pos: &PosRecords,
+    ) -> Result<&PreparedStop, CalibrateError> {
+        let stop = self.stops.len();
+        let mut all: Vec<&SceneStats> = vec![&coarse.stats];
+        all.extend(windows.iter().map(|(_, s)| &s.stats));
+        let stats = SceneStats::merged(&all);
+        let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
+            return Err(CalibrateError::EmptyScene { stop });
+        };
+        if stats.overflowed() {
+            return Err(CalibrateError::SceneOverflow {
+                stop,
+                dropped: stats.echoes_over_cap,
+                cap: stats.echoes_kept,
+            });
+        }
+        let solution = solve_stop(pos, (start, end), &self.config.stop)
+            .map_err(|source| CalibrateError::Stop { stop, source })?;
+        let (extraction, notes) = fine_extraction(coarse, windows, &self.config.extract);
+        self.add_prepared(solution, extraction, stats)?;
+        let prepared = &mut self.stops[stop];
+        prepared.fine = notes;
+        Ok(&self.stops[stop])
+    }
+
     /// Adds one stop from its parts (for callers that solved and extracted themselves).
     pub fn add_prepared(
         &mut self,
@@ -366,6 +408,7 @@ impl Calibrator {
             survey_v_m,
             matches: corr.pairs,
             match_confidence: corr.confidence,
+            fine: Vec::new(),
         });
         Ok(&self.stops[stop])
     }
@@ -459,6 +502,7 @@ impl Calibrator {
             stop_fits: solved.into_iter().map(|st| st.fit).collect(),
             stops: self.stops.clone(),
             targets,
+            stop_scan_s: None,
         })
     }
 
@@ -521,6 +565,10 @@ impl Calibrator {
                 row.radius_m = t.radius_m;
                 row.range_m = t.range_m;
                 row.incidence_rad = t.incidence_rad;
+                if let Some(n) = stop.fine.iter().find(|n| n.target_index == Some(ti)) {
+                    row.fine_step_deg = Some(n.window.step_deg);
+                    row.coarse_points = Some(n.window.coarse_points);
+                }
             };
             for (si, sv) in self.survey.iter().enumerate() {
                 let x_v = stop.survey_v_m[si];
@@ -536,6 +584,8 @@ impl Calibrator {
                     radius_m: 0.0,
                     range_m: 0.0,
                     incidence_rad: 0.0,
+                    fine_step_deg: None,
+                    coarse_points: None,
                 };
                 match stop.matches.iter().position(|&(_, i)| i == si) {
                     Some(k) => {
@@ -552,6 +602,22 @@ impl Calibrator {
                                 .find(|o| o.index == k)
                                 .map(|o| o.reason())
                                 .unwrap_or_else(|| "removed by the adjustment".into());
+                        }
+                    }
+                    None if !stop.fine.is_empty() => {
+                        match stop.fine.iter().find(|n| n.window.target == sv.id) {
+                            Some(n) => {
+                                row.fine_step_deg = Some(n.window.step_deg);
+                                row.coarse_points = Some(n.window.coarse_points);
+                                row.reason = if n.target_index.is_some() {
+                                    "its fine window's target matches no surveyed target".into()
+                                } else {
+                                    "found in the coarse panorama, but its fine window held no \
+                                     target that passed the shape tests (occluded since?)"
+                                        .into()
+                                };
+                            }
+                            None => row.reason = "not found in the coarse panorama".into(),
                         }
                     }
                     None => {
@@ -578,6 +644,8 @@ impl Calibrator {
                     radius_m: 0.0,
                     range_m: 0.0,
                     incidence_rad: 0.0,
+                    fine_step_deg: None,
+                    coarse_points: None,
                 };
                 detected(ti, &mut row);
                 rows.push(row);

@@ -57,6 +57,7 @@ impl Calibration {
                 pps_locked: self.pps_locked(),
                 unlocked_echo_fraction: self.unlocked_fraction(),
                 untimed_echoes: self.untimed_echoes(),
+                stop_scan_s: self.stop_scan_s,
             },
             exports: ExportsSection::new(&self.r_v_from_l, &self.lever_arm_m),
             targets: self
@@ -74,6 +75,8 @@ impl Calibration {
                     radius_m: t.radius_m,
                     range_m: t.range_m,
                     incidence_deg: t.incidence_rad.to_degrees(),
+                    fine_step_deg: t.fine_step_deg,
+                    coarse_points: t.coarse_points,
                 })
                 .collect(),
             tolerances: None,

@@ -83,6 +83,36 @@ impl Default for SceneStats {
 }
 
 impl SceneStats {
+    /// The statistics of several scenes of one stop taken together.
+    pub fn merged(all: &[&SceneStats]) -> SceneStats {
+        let mut m = SceneStats::default();
+        for s in all {
+            m.echoes_seen += s.echoes_seen;
+            m.echoes_kept += s.echoes_kept;
+            m.echoes_over_cap += s.echoes_over_cap;
+            m.echoes_not_pps_locked += s.echoes_not_pps_locked;
+            m.echoes_untimed += s.echoes_untimed;
+            m.raw_bytes += s.raw_bytes;
+            m.first_time = match (m.first_time, s.first_time) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            m.last_time = match (m.last_time, s.last_time) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            };
+            m.max_range_m = m.max_range_m.max(s.max_range_m);
+            for (bin, n) in m
+                .reflectance_histogram
+                .iter_mut()
+                .zip(&s.reflectance_histogram)
+            {
+                *bin += n;
+            }
+        }
+        m
+    }
+
     /// Echoes that carry a GPS time.
     pub fn echoes_timed(&self) -> u64 {
         self.echoes_seen - self.echoes_untimed

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use onesite_core::GpsTime;
 use serde::{Deserialize, Serialize};
 
+use super::fine::FineWindow;
 use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
 use super::pos_input::{pos_records_from_bytes, PosInputError};
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
@@ -55,6 +56,27 @@ pub struct StopReplay {
     pub buffer: SceneBufferConfig,
     /// The calibration's settings (site file and daemon configuration combined).
     pub calibration: CalibrationConfig,
+    /// The fine windows of a coarse + fine stop, in scan order (their recordings follow the
+    /// coarse panorama's in `scans`); empty for a single panorama.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub windows: Vec<FineWindow>,
+    /// Scanning time of the stop, from the first scan command to the last echo, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_scan_s: Option<f64>,
+}
+
+/// The scenes of one stop, by their role.
+#[derive(Debug)]
+pub enum StopScans<'a> {
+    /// One dense panorama (or several scenes calibrated as separate stops).
+    Panorama(Vec<&'a Scene>),
+    /// A coarse panorama and its fine windows.
+    CoarseFine {
+        /// The coarse panorama.
+        coarse: &'a Scene,
+        /// Each window with its scene, in scan order.
+        windows: Vec<(&'a FineWindow, &'a Scene)>,
+    },
 }
 
 /// Why a session could not be replayed.
@@ -165,7 +187,7 @@ impl StopReplay {
 /// Calibrates one stop from its scenes and the POS bytes: the daemon's calibration and
 /// `onesite calibrate --session`'s, so that the two cannot diverge.
 pub fn calibrate_recorded_stop(
-    scenes: &[&Scene],
+    scans: &StopScans<'_>,
     pos_bytes: &[u8],
     pos_week: Option<u32>,
     survey: Vec<SurveyedTarget>,
@@ -173,8 +195,15 @@ pub fn calibrate_recorded_stop(
 ) -> Result<Calibration, StopCalibrationError> {
     let (records, _) = pos_records_from_bytes(pos_bytes, pos_week)?;
     let mut calibrator = Calibrator::new(config, survey);
-    for scene in scenes {
-        calibrator.add_stop(scene, &records)?;
+    match scans {
+        StopScans::Panorama(scenes) => {
+            for scene in scenes {
+                calibrator.add_stop(scene, &records)?;
+            }
+        }
+        StopScans::CoarseFine { coarse, windows } => {
+            calibrator.add_stop_windows(coarse, windows, &records)?;
+        }
     }
     Ok(calibrator.solve()?)
 }
@@ -289,9 +318,20 @@ pub fn replay_session(
         );
         let live = record.window();
         let window_matches = window == (Some(live.0), Some(live.1));
-        let refs: Vec<&Scene> = scenes.iter().collect();
+        let scans = match scenes.split_first() {
+            Some((coarse, rest)) if !record.windows.is_empty() => StopScans::CoarseFine {
+                coarse,
+                windows: record.windows.iter().zip(rest).collect(),
+            },
+            _ => StopScans::Panorama(scenes.iter().collect()),
+        };
         let result =
-            calibrate_recorded_stop(&refs, pos, record.pos_week, survey, record.calibration);
+            calibrate_recorded_stop(&scans, pos, record.pos_week, survey, record.calibration).map(
+                |mut c| {
+                    c.stop_scan_s = record.stop_scan_s;
+                    c
+                },
+            );
         out.push(ReplayedStop {
             site_name: site.name.clone(),
             scenes: scenes.into_iter().map(|s| s.stats).collect(),

@@ -58,6 +58,16 @@ pub enum ConfigError {
         /// The allowed range.
         reason: &'static str,
     },
+    /// A scan pattern the scanner cannot scan.
+    #[error("{path}: `{key}`: {source}")]
+    Pattern {
+        /// The file.
+        path: PathBuf,
+        /// The dotted key.
+        key: &'static str,
+        /// Why.
+        source: onesite_acquisition::PatternError,
+    },
     /// A key that another setting requires is absent.
     #[error("{path}: `{key}` is missing: {reason}")]
     Missing {
@@ -200,48 +210,27 @@ impl std::fmt::Display for RxpSource {
     }
 }
 
-/// The 3D panorama the daemon commands at a stop (SOCS angles, degrees at this edge).
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
-pub struct PanoramaConfig {
-    /// Lowest zenith angle, deg.
-    pub theta_min_deg: f64,
-    /// Highest zenith angle, deg.
-    pub theta_max_deg: f64,
-    /// Zenith step, deg.
-    pub theta_step_deg: f64,
-    /// First azimuth, deg.
-    pub phi_min_deg: f64,
-    /// Last azimuth, deg.
-    pub phi_max_deg: f64,
-    /// Azimuth step, deg.
-    pub phi_step_deg: f64,
+/// A scan pattern the daemon commands (SOCS angles, degrees at this edge): the acquisition
+/// core's [`onesite_acquisition::ScanPattern`].
+pub type PanoramaConfig = onesite_acquisition::ScanPattern;
+
+/// How a calibration stop is scanned (`scanner.procedure`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProcedureName {
+    /// A coarse panorama (`scanner.coarse`) finds the targets, then one fine window per target
+    /// (`scanner.fine`) is scanned and extracted.
+    #[default]
+    CoarseFine,
+    /// One dense panorama (`scanner.panorama`), the paper's procedure.
+    Panorama,
 }
 
-impl Default for PanoramaConfig {
-    fn default() -> Self {
-        Self {
-            theta_min_deg: 30.0,
-            theta_max_deg: 130.0,
-            theta_step_deg: 0.03,
-            phi_min_deg: 0.0,
-            phi_max_deg: 360.0,
-            phi_step_deg: 0.03,
-        }
-    }
-}
-
-impl PanoramaConfig {
-    /// Shots of the panorama: lines (frame steps) times shots per line (line steps).
-    pub fn shots(&self) -> u64 {
-        let lines = ((self.phi_max_deg - self.phi_min_deg).abs() / self.phi_step_deg).ceil();
-        let per_line = ((self.theta_max_deg - self.theta_min_deg) / self.theta_step_deg).ceil();
-        let n = lines.max(1.0) * per_line.max(1.0);
-        if n.is_finite() && n < 1e15 {
-            n as u64
-        } else {
-            u64::MAX
-        }
+fn default_coarse() -> PanoramaConfig {
+    PanoramaConfig {
+        theta_step_deg: 0.1,
+        phi_step_deg: 0.1,
+        ..PanoramaConfig::default()
     }
 }
 
@@ -260,9 +249,51 @@ pub struct ScannerConfig {
     /// deadline follow from it and the panorama; 122,000 for the VZ-400's high-speed program).
     #[serde(default = "default_meas_rate")]
     pub measurement_rate_hz: f64,
-    /// The panorama commanded at a calibration stop.
+    /// How a calibration stop is scanned.
+    #[serde(default)]
+    pub procedure: ProcedureName,
+    /// The panorama of the `panorama` procedure.
     #[serde(default)]
     pub panorama: PanoramaConfig,
+    /// The coarse panorama of the `coarse_fine` procedure (default 0.1 deg over 100 x 360 deg).
+    #[serde(default = "default_coarse")]
+    pub coarse: PanoramaConfig,
+    /// How the fine windows are planned.
+    #[serde(default)]
+    pub fine: onesite_acquisition::FineScanConfig,
+    /// The scanner's limits (line and head rates, steps); the rate is `measurement_rate_hz`.
+    #[serde(default)]
+    pub limits: onesite_acquisition::ScannerLimits,
+}
+
+impl ScannerConfig {
+    /// The procedure as the acquisition core takes it.
+    pub fn procedure(&self) -> onesite_acquisition::Procedure {
+        match self.procedure {
+            ProcedureName::Panorama => onesite_acquisition::Procedure::Panorama(self.panorama),
+            ProcedureName::CoarseFine => onesite_acquisition::Procedure::CoarseFine {
+                coarse: self.coarse,
+                fine: self.fine,
+            },
+        }
+    }
+
+    /// The limits with the program's measurement rate.
+    pub fn limits(&self) -> onesite_acquisition::ScannerLimits {
+        onesite_acquisition::ScannerLimits {
+            measurement_rate_hz: self.measurement_rate_hz,
+            ..self.limits
+        }
+    }
+
+    /// Shots of the stop's largest scan (the panorama, or the coarse panorama), for the disk
+    /// estimate; the fine windows add little.
+    pub fn stop_shots(&self) -> u64 {
+        match self.procedure {
+            ProcedureName::Panorama => self.panorama.shots(),
+            ProcedureName::CoarseFine => self.coarse.shots(),
+        }
+    }
 }
 
 fn default_meas_prog() -> u8 {
@@ -549,6 +580,19 @@ impl Config {
                 "must be above 0 and at most 1.2 MHz",
             ));
         }
+        let limits = self.scanner.limits();
+        for (key, p) in [
+            ("scanner.panorama", &self.scanner.panorama),
+            ("scanner.coarse", &self.scanner.coarse),
+        ] {
+            if let Err(source) = limits.check(p) {
+                return Err(ConfigError::Pattern {
+                    path: path.to_owned(),
+                    key,
+                    source,
+                });
+            }
+        }
         if self.sessions.keep == Some(0) {
             return Err(invalid(
                 "sessions.keep",
@@ -818,6 +862,6 @@ calibration_file = "calibration.toml"
     #[test]
     fn panorama_shots() {
         let p = PanoramaConfig::default();
-        assert_eq!(p.shots(), 12_000 * 3_334);
+        assert_eq!(p.shots(), 12_001 * 3_334);
     }
 }

@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use nalgebra::Vector3;
 use onesite_acquisition::{
-    Acquisition, AcquisitionConfig, CalibrationSummary, Command, Event, ExternalError, Link,
-    NavSample, Notice, ScanId, ScanPlan, ScannerClock, SceneReport, SessionPlan, StopId,
+    Acquisition, AcquisitionConfig, CalibrationSummary, Command, Event, ExternalError, FineScan,
+    Link, NavSample, Notice, ScanId, ScanPattern, ScannerClock, SceneReport, SessionPlan, StopId,
     StopOutcome, StopRecord, StopThresholds,
 };
 use onesite_core::geodesy::Geodetic;
@@ -36,7 +36,8 @@ use super::retention;
 use super::session::{Event as LogEvent, EventLine, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
-use crate::calib::session_replay::{calibrate_recorded_stop, StopReplay};
+use crate::calib::fine::{find_targets, FineWindow};
+use crate::calib::session_replay::{calibrate_recorded_stop, StopReplay, StopScans};
 use crate::calib::site::SiteError;
 use crate::calib::{
     Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
@@ -120,6 +121,10 @@ const WRITER_QUEUE: usize = 1024;
 
 /// Results of the hub's own background jobs.
 enum Completion {
+    TargetsFound {
+        stop: StopId,
+        result: Result<onesite_acquisition::CoarseResult, String>,
+    },
     Calibrated {
         stop: StopId,
         result: Result<Calibration, String>,
@@ -184,15 +189,13 @@ pub fn acquisition_config(
             resume_speed_m_s: config.stop.resume_speed_m_s,
             geofence_m: config.site.geofence_radius_m,
         },
-        scan: ScanPlan {
-            shots: config.scanner.panorama.shots(),
-            measurement_rate_hz: config.scanner.measurement_rate_hz,
-        },
+        procedure: config.scanner.procedure(),
+        limits: config.scanner.limits(),
         deadlines: config.deadlines,
         max_unlocked_fraction: calib.max_unlocked_fraction,
         session,
         min_free_bytes: disk::needed_bytes(
-            config.scanner.panorama.shots(),
+            config.scanner.stop_shots(),
             config.sessions.min_free_bytes(),
         ),
     }
@@ -692,7 +695,6 @@ impl Hub {
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                self.replays.clear();
                 self.replays.insert(scan, (name, replay));
                 let s = &scene.stats;
                 let report = SceneReport {
@@ -700,8 +702,8 @@ impl Hub {
                     echoes_unlocked: s.echoes_not_pps_locked,
                     echoes_untimed: s.echoes_untimed,
                 };
-                // Only the newest scene is kept: the core calibrates from nothing older.
-                self.scenes.clear();
+                // The stop's scenes are kept until it ends: the core calibrates from
+                // nothing older.
                 self.scenes.insert(scan, *scene);
                 self.feed(Event::SceneComplete { scan, report });
             }
@@ -742,6 +744,10 @@ impl Hub {
 
     async fn on_completion(&mut self, done: Completion) {
         match done {
+            Completion::TargetsFound { stop, result } => self.feed(Event::TargetsFound {
+                stop,
+                result: result.map_err(ExternalError),
+            }),
             Completion::Calibrated { stop, result } => match result {
                 Ok(cal) => {
                     let summary = CalibrationSummary {
@@ -789,12 +795,18 @@ impl Hub {
         while let Some(command) = self.core.poll_command() {
             match command {
                 Command::ArmRecording { scan } => self.arm(scan),
-                Command::StartScan { scan } => self.start_scan(scan),
+                Command::StartScan { scan, pattern } => self.start_scan(scan, pattern),
+                Command::FindTargets { stop, scan, .. } => self.find_targets(stop, scan),
                 Command::AbortScan { scan } => self.abort_scan(scan),
                 Command::DisarmRecording { scan } => {
                     let _ = self.scanner_cmd.try_send(ScannerCommand::Disarm { scan });
                 }
-                Command::Calibrate { stop, scan, .. } => self.calibrate(stop, scan),
+                Command::Calibrate {
+                    stop,
+                    scan,
+                    window,
+                    fine,
+                } => self.calibrate(stop, scan, window, fine),
                 Command::WriteCalibration { stop } => self.write_calibration(stop),
                 Command::Log(notice) => self.notice(notice).await,
                 Command::SessionOver {
@@ -832,12 +844,12 @@ impl Hub {
         }
     }
 
-    fn start_scan(&mut self, scan: ScanId) {
+    fn start_scan(&mut self, scan: ScanId, pattern: ScanPattern) {
         let order = ScanOrder {
             scan,
             addr: self.config.scanner.control,
             program: self.config.scanner.measurement_program,
-            panorama: self.config.scanner.panorama,
+            panorama: pattern,
             timeout: Duration::from_secs(10),
             poll: Duration::from_millis(500),
         };
@@ -869,9 +881,11 @@ impl Hub {
         });
     }
 
-    fn calibrate(&mut self, stop: StopId, scan: ScanId) {
-        let Some(scene) = self.scenes.remove(&scan) else {
-            self.feed(Event::Calibrated {
+    /// Finds the coarse panorama's targets on a blocking task (the scene stays for the
+    /// calibration).
+    fn find_targets(&mut self, stop: StopId, scan: ScanId) {
+        let Some(scene) = self.scenes.get(&scan) else {
+            self.feed(Event::TargetsFound {
                 stop,
                 result: Err(ExternalError(format!(
                     "the scene of {scan} is not in memory"
@@ -879,15 +893,101 @@ impl Hub {
             });
             return;
         };
+        let scene = scene.clone();
         let bytes = self.pos_ring.clone();
         let week = self.week;
         let survey = self.survey.clone();
         let config = self.calib_config;
-        self.record_stop(stop, scan, &scene);
+        let coarse = self.config.scanner.coarse;
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
-                calibrate_recorded_stop(&[&scene], &bytes, week, survey, config)
+                let (records, _) = crate::calib::pos_input::pos_records_from_bytes(&bytes, week)
+                    .map_err(|e| e.to_string())?;
+                find_targets(&scene, &records, &survey, &config, &coarse).map_err(|e| e.to_string())
+            })
+            .await
+            .unwrap_or_else(|e| Err(format!("the target search failed: {e}")));
+            let _ = tx.send(Completion::TargetsFound { stop, result }).await;
+        });
+    }
+
+    fn calibrate(
+        &mut self,
+        stop: StopId,
+        scan: ScanId,
+        window: (GpsTime, GpsTime),
+        fine: Vec<FineScan>,
+    ) {
+        let scenes = std::mem::take(&mut self.scenes);
+        let missing = std::iter::once(scan)
+            .chain(fine.iter().map(|f| f.scan))
+            .find(|s| !scenes.contains_key(s));
+        if let Some(missing) = missing {
+            self.feed(Event::Calibrated {
+                stop,
+                result: Err(ExternalError(format!(
+                    "the scene of {missing} is not in memory"
+                ))),
+            });
+            return;
+        }
+        let file_of = |s: ScanId| {
+            self.replays
+                .get(&s)
+                .map_or_else(|| format!("scan-{:03}.rxp", s.0), |(n, _)| n.clone())
+        };
+        let windows: Vec<(ScanId, FineWindow)> = fine
+            .iter()
+            .map(|f| {
+                let w = &f.window;
+                (
+                    f.scan,
+                    FineWindow {
+                        scan: file_of(f.scan),
+                        target: w.target.clone(),
+                        coarse_centre_l_m: w.coarse_centre_l_m,
+                        search_radius_m: w.search_radius_m,
+                        step_deg: w.pattern.theta_step_deg,
+                        coarse_points: w.coarse_points,
+                        expected_points: w.expected_points,
+                    },
+                )
+            })
+            .collect();
+        // From the first scan command to the last echo of the last scan.
+        let last_scan = fine.last().map_or(scan, |f| f.scan);
+        let last_echo = scenes.get(&last_scan).and_then(|s| s.stats.last_time);
+        let stop_scan_s = last_echo.map(|t| t.seconds_since(window.0).max(0.0));
+        let bytes = self.pos_ring.clone();
+        let week = self.week;
+        let survey = self.survey.clone();
+        let config = self.calib_config;
+        self.record_stop(stop, scan, &scenes, &windows, stop_scan_s);
+        let tx = self.done_tx.clone();
+        tokio::spawn(async move {
+            let result = tokio::task::spawn_blocking(move || {
+                let mut scenes = scenes;
+                let Some(first) = scenes.remove(&scan) else {
+                    return Err("the stop's first scene is gone".to_string());
+                };
+                let parts: Vec<(FineWindow, Scene)> = windows
+                    .into_iter()
+                    .filter_map(|(s, w)| scenes.remove(&s).map(|scene| (w, scene)))
+                    .collect();
+                let scans = if parts.is_empty() {
+                    StopScans::Panorama(vec![&first])
+                } else {
+                    StopScans::CoarseFine {
+                        coarse: &first,
+                        windows: parts.iter().map(|(w, s)| (w, s)).collect(),
+                    }
+                };
+                calibrate_recorded_stop(&scans, &bytes, week, survey, config)
+                    .map(|mut c| {
+                        c.stop_scan_s = stop_scan_s;
+                        c
+                    })
                     .map_err(|e| e.to_string())
             })
             .await
@@ -898,12 +998,26 @@ impl Hub {
 
     /// Writes `stop-NNN.toml` ([`StopReplay`]): what `onesite calibrate --session` needs to
     /// calibrate this stop again to the same numbers.
-    fn record_stop(&mut self, stop: StopId, scan: ScanId, scene: &Scene) {
-        let (Some((file, replay)), Some(site), Some(first), Some(last)) = (
+    fn record_stop(
+        &mut self,
+        stop: StopId,
+        scan: ScanId,
+        scenes: &HashMap<ScanId, Scene>,
+        windows: &[(ScanId, FineWindow)],
+        stop_scan_s: Option<f64>,
+    ) {
+        let all: Vec<&Scene> = std::iter::once(scan)
+            .chain(windows.iter().map(|(s, _)| *s))
+            .filter_map(|s| scenes.get(&s))
+            .collect();
+        let first = all.iter().filter_map(|s| s.stats.first_time).min();
+        let last = all.iter().filter_map(|s| s.stats.last_time).max();
+        let (Some((file, replay)), Some(site), Some(first), Some(last), Some(scene)) = (
             self.replays.get(&scan),
             self.site_copy.clone(),
-            scene.stats.first_time,
-            scene.stats.last_time,
+            first,
+            last,
+            scenes.get(&scan),
         ) else {
             return;
         };
@@ -911,9 +1025,15 @@ impl Hub {
             crate::timetag::TimeLabel::GpsWeek { week } => week,
             crate::timetag::TimeLabel::UtcDay { .. } => return,
         };
+        let replay_complete = replay.complete
+            && windows
+                .iter()
+                .all(|(s, _)| self.replays.get(s).is_some_and(|(_, r)| r.complete));
+        let mut scans = vec![file.clone()];
+        scans.extend(windows.iter().map(|(_, w)| w.scan.clone()));
         let record = StopReplay {
             stop: stop.0,
-            scans: vec![file.clone()],
+            scans,
             site,
             pos: "pos.bin".into(),
             pos_bytes: [
@@ -922,14 +1042,16 @@ impl Hub {
             ],
             pos_week: self.week,
             scanner_week,
-            replay_complete: replay.complete,
+            replay_complete,
             window_ns: [first.ns(), last.ns()],
-            untimed_echoes: scene.stats.echoes_untimed,
+            untimed_echoes: all.iter().map(|s| s.stats.echoes_untimed).sum(),
             buffer: SceneBufferConfig {
                 threshold: scene.threshold,
                 max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
             },
             calibration: self.calib_config,
+            windows: windows.iter().map(|(_, w)| w.clone()).collect(),
+            stop_scan_s,
         };
         let text = match record.to_toml() {
             Ok(t) => t,
@@ -997,7 +1119,36 @@ impl Hub {
                 self.close_phase();
                 self.report_phase(to.name());
             }
+            Notice::WindowsPlanned {
+                stop,
+                windows,
+                missing,
+                unplanned,
+                expected_s,
+            } => {
+                tracing::info!(
+                    stop = stop.0,
+                    windows = windows.len(),
+                    missing = missing.len(),
+                    expected_s,
+                    "fine windows planned"
+                );
+                for u in &unplanned {
+                    tracing::warn!(stop = stop.0, "no fine window: {u}");
+                }
+                self.log(LogEvent::Windows {
+                    stop: stop.0,
+                    windows: windows.iter().map(|w| w.to_string()).collect(),
+                    missing,
+                    unplanned,
+                    expected_s,
+                })
+                .await;
+            }
             Notice::StopEnded(record) => {
+                // The stop's scenes and recordings are not needed any more.
+                self.scenes.clear();
+                self.replays.clear();
                 let (outcome, reason) = match &record.outcome {
                     StopOutcome::Done => ("done", None),
                     StopOutcome::Refused(r) => ("refused", Some(r.to_string())),

@@ -149,6 +149,19 @@ pub enum Event {
         /// Why, in one sentence (refused and abandoned).
         reason: Option<String>,
     },
+    /// The coarse panorama's targets were found and their fine windows planned.
+    Windows {
+        /// The stop's number.
+        stop: u32,
+        /// One entry per window, in scan order: `target: pattern (points expected)`.
+        windows: Vec<String>,
+        /// Surveyed targets the coarse panorama did not find.
+        missing: Vec<String>,
+        /// Targets found that got no window, with why.
+        unplanned: Vec<String>,
+        /// Expected scanning time of the windows, s.
+        expected_s: f64,
+    },
     /// A sync state changed (scanner PPS lock, POS time sync, NMEA/PPS).
     Sync {
         /// Which source.

@@ -12,7 +12,7 @@ use onesite_sim::survey_out::simulate_survey;
 use crate::calib::SiteFile;
 use crate::daemon::config::{
     CalibrationSettings, Config, LinkConfig, OutputConfig, PanoramaConfig, PosConfig, PosDataPort,
-    RxpSource, ScannerConfig, SessionsConfig, SiteConfig, StopConfig,
+    ProcedureName, RxpSource, ScannerConfig, SessionsConfig, SiteConfig, StopConfig,
 };
 use crate::extract::ExtractConfig;
 use crate::survey_io;
@@ -68,7 +68,11 @@ pub fn prepare_site(scenario: &Scenario, seed: u64, dir: &Path) -> anyhow::Resul
     })
 }
 
-/// The daemon configuration for the running simulators.
+/// Step of the demo's coarse panorama, deg.
+pub const COARSE_STEP_DEG: f64 = 0.1;
+
+/// The daemon configuration for the running simulators (the coarse + fine procedure; set
+/// `scanner.procedure` to [`ProcedureName::Panorama`] for the single dense panorama).
 pub fn daemon_config(
     sims: &SimHandles,
     scenario: &Scenario,
@@ -80,6 +84,14 @@ pub fn daemon_config(
         a.with_context(|| format!("the simulator did not open {what}"))
     };
     let fov = &scenario.scanner.frame_scan;
+    let panorama = PanoramaConfig {
+        theta_min_deg: fov.theta_min_deg,
+        theta_max_deg: fov.theta_max_deg,
+        theta_step_deg: fov.theta_step_deg,
+        phi_min_deg: fov.phi_min_deg,
+        phi_max_deg: fov.phi_max_deg,
+        phi_step_deg: fov.phi_step_deg,
+    };
     Ok(Config {
         pos: PosConfig {
             control: need(sims.pos_control, "the POS control port")?,
@@ -98,14 +110,16 @@ pub fn daemon_config(
             },
             measurement_program: 1,
             measurement_rate_hz: scenario.scanner.measurement_rate_hz,
-            panorama: PanoramaConfig {
-                theta_min_deg: fov.theta_min_deg,
-                theta_max_deg: fov.theta_max_deg,
-                theta_step_deg: fov.theta_step_deg,
-                phi_min_deg: fov.phi_min_deg,
-                phi_max_deg: fov.phi_max_deg,
-                phi_step_deg: fov.phi_step_deg,
+            procedure: ProcedureName::CoarseFine,
+            panorama,
+            // The scenario's field of view at the coarse step (never finer than its panorama).
+            coarse: PanoramaConfig {
+                theta_step_deg: COARSE_STEP_DEG.max(fov.theta_step_deg),
+                phi_step_deg: COARSE_STEP_DEG.max(fov.phi_step_deg),
+                ..panorama
             },
+            fine: onesite_acquisition::FineScanConfig::default(),
+            limits: onesite_acquisition::ScannerLimits::default(),
         },
         // The host-time path end to end: the simulator's gpsd (PPS + TPV on the host clock);
         // the NMEA pseudo-terminal stays open for `gnss.source = "serial"`.

@@ -1,0 +1,187 @@
+//! Coarse + fine scanning at a stop, the calibration side: the targets of a coarse panorama
+//! found and matched to the survey ([`find_targets`]), and the fine windows' targets gathered
+//! into the stop's extraction ([`fine_extraction`]).
+//!
+//! The coarse panorama samples a 5 cm target at 25 m with a handful of points, too few for the
+//! shape tests meant for a dense scan; so its clusters are tested loosely (a few points, a
+//! radius within a coarse step's spacing, flat; roundness and elongation are not judged on so
+//! few points) and the survey's geometry decides which are targets (the correspondence, with
+//! a tolerance grown by the sampling). The fine windows are then extracted with the full
+//! tests; in each window the accepted target nearest the coarse centre is the target, and a
+//! window holding none drops its target (occluded since the coarse scan) rather than guess.
+
+use nalgebra::Vector3;
+use onesite_acquisition::{CoarseDetection, CoarseResult, ScanPattern};
+use onesite_core::geodesy::{r_n_from_e, Geodetic};
+use onesite_core::solver::{match_points, MatchOptions};
+use serde::{Deserialize, Serialize};
+
+use super::pipeline::{CalibrateError, CalibrationConfig};
+use super::scene::Scene;
+use super::site::SurveyedTarget;
+use super::stop::{solve_stop, PosRecords};
+use crate::extract::{extract_targets, ExtractConfig, Extraction, RejectedCluster};
+
+/// Fewest points of a coarse cluster.
+const COARSE_MIN_POINTS: usize = 3;
+
+/// One fine window as the stop records it (in `stop-NNN.toml` and for the calibration).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FineWindow {
+    /// The recording of the window, file name in the session folder.
+    pub scan: String,
+    /// The surveyed target it was planned for.
+    pub target: String,
+    /// The target's centre in the coarse panorama, frame `l`, m.
+    pub coarse_centre_l_m: [f64; 3],
+    /// Distance from the coarse centre within which the window's target is searched, m.
+    pub search_radius_m: f64,
+    /// The window's zenith step, deg.
+    pub step_deg: f64,
+    /// Points of the target in the coarse panorama.
+    pub coarse_points: u32,
+    /// Points expected on the target in the window.
+    pub expected_points: f64,
+}
+
+/// What became of one fine window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FineNote {
+    /// The window.
+    pub window: FineWindow,
+    /// Index of its target in the stop's extraction, or `None` when the window held none.
+    pub target_index: Option<usize>,
+}
+
+/// The extraction settings for a coarse panorama of `coarse` steps: few points, the radius
+/// within the sampling's spacing at `max_range_m`, roundness and elongation not judged.
+pub fn coarse_extract_config(
+    config: &ExtractConfig,
+    coarse: &ScanPattern,
+    max_range_m: f64,
+) -> ExtractConfig {
+    let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * max_range_m;
+    ExtractConfig {
+        min_points: COARSE_MIN_POINTS,
+        radius_tolerance_m: config.radius_tolerance_m + spacing,
+        cluster_tolerance_m: config.cluster_tolerance_m.max(1.5 * spacing),
+        max_plane_rms_m: config.max_plane_rms_m * 2.0,
+        max_roundness: f64::INFINITY,
+        max_elongation: f64::INFINITY,
+        ..*config
+    }
+}
+
+/// Finds the targets of a coarse panorama and matches them to the survey through the POS
+/// solution over the scene's window.
+pub fn find_targets(
+    scene: &Scene,
+    pos: &PosRecords,
+    survey: &[SurveyedTarget],
+    config: &CalibrationConfig,
+    coarse: &ScanPattern,
+) -> Result<CoarseResult, CalibrateError> {
+    let stats = &scene.stats;
+    let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
+        return Err(CalibrateError::EmptyScene { stop: 0 });
+    };
+    let solution = solve_stop(pos, (start, end), &config.stop)
+        .map_err(|source| CalibrateError::Stop { stop: 0, source })?;
+    let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
+        .to_ecef()
+        .0;
+    let r_v_from_e =
+        solution.r_n_from_v.matrix().transpose() * r_n_from_e(solution.lat_rad, solution.lon_rad);
+    let survey_v: Vec<Vector3<f64>> = survey
+        .iter()
+        .map(|t| r_v_from_e * (t.x_e_m - p_e_m))
+        .collect();
+    // the lever arm is at most a few metres: the survey's ranges bound the targets' ranges
+    let max_range = survey_v.iter().map(|x| x.norm()).fold(0.0, f64::max) + 5.0;
+    let extract = coarse_extract_config(&config.extract, coarse, max_range);
+    let extraction = extract_targets(&scene.points, &extract);
+    let x_l: Vec<Vector3<f64>> = extraction
+        .targets
+        .iter()
+        .map(|t| t.centre(config.extract.centre))
+        .collect();
+    let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * max_range;
+    let options = MatchOptions {
+        tolerance_m: config.match_tolerance_m + spacing,
+        min_matches: config.min_matches.max(3),
+        ..MatchOptions::default()
+    };
+    let corr = match_points(&x_l, &survey_v, &options).map_err(|source| {
+        CalibrateError::Correspondence {
+            stop: 0,
+            found: x_l.len(),
+            surveyed: survey_v.len(),
+            source,
+        }
+    })?;
+    let detections = corr
+        .pairs
+        .iter()
+        .map(|&(ti, si)| {
+            let t = &extraction.targets[ti];
+            let c = t.centre(config.extract.centre);
+            CoarseDetection {
+                id: survey[si].id.clone(),
+                centre_l_m: [c.x, c.y, c.z],
+                centre_sigma_m: t.std_error_m.max(spacing / 4.0),
+                radius_m: config.extract.target_radius_m,
+                incidence_rad: t.incidence_rad,
+                points: u32::try_from(t.points).unwrap_or(u32::MAX),
+            }
+        })
+        .collect();
+    let missing = survey
+        .iter()
+        .enumerate()
+        .filter(|(si, _)| !corr.pairs.iter().any(|&(_, s)| s == *si))
+        .map(|(_, t)| t.id.clone())
+        .collect();
+    Ok(CoarseResult {
+        detections,
+        missing,
+    })
+}
+
+/// The stop's extraction from its fine windows: in each window the accepted target nearest
+/// the coarse centre (within the window's search radius); the coarse panorama's rejected
+/// clusters and every window's are kept for the report.
+pub fn fine_extraction(
+    coarse: &Scene,
+    windows: &[(&FineWindow, &Scene)],
+    config: &ExtractConfig,
+) -> (Extraction, Vec<FineNote>) {
+    let mut out = Extraction::default();
+    let mut notes = Vec::with_capacity(windows.len());
+    // The coarse scene's clusters that fail the full tests are what the report lists as
+    // rejected; its targets were re-scanned.
+    let coarse_extraction = extract_targets(&coarse.points, config);
+    let mut rejected: Vec<RejectedCluster> = coarse_extraction.rejected;
+    for (window, scene) in windows {
+        let e = extract_targets(&scene.points, config);
+        out.points_in += e.points_in;
+        let c = Vector3::from(window.coarse_centre_l_m);
+        let best = e
+            .targets
+            .iter()
+            .map(|t| ((t.centre(config.centre) - c).norm(), t))
+            .filter(|(d, _)| *d <= window.search_radius_m)
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let target_index = best.map(|(_, t)| {
+            out.targets.push(t.clone());
+            out.targets.len() - 1
+        });
+        rejected.extend(e.rejected);
+        notes.push(FineNote {
+            window: (*window).clone(),
+            target_index,
+        });
+    }
+    out.rejected = rejected;
+    (out, notes)
+}
