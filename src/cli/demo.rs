@@ -44,9 +44,22 @@ pub struct DemoArgs {
     /// Output folder (`--out` is accepted as an old spelling).
     #[arg(short = 'o', long, alias = "out", default_value = "onesite-demo")]
     pub output: PathBuf,
+    /// How the calibration stop is scanned: `coarse-fine` (a coarse panorama, then a fine
+    /// window per target) or `panorama` (the scenario's dense panorama only).
+    #[arg(long, value_enum, default_value_t = DemoProcedure::CoarseFine)]
+    pub procedure: DemoProcedure,
     /// Give up after this many wall-clock seconds.
     #[arg(long, default_value_t = 300.0)]
     pub timeout_s: f64,
+}
+
+/// `--procedure`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DemoProcedure {
+    /// Coarse panorama + fine windows.
+    CoarseFine,
+    /// One dense panorama.
+    Panorama,
 }
 
 fn parse_triple(s: &str) -> Result<[f64; 3], String> {
@@ -97,7 +110,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         for (name, addr) in sims.endpoints() {
             eprintln!("demo: simulator {name} {addr}");
         }
-        let config = daemon_config(&sims, &scenario, &site, &out, args.speed)?;
+        let mut config = daemon_config(&sims, &scenario, &site, &out, args.speed)?;
+        if args.procedure == DemoProcedure::Panorama {
+            config.scanner.procedure = crate::daemon::config::ProcedureName::Panorama;
+        }
         let (phase_tx, mut phase_rx) = watch::channel(String::new());
         let progress = tokio::spawn(async move {
             while phase_rx.changed().await.is_ok() {
@@ -127,6 +143,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
     match &outcome.calibration {
         Some((cal, path)) => {
             println!("{}", summarise(cal, &truth, &outcome.phases));
+            println!(
+                "{}",
+                crate::demo::extraction_truth::extraction_truth(cal, &scenario)
+            );
             println!(
                 "calibration written to {} in {:.1} s (session folder {})",
                 path.display(),

@@ -361,7 +361,7 @@ pub async fn run(
         disk_unreadable: false,
     };
     let first = hub.core.state().name();
-    hub.report_phase(first);
+    hub.report_phase(first, first);
     hub.prune_sessions().await;
     let mut tick = tokio::time::interval(Duration::from_secs(1));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -1112,12 +1112,12 @@ impl Hub {
                     gps_time,
                     LogEvent::State {
                         from: from.to_owned(),
-                        to: text,
+                        to: text.clone(),
                     },
                 )
                 .await;
                 self.close_phase();
-                self.report_phase(to.name());
+                self.report_phase(to.name(), &text);
             }
             Notice::WindowsPlanned {
                 stop,
@@ -1288,18 +1288,22 @@ impl Hub {
         }
     }
 
-    fn report_phase(&mut self, name: &str) {
+    /// Starts timing phase `name` (consecutive states of one name, a stop's scans, are one
+    /// phase) and shows `text`, the state's sentence, to the progress display.
+    fn report_phase(&mut self, name: &str, text: &str) {
         self.phase_started_ns = self.clock.now_ns();
-        self.outcome.phases.push((name.to_owned(), 0.0));
+        if self.outcome.phases.last().is_none_or(|(last, _)| last != name) {
+            self.outcome.phases.push((name.to_owned(), 0.0));
+        }
         if let Some(p) = &self.options.phase {
-            let _ = p.send(name.to_owned());
+            let _ = p.send(text.to_owned());
         }
     }
 
     fn close_phase(&mut self) {
         let now = self.clock.now_ns();
         if let Some(last) = self.outcome.phases.last_mut() {
-            last.1 = (now - self.phase_started_ns) as f64 * 1e-9;
+            last.1 += (now - self.phase_started_ns) as f64 * 1e-9;
         }
     }
 

@@ -1,6 +1,7 @@
 //! `onesite demo`: the simulators on loopback, the daemon against them exactly as against
 //! hardware (same drivers, real sockets), and a summary against the simulator's truth.
 
+pub mod extraction_truth;
 pub mod faults;
 pub mod setup;
 pub mod summary;

@@ -90,6 +90,18 @@ pub fn summarise(cal: &Calibration, truth: &Truth, phases: &[(String, f64)]) -> 
         };
         let _ = writeln!(s, "  not used: {id}: {}", t.reason);
     }
+    if let Some(t) = cal.stop_scan_s {
+        let windows = cal.stops.iter().map(|st| st.fine.len()).sum::<usize>();
+        let _ = writeln!(
+            s,
+            "stop scanning time: {t:.1} s ({})",
+            if windows > 0 {
+                format!("coarse panorama + {windows} fine windows")
+            } else {
+                "one panorama".to_string()
+            }
+        );
+    }
     let _ = write!(s, "phases:");
     for (name, secs) in phases {
         let _ = write!(s, " {name} {secs:.1} s,");
