@@ -7,8 +7,8 @@
 //! `d / sin(theta)` (equal spacing on the sphere) it gets `pi a^2 cos i / d^2` points, so the
 //! step for `n` points is `d = a sqrt(pi cos i / n)`, never finer than the scanner can scan
 //! ([`ScannerLimits::theta_step_min_deg`]). The window is the disc plus a margin: the coarse
-//! centre's uncertainty times a factor, one coarse step (the centre of a sparsely sampled disc
-//! can be off by that much) and a fixed angle.
+//! centre's uncertainty (never below the coarse sampling's, `spacing / sqrt(12 n)`) times a
+//! factor, and a fixed angle.
 
 use std::fmt;
 
@@ -63,7 +63,7 @@ impl Default for FineScanConfig {
     fn default() -> Self {
         Self {
             min_points: 400,
-            margin_sigmas: 4.0,
+            margin_sigmas: 2.5,
             margin_deg: 0.05,
             max_window_deg: 12.0,
             max_incidence_deg: 70.0,
@@ -149,14 +149,16 @@ pub fn plan_window(
     let theta_step = step.clamp(theta_step_lo, theta_step_hi);
     let sin_theta = theta.sin().max(1e-3);
     let phi_step = (theta_step / sin_theta).clamp(limits.phi_step_deg[0], limits.phi_step_deg[1]);
+    // The coarse sampling bounds the centre's error from below: a disc sampled by n points at
+    // the coarse spacing has its centroid off by about spacing / sqrt(12 n) per axis.
+    let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * range;
+    let sampling = spacing / (12.0 * f64::from(d.points.max(1))).sqrt();
     let sigma = if d.centre_sigma_m.is_finite() {
-        d.centre_sigma_m.max(0.0)
+        d.centre_sigma_m.max(sampling)
     } else {
-        0.0
+        d.radius_m
     };
-    let margin_rad = config.margin_sigmas * sigma / range
-        + coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians()
-        + config.margin_deg.to_radians();
+    let margin_rad = config.margin_sigmas * sigma / range + config.margin_deg.to_radians();
     let half = (disc + margin_rad)
         .to_degrees()
         .min(config.max_window_deg / 2.0);
@@ -277,7 +279,7 @@ mod tests {
             assert!((w.expected_points - 400.0).abs() < 1.0, "{w}");
             // the window holds the disc and its margin
             let half = (w.pattern.theta_max_deg - w.pattern.theta_min_deg) / 2.0;
-            assert!(half > (0.05f64 / 25.0).asin().to_degrees() + 0.1);
+            assert!(half > (0.05f64 / 25.0).asin().to_degrees() + 0.05);
         }
     }
 
@@ -302,9 +304,9 @@ mod tests {
         d.centre_sigma_m = 0.02;
         let loose = plan_window(&d, &coarse(), &config, &limits).unwrap();
         let side = |w: &WindowScan| w.pattern.theta_max_deg - w.pattern.theta_min_deg;
-        // 4 sigma more of 15 mm on each side at 20 m
+        // 2.5 sigma more of 15 mm on each side at 20 m
         let grown = side(&loose) - side(&tight);
-        assert!((grown - 2.0 * (4.0f64 * 0.015 / 20.0).to_degrees()).abs() < 1e-9);
+        assert!((grown - 2.0 * (2.5f64 * 0.015 / 20.0).to_degrees()).abs() < 1e-9);
         assert!(loose.search_radius_m > tight.search_radius_m);
     }
 

@@ -2,13 +2,13 @@
 //! found and matched to the survey ([`find_targets`]), and the fine windows' targets gathered
 //! into the stop's extraction ([`fine_extraction`]).
 //!
-//! The coarse panorama samples a 5 cm target at 25 m with a handful of points, too few for the
-//! shape tests meant for a dense scan; so its clusters are tested loosely (a few points, a
-//! radius within a coarse step's spacing, flat; roundness and elongation are not judged on so
-//! few points) and the survey's geometry decides which are targets (the correspondence, with
-//! a tolerance grown by the sampling). The fine windows are then extracted with the full
-//! tests; in each window the accepted target nearest the coarse centre is the target, and a
-//! window holding none drops its target (occluded since the coarse scan) rather than guess.
+//! The coarse panorama samples a 5 cm target at 25 m with one to six points, too few for the
+//! shape tests meant for a dense scan; so a coarse candidate is any cluster of echoes above the
+//! threshold no larger than a target plus the sampling's spacing ([`coarse_candidates`]), and
+//! the survey's geometry decides which are targets (the correspondence, with a tolerance grown
+//! by the spacing). The fine windows are then extracted with the full tests; in each window
+//! the accepted target nearest the coarse centre is the target, and a window holding none
+//! drops its target (occluded since the coarse scan) rather than guess.
 
 use nalgebra::Vector3;
 use onesite_acquisition::{CoarseDetection, CoarseResult, ScanPattern};
@@ -20,10 +20,10 @@ use super::pipeline::{CalibrateError, CalibrationConfig};
 use super::scene::Scene;
 use super::site::SurveyedTarget;
 use super::stop::{solve_stop, PosRecords};
-use crate::extract::{extract_targets, ExtractConfig, Extraction, RejectedCluster};
-
-/// Fewest points of a coarse cluster.
-const COARSE_MIN_POINTS: usize = 3;
+use crate::extract::{
+    euclidean_clusters, extract_targets, fit_plane, ExtractConfig, Extraction, RejectedCluster,
+    ScenePoint,
+};
 
 /// One fine window as the stop records it (in `stop-NNN.toml` and for the calibration).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -54,23 +54,75 @@ pub struct FineNote {
     pub target_index: Option<usize>,
 }
 
-/// The extraction settings for a coarse panorama of `coarse` steps: few points, the radius
-/// within the sampling's spacing at `max_range_m`, roundness and elongation not judged.
-pub fn coarse_extract_config(
+/// A cluster of a coarse panorama small enough to be a target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoarseCandidate {
+    /// Reflectance-weighted centroid in `l`, m.
+    pub centre_l_m: Vector3<f64>,
+    /// Points of the cluster.
+    pub points: usize,
+    /// Largest distance of a point from the centroid, m.
+    pub extent_m: f64,
+    /// Incidence of the line of sight on the cluster's plane (0 with fewer than 3 points), rad.
+    pub incidence_rad: f64,
+}
+
+/// Spacing of a coarse pattern's samples at `range_m`, m.
+pub fn coarse_spacing_m(coarse: &ScanPattern, range_m: f64) -> f64 {
+    coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * range_m
+}
+
+/// The clusters of echoes above the threshold no larger than a target of `config`'s radius
+/// plus `spacing_m` (clusters are joined within `max(cluster tolerance, 1.5 spacing)`).
+pub fn coarse_candidates(
+    points: &[ScenePoint],
     config: &ExtractConfig,
-    coarse: &ScanPattern,
-    max_range_m: f64,
-) -> ExtractConfig {
-    let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * max_range_m;
-    ExtractConfig {
-        min_points: COARSE_MIN_POINTS,
-        radius_tolerance_m: config.radius_tolerance_m + spacing,
-        cluster_tolerance_m: config.cluster_tolerance_m.max(1.5 * spacing),
-        max_plane_rms_m: config.max_plane_rms_m * 2.0,
-        max_roundness: f64::INFINITY,
-        max_elongation: f64::INFINITY,
-        ..*config
+    spacing_m: f64,
+) -> Vec<CoarseCandidate> {
+    let kept: Vec<&ScenePoint> = points
+        .iter()
+        .filter(|p| config.threshold.keeps(p.reflectance_db, p.amplitude_db))
+        .collect();
+    let xyz: Vec<Vector3<f64>> = kept.iter().map(|p| p.xyz_l_m).collect();
+    let join = config.cluster_tolerance_m.max(1.5 * spacing_m);
+    let largest = config.target_radius_m + config.radius_tolerance_m + spacing_m;
+    let mut out = Vec::new();
+    for members in euclidean_clusters(&xyz, join) {
+        // Reflectance in dB weighs as linear power, floored so no echo weighs nothing.
+        let weight = |i: usize| {
+            10f64
+                .powf(f64::from(kept[i].reflectance_db) / 10.0)
+                .max(1e-3)
+        };
+        let total: f64 = members.iter().map(|&i| weight(i)).sum();
+        let centre = members
+            .iter()
+            .fold(Vector3::zeros(), |acc, &i| acc + xyz[i] * weight(i))
+            / total;
+        let extent = members
+            .iter()
+            .map(|&i| (xyz[i] - centre).norm())
+            .fold(0.0, f64::max);
+        if extent > largest || !centre.iter().all(|c| c.is_finite()) {
+            continue;
+        }
+        let cluster: Vec<Vector3<f64>> = members.iter().map(|&i| xyz[i]).collect();
+        let incidence_rad = if cluster.len() >= 3 {
+            fit_plane(&cluster).map_or(0.0, |plane| {
+                let los = centre.normalize();
+                plane.normal.dot(&los).abs().clamp(0.0, 1.0).acos()
+            })
+        } else {
+            0.0
+        };
+        out.push(CoarseCandidate {
+            centre_l_m: centre,
+            points: members.len(),
+            extent_m: extent,
+            incidence_rad,
+        });
     }
+    out
 }
 
 /// Finds the targets of a coarse panorama and matches them to the survey through the POS
@@ -99,14 +151,9 @@ pub fn find_targets(
         .collect();
     // the lever arm is at most a few metres: the survey's ranges bound the targets' ranges
     let max_range = survey_v.iter().map(|x| x.norm()).fold(0.0, f64::max) + 5.0;
-    let extract = coarse_extract_config(&config.extract, coarse, max_range);
-    let extraction = extract_targets(&scene.points, &extract);
-    let x_l: Vec<Vector3<f64>> = extraction
-        .targets
-        .iter()
-        .map(|t| t.centre(config.extract.centre))
-        .collect();
-    let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * max_range;
+    let spacing = coarse_spacing_m(coarse, max_range);
+    let candidates = coarse_candidates(&scene.points, &config.extract, spacing);
+    let x_l: Vec<Vector3<f64>> = candidates.iter().map(|c| c.centre_l_m).collect();
     let options = MatchOptions {
         tolerance_m: config.match_tolerance_m + spacing,
         min_matches: config.min_matches.max(3),
@@ -124,15 +171,22 @@ pub fn find_targets(
         .pairs
         .iter()
         .map(|&(ti, si)| {
-            let t = &extraction.targets[ti];
-            let c = t.centre(config.extract.centre);
+            let c = &candidates[ti];
+            let x = c.centre_l_m;
+            // A disc sampled by n points at the spacing d: its centroid is off by about
+            // d / sqrt(12 n) per axis; a lone point lies anywhere on the disc (within the
+            // radius: half of it at the planner's 2.5 sigma and more).
+            let at = coarse_spacing_m(coarse, x.norm());
+            let radius = config.extract.target_radius_m;
+            let sigma =
+                (at / (12.0 * c.points as f64).sqrt()).max(radius / (2.0 * c.points as f64));
             CoarseDetection {
                 id: survey[si].id.clone(),
-                centre_l_m: [c.x, c.y, c.z],
-                centre_sigma_m: t.std_error_m.max(spacing / 4.0),
-                radius_m: config.extract.target_radius_m,
-                incidence_rad: t.incidence_rad,
-                points: u32::try_from(t.points).unwrap_or(u32::MAX),
+                centre_l_m: [x.x, x.y, x.z],
+                centre_sigma_m: sigma.min(radius),
+                radius_m: radius,
+                incidence_rad: c.incidence_rad,
+                points: u32::try_from(c.points).unwrap_or(u32::MAX),
             }
         })
         .collect();

@@ -1292,7 +1292,12 @@ impl Hub {
     /// phase) and shows `text`, the state's sentence, to the progress display.
     fn report_phase(&mut self, name: &str, text: &str) {
         self.phase_started_ns = self.clock.now_ns();
-        if self.outcome.phases.last().is_none_or(|(last, _)| last != name) {
+        if self
+            .outcome
+            .phases
+            .last()
+            .is_none_or(|(last, _)| last != name)
+        {
             self.outcome.phases.push((name.to_owned(), 0.0));
         }
         if let Some(p) = &self.options.phase {

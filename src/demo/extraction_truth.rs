@@ -37,7 +37,9 @@ impl fmt::Display for ExtractionTruth {
         let (lo, hi) = self
             .errors
             .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), e| (a.min(e.1), b.max(e.1)));
+            .fold((f64::INFINITY, 0.0f64), |(a, b), e| {
+                (a.min(e.1), b.max(e.1))
+            });
         write!(
             f,
             "target centres against the truth: RMS {:.3} mm, largest {:.3} mm over {} targets at {:.1}-{:.1} m",
