@@ -143,7 +143,7 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
         10.0,
         until_calibrated(),
         150.0,
-        |c, _| shots = c.scanner.panorama.shots(),
+        |c, _| shots = c.scanner.stop_shots(),
     )
     .await;
     assert_close_to_truth(&outcome, &truth);
@@ -174,6 +174,28 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
             .unwrap_or(0);
         assert!(len > 0, "{f} is missing or empty");
     }
+    // The stop's scans: the coarse panorama, then a fine window per target, each recorded; the
+    // calibration's targets come from the windows.
+    let (cal, _) = outcome.calibration.as_ref().unwrap();
+    let windows = cal.stops[0].fine.len();
+    assert!(windows >= 4, "{windows} fine windows");
+    for k in 1..=1 + windows {
+        let f = format!("scan-{k:03}.rxp");
+        assert!(session.join(&f).exists(), "{f} is missing");
+    }
+    let used_fine = cal
+        .targets
+        .iter()
+        .filter(|t| t.used && t.fine_step_deg.is_some() && t.coarse_points.is_some())
+        .count();
+    assert_eq!(
+        used_fine,
+        cal.targets.iter().filter(|t| t.used).count(),
+        "a used target without a fine window"
+    );
+    assert!(cal.stop_scan_s.is_some_and(|t| t > 0.0));
+    let events_text = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
+    assert!(events_text.contains("\"event\":\"windows\""), "{events_text}");
     // What people and scripts read: no debug formatting, and every event with its host time
     // (ns and RFC 3339 UTC) and GPS time (ns and UTC) in their own fields.
     for f in ["events.jsonl", "status.json"] {
@@ -292,9 +314,10 @@ async fn creeping_during_the_stop_is_refused() {
         outcome.calibration.is_none(),
         "calibrated while the vehicle crept"
     );
+    // Refused when the coarse panorama's targets are sought (the stop's POS solution moved).
     let first = &outcome.stops.first().expect("no stop ended").outcome;
     assert!(
-        matches!(first, StopOutcome::Refused(Refusal::Calibration(e)) if e.0.contains("moved") || e.0.contains("moving")),
+        matches!(first, StopOutcome::Refused(Refusal::Calibration(e) | Refusal::CoarseScan(e)) if e.0.contains("moved") || e.0.contains("moving")),
         "{first}"
     );
 }
@@ -314,16 +337,29 @@ async fn a_scan_that_never_completes_is_abandoned_at_its_deadline_and_the_next_s
         from_s: 31.0,
         duration_s: 90.0,
     });
+    let expected = Arc::new(std::sync::Mutex::new(0.0));
+    let expected_in = expected.clone();
     let (outcome, truth, dir) =
-        run_scenario_with(sc, 3, 10.0, until_calibrated(), 200.0, |c, _| {
-            // 1.44 M shots at 122 kHz: 11.8 s of scan, 1.18 s at x10; deadline 1.48 + 3 s.
+        run_scenario_with(sc, 3, 10.0, until_calibrated(), 200.0, move |c, _| {
+            // The coarse panorama, 3601 lines of 8.33 ms (120 lines/s) and a 3 s turn: 33 s,
+            // 3.3 s at x10; deadline 4.13 + 3 s.
             c.deadlines.scan_margin_s = 3.0;
+            let core = onesite_acquisition::AcquisitionConfig {
+                procedure: c.scanner.procedure(),
+                limits: c.scanner.limits(),
+                deadlines: c.deadlines,
+                ..Default::default()
+            };
+            let first = c.scanner.procedure().first_pattern();
+            *expected_in.lock().unwrap() = core.scan_deadline_ns(&first) as f64 * 1e-9;
         })
         .await;
+    let expected = *expected.lock().unwrap();
+    assert!((expected - 7.126).abs() < 0.01, "{expected}");
     assert_eq!(outcome.stops.len(), 2, "{:?}", outcome.failures());
     match &outcome.stops[0].outcome {
         StopOutcome::Abandoned(Abandonment::ScanDeadline { deadline_s, .. }) => {
-            assert!((deadline_s - 4.475).abs() < 0.01, "{deadline_s}")
+            assert!((deadline_s - expected).abs() < 0.01, "{deadline_s}")
         }
         other => panic!("{other}"),
     }
@@ -406,7 +442,7 @@ async fn a_disk_too_small_refuses_the_stop_and_old_sessions_are_pruned() {
     let mut needed = 0;
     let (outcome, _, dir) = run_scenario_with(small_scenario(), 5, 10.0, options, 150.0, |c, _| {
         c.sessions.keep = Some(2);
-        needed = disk::needed_bytes(c.scanner.panorama.shots(), c.sessions.min_free_bytes());
+        needed = disk::needed_bytes(c.scanner.stop_shots(), c.sessions.min_free_bytes());
         for name in old {
             let f = c.output.folder.join(name);
             std::fs::create_dir_all(&f).unwrap();

@@ -95,8 +95,16 @@ async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session()
         .unwrap();
     let record = StopReplay::read(&session.join(StopReplay::file_name(done.stop.0))).unwrap();
     assert!(record.replay_complete);
-    assert_eq!(record.scans.len(), 1);
-    assert!(record.scans[0].starts_with("scan-") && session.join(&record.scans[0]).exists());
+    // The coarse panorama, then one fine window per target found in it.
+    assert!(!record.windows.is_empty(), "no fine windows");
+    assert_eq!(record.scans.len(), 1 + record.windows.len());
+    for (scan, window) in record.scans[1..].iter().zip(&record.windows) {
+        assert_eq!(scan, &window.scan);
+    }
+    for scan in &record.scans {
+        assert!(scan.starts_with("scan-") && session.join(scan).exists(), "{scan}");
+    }
+    assert!(record.stop_scan_s.is_some_and(|t| t > 0.0));
 
     // Through the library.
     let replayed = replay_session(&session, |_, _| {}).unwrap();
@@ -125,7 +133,13 @@ async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session()
     assert!(stop.window_matches);
     assert_eq!(stop.decode_errors, 0);
     // The whole scene, statistics and all, is the live one.
-    assert_eq!(live.stops[0].scene_stats, stop.scenes[0]);
+    let scenes: Vec<&onesite::calib::SceneStats> = stop.scenes.iter().collect();
+    assert_eq!(
+        live.stops[0].scene_stats,
+        onesite::calib::SceneStats::merged(&scenes)
+    );
+    assert_eq!(live.stop_scan_s, offline.stop_scan_s);
+    assert_eq!(live.stops[0].fine, offline.stops[0].fine);
     assert_eq!(live.pps_locked(), offline.pps_locked());
     assert_eq!(live.unlocked_fraction(), offline.unlocked_fraction());
 

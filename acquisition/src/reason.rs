@@ -108,7 +108,9 @@ impl fmt::Display for Refusal {
                 bytes_text(*needed_bytes)
             ),
             Refusal::Calibration(e) => write!(f, "calibration refused: {e}"),
-            Refusal::CoarseScan(e) => write!(f, "the coarse panorama found no targets: {e}"),
+            Refusal::CoarseScan(e) => {
+                write!(f, "the coarse panorama's targets could not be found: {e}")
+            }
             Refusal::NoFineWindows { detected, missing } => write!(
                 f,
                 "none of the {detected} targets of the coarse panorama could be given a fine \
