@@ -239,3 +239,95 @@ pub fn fine_extraction(
     out.rejected = rejected;
     (out, notes)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::scene::SceneStats;
+    use onesite_core::GpsTime;
+
+    /// Points of a disc of `radius` facing the scanner at `centre`, on a grid of `step` rad.
+    fn disc(centre: Vector3<f64>, radius: f64, step: f64, refl: f32) -> Vec<ScenePoint> {
+        let range = centre.norm();
+        let u = centre.cross(&Vector3::z()).normalize();
+        let v = u.cross(&centre).normalize();
+        let spacing = step * range;
+        let n = (radius / spacing).ceil() as i64 + 1;
+        let mut out = Vec::new();
+        for i in -n..=n {
+            for j in -n..=n {
+                let (a, b) = ((i as f64 + 0.3) * spacing, (j as f64 + 0.4) * spacing);
+                if a * a + b * b <= radius * radius {
+                    out.push(ScenePoint {
+                        time: GpsTime::from_ns(1_000),
+                        xyz_l_m: centre + u * a + v * b,
+                        reflectance_db: refl,
+                        amplitude_db: 20.0,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    fn scene(points: Vec<ScenePoint>) -> Scene {
+        Scene {
+            points,
+            stats: SceneStats::default(),
+            threshold: crate::extract::Threshold::default(),
+        }
+    }
+
+    #[test]
+    fn sparse_targets_are_candidates_and_large_bright_things_are_not() {
+        let config = ExtractConfig::default();
+        let step = 0.1f64.to_radians();
+        let mut points = disc(Vector3::new(25.0, 0.0, 0.0), 0.05, step, 10.0);
+        let sparse = points.len();
+        assert!((1..=8).contains(&sparse), "{sparse} points at 25 m");
+        points.extend(disc(Vector3::new(0.0, 8.0, 0.0), 0.05, step, 10.0));
+        // a road sign: 30 cm, bright
+        points.extend(disc(Vector3::new(-6.0, 0.0, 1.0), 0.3, step, 10.0));
+        // a dark wall patch below the threshold
+        points.extend(disc(Vector3::new(0.0, -9.0, 0.0), 0.05, step, -10.0));
+        let found = coarse_candidates(&points, &config, step * 26.0);
+        assert_eq!(found.len(), 2, "{found:?}");
+        let far = found.iter().find(|c| c.centre_l_m.x > 20.0).unwrap();
+        assert_eq!(far.points, sparse);
+        assert!((far.centre_l_m - Vector3::new(25.0, 0.0, 0.0)).norm() < 0.05);
+    }
+
+    fn window(target: &str, centre: Vector3<f64>) -> FineWindow {
+        FineWindow {
+            scan: format!("scan-{target}.rxp"),
+            target: target.into(),
+            coarse_centre_l_m: centre.into(),
+            search_radius_m: 0.1,
+            step_deg: 0.01,
+            coarse_points: 4,
+            expected_points: 400.0,
+        }
+    }
+
+    #[test]
+    fn each_window_gives_the_target_nearest_its_coarse_centre_or_none() {
+        let config = ExtractConfig::default();
+        let step = 0.01f64.to_radians();
+        let a = Vector3::new(10.0, 0.0, 0.0);
+        let b = Vector3::new(0.0, 12.0, 0.5);
+        // window A holds its target and, 0.5 m off, a second disc; window B is empty
+        let mut pa = disc(a + Vector3::new(0.0, 0.004, 0.0), 0.05, step, 10.0);
+        pa.extend(disc(a + Vector3::new(0.0, 0.5, 0.0), 0.05, step, 10.0));
+        let sa = scene(pa);
+        let sb = scene(Vec::new());
+        let (wa, wb) = (window("A", a), window("B", b));
+        let coarse = scene(Vec::new());
+        let (extraction, notes) = fine_extraction(&coarse, &[(&wa, &sa), (&wb, &sb)], &config);
+        assert_eq!(extraction.targets.len(), 1);
+        assert_eq!(notes[0].target_index, Some(0));
+        assert_eq!(notes[1].target_index, None);
+        let c = extraction.targets[0].centroid_l_m;
+        assert!((c - a).norm() < 0.01, "{c}");
+        assert!(extraction.targets[0].points >= 300);
+    }
+}

@@ -107,6 +107,20 @@ pub struct SiteFile {
     /// Limits of the report's pass/fail verdicts (`[tolerances]`; defaults for absent keys).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerances: Option<Tolerances>,
+    /// How the daemon scans at this site (`coarse_fine` or `panorama`), overriding
+    /// `scanner.procedure` of its configuration: a site can ask for the single dense panorama.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub procedure: Option<SiteProcedure>,
+}
+
+/// `procedure` of a site file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SiteProcedure {
+    /// A coarse panorama, then one fine window per target.
+    CoarseFine,
+    /// One dense panorama.
+    Panorama,
 }
 
 fn default_sigma() -> f64 {

@@ -210,6 +210,15 @@ pub async fn run(
 ) -> Result<RunOutcome, DaemonError> {
     let site = SiteFile::read(&config.site.file)?;
     let survey = site.surveyed_targets(&config.site.file)?;
+    let mut config = config;
+    if let Some(p) = site.procedure {
+        config.scanner.procedure = match p {
+            crate::calib::site::SiteProcedure::CoarseFine => {
+                super::config::ProcedureName::CoarseFine
+            }
+            crate::calib::site::SiteProcedure::Panorama => super::config::ProcedureName::Panorama,
+        };
+    }
     if survey.is_empty() {
         return Err(DaemonError::NoTargets {
             path: config.site.file.clone(),

@@ -58,6 +58,7 @@ pub fn prepare_site(scenario: &Scenario, seed: u64, dir: &Path) -> anyhow::Resul
         geoid_grid: None,
         helmert: None,
         tolerances: None,
+        procedure: None,
     };
     let site_file = dir.join("site.toml");
     std::fs::write(&site_file, toml::to_string(&site)?)?;
