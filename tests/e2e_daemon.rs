@@ -195,7 +195,10 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
     );
     assert!(cal.stop_scan_s.is_some_and(|t| t > 0.0));
     let events_text = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
-    assert!(events_text.contains("\"event\":\"windows\""), "{events_text}");
+    assert!(
+        events_text.contains("\"event\":\"windows\""),
+        "{events_text}"
+    );
     // What people and scripts read: no debug formatting, and every event with its host time
     // (ns and RFC 3339 UTC) and GPS time (ns and UTC) in their own fields.
     for f in ["events.jsonl", "status.json"] {

@@ -102,7 +102,10 @@ async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session()
         assert_eq!(scan, &window.scan);
     }
     for scan in &record.scans {
-        assert!(scan.starts_with("scan-") && session.join(scan).exists(), "{scan}");
+        assert!(
+            scan.starts_with("scan-") && session.join(scan).exists(),
+            "{scan}"
+        );
     }
     assert!(record.stop_scan_s.is_some_and(|t| t > 0.0));
 

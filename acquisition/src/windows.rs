@@ -334,7 +334,7 @@ mod tests {
         );
         assert!(w.pattern.phi_max_deg > 360.0);
         let centre = w.pattern.phi_centre_deg();
-        assert!(centre < 0.06 || centre > 359.99, "{centre}");
+        assert!(!(0.06..=359.99).contains(&centre), "{centre}");
         let w = plan_window(&at("B", 10.0, 90.0, 359.95), &coarse(), &config, &limits).unwrap();
         assert!(w.pattern.phi_max_deg > 360.0 && w.pattern.phi_min_deg < 360.0);
     }

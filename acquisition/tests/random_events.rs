@@ -5,8 +5,8 @@
 use std::collections::{HashMap, HashSet};
 
 use onesite_acquisition::{
-    Acquisition, CalibrationSummary, Command, Event, ExternalError, Link, NavSample, ScanId,
-    SceneReport, SessionPlan, State, StopId,
+    Acquisition, CalibrationSummary, CoarseDetection, CoarseResult, Command, Event, ExternalError,
+    Link, NavSample, ScanId, SceneReport, SessionPlan, State, StopId,
 };
 use onesite_core::GpsTime;
 use proptest::prelude::*;
@@ -31,6 +31,8 @@ enum Step {
     Scene(u32, u64, u64, u64),
     Calibrated(u32, bool),
     Written(u32, bool),
+    /// The coarse panorama's targets: that many detections, or an error when `None`.
+    Found(u32, Option<u8>),
 }
 
 fn link() -> impl Strategy<Value = Link> {
@@ -69,7 +71,8 @@ fn step() -> impl Strategy<Value = Step> {
         2 => (id.clone(), 0u64..1000, 0u64..3, 0u64..3)
             .prop_map(|(s, t, u, x)| Step::Scene(s, t, u, x)),
         2 => (id.clone(), any::<bool>()).prop_map(|(s, ok)| Step::Calibrated(s, ok)),
-        2 => (id, any::<bool>()).prop_map(|(s, ok)| Step::Written(s, ok)),
+        2 => (id.clone(), any::<bool>()).prop_map(|(s, ok)| Step::Written(s, ok)),
+        2 => (id, proptest::option::weighted(0.8, 0u8..6)).prop_map(|(s, n)| Step::Found(s, n)),
     ]
 }
 
@@ -128,12 +131,22 @@ impl Checker {
                     self.scan_deadlines.insert(scan, run.deadline_ns);
                 }
                 Command::Calibrate {
-                    stop, scan, window, ..
+                    stop,
+                    scan,
+                    window,
+                    fine,
                 } => {
                     prop_assert!(
                         self.locked_scenes.contains(&scan),
                         "calibrating {scan:?} without a complete locked scene"
                     );
+                    for f in &fine {
+                        prop_assert!(
+                            self.locked_scenes.contains(&f.scan),
+                            "calibrating from window {:?} without its complete locked scene",
+                            f.scan
+                        );
+                    }
                     prop_assert!(window.1 >= window.0);
                     self.calibrating.insert(stop);
                 }
@@ -173,23 +186,33 @@ impl Checker {
     }
 }
 
-fn config() -> onesite_acquisition::AcquisitionConfig {
-    let mut c = onesite_acquisition::AcquisitionConfig::default();
-    c.limits = onesite_acquisition::ScannerLimits {
-        measurement_rate_hz: 80_000.0,
-        line_rate_max_hz: 1000.0,
-        head_rate_max_deg_s: f64::INFINITY,
-        ..Default::default()
-    };
+fn config(coarse_fine: bool) -> onesite_acquisition::AcquisitionConfig {
     // 5 s of 10 ms lines
-    c.procedure = onesite_acquisition::Procedure::Panorama(onesite_acquisition::ScanPattern {
+    let pattern = onesite_acquisition::ScanPattern {
         theta_min_deg: 30.0,
         theta_max_deg: 130.0,
         theta_step_deg: 0.125,
         phi_min_deg: 0.0,
         phi_max_deg: 62.375,
         phi_step_deg: 0.125,
-    });
+    };
+    let mut c = onesite_acquisition::AcquisitionConfig {
+        limits: onesite_acquisition::ScannerLimits {
+            measurement_rate_hz: 80_000.0,
+            line_rate_max_hz: 1000.0,
+            head_rate_max_deg_s: f64::INFINITY,
+            ..Default::default()
+        },
+        procedure: if coarse_fine {
+            onesite_acquisition::Procedure::CoarseFine {
+                coarse: pattern,
+                fine: onesite_acquisition::FineScanConfig::default(),
+            }
+        } else {
+            onesite_acquisition::Procedure::Panorama(pattern)
+        },
+        ..Default::default()
+    };
     c.deadlines.scan_margin_s = 2.0;
     c.deadlines.scene_drain_s = 1.0;
     c.deadlines.nav_silence_s = 2.0;
@@ -203,13 +226,29 @@ fn config() -> onesite_acquisition::AcquisitionConfig {
     c
 }
 
+/// A detection at 10 m in azimuth `phi_deg`.
+fn detection(k: u8, phi_deg: f64) -> CoarseDetection {
+    let p = phi_deg.to_radians();
+    CoarseDetection {
+        id: format!("T{k}"),
+        centre_l_m: [10.0 * p.cos(), 10.0 * p.sin(), 0.3],
+        centre_sigma_m: 0.005,
+        radius_m: 0.05,
+        incidence_rad: 0.2,
+        points: 4,
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_event_sequences_keep_the_promises(steps in proptest::collection::vec(step(), 1..400)) {
+    fn random_event_sequences_keep_the_promises(
+        coarse_fine in any::<bool>(),
+        steps in proptest::collection::vec(step(), 1..400),
+    ) {
         let mut ch = Checker {
-            core: Acquisition::new(config()),
+            core: Acquisition::new(config(coarse_fine)),
             now_ns: 5 * S,
             t0: GpsTime::from_week_sow(2400, 0.0),
             armed: None,
@@ -252,6 +291,16 @@ proptest! {
                     stop: StopId(s),
                     result: if ok { Ok(()) } else { Err(ExternalError::new("read-only file system")) },
                 },
+                Step::Found(s, n) => Event::TargetsFound {
+                    stop: StopId(s),
+                    result: match n {
+                        Some(n) => Ok(CoarseResult {
+                            detections: (0..n).map(|k| detection(k, f64::from(k) * 50.0)).collect(),
+                            missing: vec!["T9".into()],
+                        }),
+                        None => Err(ExternalError::new("no match")),
+                    },
+                },
             };
             ch.feed(e)?;
         }
@@ -264,7 +313,7 @@ proptest! {
 /// The random sequences do reach every phase (else the property above proves little).
 #[test]
 fn random_sequences_reach_calibration() {
-    let mut core = Acquisition::new(config());
+    let mut core = Acquisition::new(config(false));
     let t0 = GpsTime::from_week_sow(2400, 0.0);
     let mut now = 0i64;
     core.handle(
