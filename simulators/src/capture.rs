@@ -5,11 +5,12 @@
 //!
 //! Timeline: the capture starts 1 s after the stop begins; the scanner stream starts there
 //! (header, `meas_start` with the frame scan 2.5 s later, after two PPS pairs) and the
-//! capture ends 1 s after the frame scan's last shot. The stop must be long enough.
+//! capture ends 1 s after the frame scan's end (the head's slew from the line-scan angle to
+//! `phi_min`, then the lines, [`crate::scanner::timing`]). The stop must be long enough.
 
 use crate::gnss::{GnssEvent, GnssSim};
 use crate::pos_sim::PosSim;
-use crate::scanner::{shots_in_fov, ScannerSim};
+use crate::scanner::ScannerSim;
 use crate::scenario::Scenario;
 use crate::survey_out::{simulate_survey, SurveySimError};
 use crate::trajectory::Trajectory;
@@ -21,7 +22,7 @@ use std::path::Path;
 pub const SETTLE_S: f64 = 1.0;
 /// Seconds from the capture start to the frame scan.
 pub const SCAN_DELAY_S: f64 = 2.5;
-/// Seconds after the last shot until the capture ends.
+/// Seconds after the frame scan's end until the capture ends.
 pub const TAIL_S: f64 = 1.0;
 /// Simulated seconds per stepping chunk (the output does not depend on it).
 pub const CHUNK_S: f64 = 0.1;
@@ -96,9 +97,13 @@ pub fn capture(sc: &Scenario, seed: u64) -> Result<Capture, CaptureError> {
     let stop = tr.segments[stop_index];
     let t_a = stop.t0_s + SETTLE_S;
     let t_scan = t_a + SCAN_DELAY_S;
-    let shots = shots_in_fov(&sc.scanner.frame_scan);
-    let scan_s = shots as f64 / sc.scanner.measurement_rate_hz;
-    let t_b = t_scan + scan_s + TAIL_S;
+    let fov = &sc.scanner.frame_scan;
+    let mut scanner = ScannerSim::new(sc, seed);
+    // Idle until the scan: the head does not move before it.
+    let timing = scanner
+        .mechanics()
+        .frame_timing(scanner.head_angle_deg(), fov);
+    let t_b = t_scan + timing.duration_s() + TAIL_S;
     let last = stop_index + 1 == tr.segments.len();
     if !last && t_b > stop.t0_s + stop.duration_s {
         return Err(CaptureError::StopTooShort {
@@ -109,7 +114,6 @@ pub fn capture(sc: &Scenario, seed: u64) -> Result<Capture, CaptureError> {
     }
 
     let mut pos = PosSim::new(sc, seed);
-    let mut scanner = ScannerSim::new(sc, seed);
     let mut gnss = GnssSim::new(sc, seed);
     // Run the world up to the capture start; what was sent before is not captured.
     let mut t = 0.0;
@@ -152,15 +156,20 @@ pub fn capture(sc: &Scenario, seed: u64) -> Result<Capture, CaptureError> {
     let survey = simulate_survey(sc, seed)?;
     let sow = |t: f64| (sc.start.sow_s + t).rem_euclid(604_800.0);
     let st = scanner.stats();
+    let mech = scanner.mechanics();
     let capture_truth = CaptureTruth {
         stop_index,
         gps_week: sc.start.gps_week + ((sc.start.sow_s + t_a) / 604_800.0).floor() as u32,
         start_sow_s: sow(t_a),
         end_sow_s: sow(t_b),
-        scan_start_sow_s: sow(t_scan),
-        scan_end_sow_s: sow(
-            t_scan + (shots.saturating_sub(1)) as f64 / sc.scanner.measurement_rate_hz
-        ),
+        scan_start_sow_s: sow(t_scan + mech.shot_time_s(&timing, fov, 0, 0)),
+        scan_end_sow_s: sow(t_scan
+            + mech.shot_time_s(
+                &timing,
+                fov,
+                timing.lines.saturating_sub(1),
+                timing.shots_per_line.saturating_sub(1),
+            )),
         frame_scan: sc.scanner.frame_scan.clone(),
         shots: st.shots,
         echoes: st.echoes,

@@ -24,6 +24,14 @@ pub enum ScenarioError {
     /// The TOML did not parse or did not match the schema.
     #[error("scenario does not parse: {0}")]
     Parse(#[from] toml::de::Error),
+    /// A scan pattern the scanner's control port would refuse.
+    #[error("scenario field {field}: {source}")]
+    Window {
+        /// Dotted field name.
+        field: &'static str,
+        /// Why the scanner refuses it.
+        source: crate::scanner::timing::WindowError,
+    },
     /// A value is outside its allowed range.
     #[error("scenario field {field}: {reason} (value {value})")]
     Invalid {
@@ -336,6 +344,54 @@ pub struct Scanner {
     /// Scanner inclination sensor noise, deg.
     #[serde(default)]
     pub inclination_noise_deg: f64,
+    /// Fastest mirror line rate, lines/s (datasheet table: 120).
+    #[serde(default = "default_line_rate_max_hz")]
+    pub line_rate_max_hz: f64,
+    /// Slowest mirror line rate, lines/s (datasheet table: 3); a zenith step that would need
+    /// a slower line is refused.
+    #[serde(default = "default_line_rate_min_hz")]
+    pub line_rate_min_hz: f64,
+    /// Fastest head (frame axis) rotation, deg/s (datasheet table: 60).
+    #[serde(default = "default_head_rate_max_deg_s")]
+    pub head_rate_max_deg_s: f64,
+    /// Zenith angles the mirror sweeps on every line, (first, last), deg: the scanner's full
+    /// vertical field of view (30..130). Windows must lie inside it.
+    #[serde(default = "default_line_field_deg")]
+    pub line_field_deg: [f64; 2],
+    /// Finest zenith step, deg (datasheet table: 0.0024).
+    #[serde(default = "default_step_min_deg")]
+    pub theta_step_min_deg: f64,
+    /// Coarsest zenith step, deg (datasheet table: 0.288).
+    #[serde(default = "default_theta_step_max_deg")]
+    pub theta_step_max_deg: f64,
+    /// Finest head step between lines, deg (datasheet table: 0.0024).
+    #[serde(default = "default_step_min_deg")]
+    pub phi_step_min_deg: f64,
+    /// Coarsest head step between lines, deg (datasheet table: 0.5).
+    #[serde(default = "default_phi_step_max_deg")]
+    pub phi_step_max_deg: f64,
+}
+
+fn default_line_rate_max_hz() -> f64 {
+    120.0
+}
+fn default_line_rate_min_hz() -> f64 {
+    3.0
+}
+fn default_head_rate_max_deg_s() -> f64 {
+    60.0
+}
+fn default_line_field_deg() -> [f64; 2] {
+    [30.0, 130.0]
+}
+fn default_step_min_deg() -> f64 {
+    0.0024
+}
+fn default_theta_step_max_deg() -> f64 {
+    0.288
+}
+fn default_phi_step_max_deg() -> f64 {
+    0.5
 }
 
 fn default_exit_diameter_m() -> f64 {
@@ -532,6 +588,7 @@ impl Scenario {
                 ));
             }
         }
+        self.validate_mechanics()?;
         let p = &self.pos;
         if !(p.group1_rate_hz >= 1.0 && p.group1_rate_hz <= 200.0) {
             return Err(bad(
@@ -627,6 +684,69 @@ impl Scenario {
                 return Err(bad("faults.occluded_targets", "no such target", id));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the scanner's mechanical limits, and the frame scan against them (the control
+    /// port would refuse it otherwise).
+    fn validate_mechanics(&self) -> Result<(), ScenarioError> {
+        let sc = &self.scanner;
+        let invalid = |field: &str, reason: &'static str, value: String| ScenarioError::Invalid {
+            field: field.to_string(),
+            reason,
+            value,
+        };
+        let positive = [
+            ("scanner.line_rate_min_hz", sc.line_rate_min_hz),
+            ("scanner.head_rate_max_deg_s", sc.head_rate_max_deg_s),
+            ("scanner.theta_step_min_deg", sc.theta_step_min_deg),
+            ("scanner.phi_step_min_deg", sc.phi_step_min_deg),
+        ];
+        for (field, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(invalid(field, "must be a positive number", v.to_string()));
+            }
+        }
+        let ordered = [
+            (
+                "scanner.line_rate_max_hz",
+                sc.line_rate_min_hz,
+                sc.line_rate_max_hz,
+            ),
+            (
+                "scanner.theta_step_max_deg",
+                sc.theta_step_min_deg,
+                sc.theta_step_max_deg,
+            ),
+            (
+                "scanner.phi_step_max_deg",
+                sc.phi_step_min_deg,
+                sc.phi_step_max_deg,
+            ),
+        ];
+        for (field, lo, hi) in ordered {
+            if !(hi >= lo && hi.is_finite()) {
+                return Err(invalid(
+                    field,
+                    "must be a number at least the matching minimum",
+                    hi.to_string(),
+                ));
+            }
+        }
+        let [a, b] = sc.line_field_deg;
+        if !(0.0..=180.0).contains(&a) || !(0.0..=180.0).contains(&b) || b <= a {
+            return Err(invalid(
+                "scanner.line_field_deg",
+                "must be increasing zenith angles within 0..180 deg",
+                format!("{a}, {b}"),
+            ));
+        }
+        let m = crate::scanner::ScanMechanics::from_scanner(sc);
+        m.check_window(0.0, &sc.frame_scan)
+            .map_err(|e| ScenarioError::Window {
+                field: "scanner.frame_scan",
+                source: e,
+            })?;
         Ok(())
     }
 

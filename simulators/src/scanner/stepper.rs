@@ -10,8 +10,18 @@
 //! `pps_report_delay_s`), 1 Hz `void_data` + `hk_incl` + `hk_gps_ts_status`, 2 Hz
 //! `inclination`, and per line `line_start_up`, shots and echoes, `line_stop`; a frame scan is
 //! wrapped in `frame_start_up` / `frame_stop`; `meas_stop` at the end.
+//!
+//! Timing (see [`super::timing`]): a measurement first turns the head from where it is to its
+//! first line's angle at the head's fastest rate (no shots; PPS and housekeeping go on), then
+//! runs lines of [`super::timing::ScanMechanics::line_s`] each, line `j` starting at
+//! `t_command + slew + j * line_s`, the shot at zenith angle theta fired
+//! [`super::timing::ScanMechanics::shot_offset_s`] after its line's start. A frame ends at
+//! the end of its last line; the head stays on that line's angle. Every event's time is a
+//! function of the command time and the pattern only, so how simulated time is stepped does
+//! not change the (plain) bytes.
 
 use super::clock::{time_unit_hi_prec_s, ScannerClock, TIME_UNIT_S};
+use super::timing::{count, ScanMechanics, WindowError, WindowTiming};
 use crate::raycast::{Beam, Candidates, Caster};
 use crate::rng;
 use crate::scenario::{FieldOfView, Scenario, ShotEncoding, Window};
@@ -67,12 +77,46 @@ pub struct ScannerStats {
     pub pps: u64,
 }
 
-struct LineState {
-    /// Index of the line in the current pattern.
-    index: u32,
+/// The schedule of the running measurement (times in s after the simulation start).
+struct Run {
+    /// Head angle at the command, deg (any real; read modulo a revolution).
+    slew_from_deg: f64,
+    /// Signed head rotation to the first line, deg (the shorter way round).
+    slew_delta_deg: f64,
+    /// Command time.
+    t_command_s: f64,
+    /// Start of line 0 (the end of the slew).
+    t_lines_s: f64,
+    /// Length of one line.
+    line_s: f64,
+    /// The window's zenith angles, LSB.
     theta_raw: Vec<i64>,
-    phi_raw: i64,
+    /// Their firing times after the line's start.
+    offsets_s: Vec<f64>,
+    /// Index of the current (or next) line.
+    line: u32,
+    /// Index of the next shot in the current line.
     next_shot: usize,
+}
+
+impl Run {
+    fn line_start_s(&self, j: u32) -> f64 {
+        self.t_lines_s + f64::from(j) * self.line_s
+    }
+
+    /// Time of the next event: the next line's start, or the current line's next shot.
+    fn next_event_s(&self, in_line: bool) -> f64 {
+        let t0 = self.line_start_s(self.line);
+        if in_line {
+            t0 + self.offsets_s[self.next_shot]
+        } else {
+            t0
+        }
+    }
+}
+
+struct LineState {
+    phi_raw: i64,
     caster: Caster,
     cands: Candidates,
     origin_s: Vector3<f64>,
@@ -88,7 +132,7 @@ pub struct ScannerSim {
     clock: ScannerClock,
     noise: ChaCha8Rng,
     beam: Beam,
-    rate_hz: f64,
+    mech: ScanMechanics,
     range_noise_m: f64,
     angle_noise_rad: f64,
     incl_noise_deg: f64,
@@ -106,9 +150,13 @@ pub struct ScannerSim {
     mode: Mode,
     /// Simulated time reached, s after the start.
     t_s: f64,
-    /// Time of shot 0 of the current measurement, s.
-    meas_t0_s: f64,
-    shot_seq: u64,
+    /// The running measurement's schedule (`None` when idle).
+    run: Option<Run>,
+    /// Head angle while idle, deg in [0, 360).
+    head_rest_deg: f64,
+    /// Inside a line (between its `line_start_up` and `line_stop`).
+    in_line: bool,
+    /// The current or last line (its caster is reused while the scanner stands still).
     line: Option<LineState>,
     next_pps_edge: i64,
     next_hk_s: f64,
@@ -124,17 +172,17 @@ fn raw_angle(rad: f64, count: u32) -> i64 {
     (rad.rem_euclid(TAU) / TAU * f64::from(count)).round() as i64 % i64::from(count)
 }
 
-fn fov_counts(f: &FieldOfView) -> (usize, u32) {
-    let n_theta =
-        ((f.theta_max_deg - f.theta_min_deg) / f.theta_step_deg + 1e-9).floor() as usize + 1;
-    let n_phi = ((f.phi_max_deg - f.phi_min_deg) / f.phi_step_deg + 1e-9).floor() as u32 + 1;
-    (n_theta, n_phi)
+fn fov_counts(f: &FieldOfView) -> (u32, u32) {
+    (
+        count(f.theta_min_deg, f.theta_max_deg, f.theta_step_deg),
+        count(f.phi_min_deg, f.phi_max_deg, f.phi_step_deg),
+    )
 }
 
 /// Number of shots of one pass over `fov` (lines x shots per line).
 pub fn shots_in_fov(fov: &FieldOfView) -> u64 {
     let (a, b) = fov_counts(fov);
-    a as u64 * u64::from(b)
+    u64::from(a) * u64::from(b)
 }
 
 impl ScannerSim {
@@ -151,7 +199,7 @@ impl ScannerSim {
                 exit_radius_m: s.beam_exit_diameter_m / 2.0,
                 half_divergence_rad: s.beam_divergence_mrad * 1e-3 / 2.0,
             },
-            rate_hz: s.measurement_rate_hz,
+            mech: ScanMechanics::from_scanner(s),
             range_noise_m: s.range_noise_m,
             angle_noise_rad: s.angle_noise_deg.to_radians(),
             incl_noise_deg: s.inclination_noise_deg,
@@ -168,8 +216,9 @@ impl ScannerSim {
             writer: RxpWriter::with_capacity(1 << 16),
             mode: Mode::Idle,
             t_s: 0.0,
-            meas_t0_s: 0.0,
-            shot_seq: 0,
+            run: None,
+            head_rest_deg: s.line_scan.phi_min_deg.rem_euclid(360.0),
+            in_line: false,
             line: None,
             next_pps_edge: 0,
             next_hk_s: 0.0,
@@ -281,27 +330,108 @@ impl ScannerSim {
         self.mode != Mode::Idle
     }
 
-    /// Progress of a running frame scan, 0..1 (`None` when no frame scan runs).
+    /// Progress of a running frame scan, 0..1 of its lines' time (`None` when no frame scan
+    /// runs; 0 during the head's slew to the first line).
     pub fn frame_progress(&self) -> Option<f64> {
-        match &self.mode {
-            Mode::Frame { lines, .. } => {
-                let done = self.line.as_ref().map_or(0.0, |l| {
-                    f64::from(l.index) + l.next_shot as f64 / l.theta_raw.len().max(1) as f64
-                });
-                Some((done / f64::from((*lines).max(1))).min(1.0))
+        match (&self.mode, &self.run) {
+            (Mode::Frame { lines, .. }, Some(r)) => {
+                let total = f64::from(*lines) * r.line_s;
+                let done = self.t_s - r.t_lines_s;
+                Some(if total > 0.0 {
+                    (done / total).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                })
             }
             _ => None,
         }
     }
 
-    fn begin_measurement(&mut self) {
-        self.writer.marker(PacketId::MEAS_START);
-        self.meas_t0_s = self.t_s;
-        self.shot_seq = 0;
-        self.line = None;
+    /// The scanner's limits (from the scenario).
+    pub fn mechanics(&self) -> &ScanMechanics {
+        &self.mech
     }
 
-    /// Starts 2D line scanning at the configured head angle (from the current time).
+    /// The head (frame axis) angle at the simulated time reached, deg in [0, 360): where the
+    /// head rests between measurements, moves during a slew, and the current line's angle.
+    pub fn head_angle_deg(&self) -> f64 {
+        self.head_at_deg(self.t_s).rem_euclid(360.0)
+    }
+
+    /// The head angle at `t_s` (not reduced modulo a revolution), deg.
+    fn head_at_deg(&self, t_s: f64) -> f64 {
+        let Some(r) = &self.run else {
+            return self.head_rest_deg;
+        };
+        if t_s < r.t_lines_s {
+            let moved = (t_s - r.t_command_s).max(0.0) * self.mech.head_rate_max_deg_s;
+            return r.slew_from_deg + r.slew_delta_deg.signum() * moved.min(r.slew_delta_deg.abs());
+        }
+        self.line_phi_deg(r.line.min(self.last_line()))
+    }
+
+    /// Index of the last line of the running frame (0 for line scanning).
+    fn last_line(&self) -> u32 {
+        match self.mode {
+            Mode::Frame { lines, .. } => lines.saturating_sub(1),
+            _ => 0,
+        }
+    }
+
+    /// The head angle of line `j` of the current pattern, deg (line scanning: the fixed angle).
+    fn line_phi_deg(&self, j: u32) -> f64 {
+        let f = &self.fov;
+        match self.mode {
+            Mode::Frame { .. } => f.phi_min_deg + f64::from(j) * f.phi_step_deg,
+            _ => f.phi_min_deg,
+        }
+    }
+
+    /// The timing a frame scan of `fov` would have if commanded now, or why the control port
+    /// refuses it.
+    pub fn check_frame(&self, fov: &FieldOfView) -> Result<WindowTiming, WindowError> {
+        self.mech.check_window(self.head_angle_deg(), fov)
+    }
+
+    fn begin_measurement(&mut self) -> WindowTiming {
+        self.writer.marker(PacketId::MEAS_START);
+        let from = self.head_angle_deg();
+        let f = &self.fov;
+        let phi_step = if matches!(self.mode, Mode::Frame { .. }) {
+            f.phi_step_deg
+        } else {
+            0.0
+        };
+        let mut timing = self.mech.frame_timing(from, f);
+        if phi_step == 0.0 {
+            (timing.line_s, timing.limit) = self.mech.line_s(f.theta_step_deg, 0.0);
+        }
+        let (n_theta, _) = fov_counts(f);
+        let thetas = (0..n_theta).map(|i| f.theta_min_deg + f64::from(i) * f.theta_step_deg);
+        let theta_raw = thetas
+            .clone()
+            .map(|th| raw_angle(th.to_radians(), LINE_CIRCLE_COUNT))
+            .collect();
+        let offsets_s = thetas
+            .map(|th| self.mech.shot_offset_s(th, timing.line_s))
+            .collect();
+        self.run = Some(Run {
+            slew_from_deg: from,
+            slew_delta_deg: ScanMechanics::slew_delta_deg(from, f.phi_min_deg),
+            t_command_s: self.t_s,
+            t_lines_s: self.t_s + timing.slew_s,
+            line_s: timing.line_s,
+            theta_raw,
+            offsets_s,
+            line: 0,
+            next_shot: 0,
+        });
+        self.in_line = false;
+        timing
+    }
+
+    /// Starts 2D line scanning at the configured head angle (from the current time, after the
+    /// head's slew to it).
     pub fn start_line_scanning(&mut self) {
         self.finish_current();
         self.fov = self.line_fov.clone();
@@ -309,19 +439,23 @@ impl ScannerSim {
         self.begin_measurement();
     }
 
-    /// Starts a 3D frame scan of `fov`; when it completes the scanner returns to line
-    /// scanning if it was line scanning, else it stops.
-    pub fn start_frame_scan(&mut self, fov: FieldOfView) {
+    /// Starts a 3D frame scan of `fov` (from the current time: the head's slew to
+    /// `phi_min_deg`, then the lines) and returns its timing; when it completes the scanner
+    /// returns to line scanning if it was line scanning, else it stops. The pattern is not
+    /// checked against the limits here ([`ScannerSim::check_frame`] does, the control port
+    /// refuses what fails).
+    pub fn start_frame_scan(&mut self, fov: FieldOfView) -> WindowTiming {
         let after_lines = self.mode == Mode::Lines;
         self.finish_current();
         self.fov = fov;
         let (_, lines) = fov_counts(&self.fov);
         self.mode = Mode::Frame { lines, after_lines };
-        self.begin_measurement();
+        let timing = self.begin_measurement();
         self.writer.marker(PacketId::FRAME_START_UP);
+        timing
     }
 
-    /// Stops any measurement (`meas_stop`).
+    /// Stops any measurement (`meas_stop`); the head stays where it is.
     pub fn stop(&mut self) {
         self.finish_current();
     }
@@ -331,18 +465,22 @@ impl ScannerSim {
             return;
         }
         self.flush_shots();
-        if self.line.take().is_some() {
+        if self.in_line {
             self.writer.marker(PacketId::LINE_STOP);
+            self.in_line = false;
         }
         if matches!(self.mode, Mode::Frame { .. }) {
             self.writer.marker(PacketId::FRAME_STOP);
         }
         self.writer.marker(PacketId::MEAS_STOP);
-        self.mode = Mode::Idle;
+        self.end_run();
     }
 
-    fn shot_time(&self, seq: u64) -> f64 {
-        self.meas_t0_s + seq as f64 / self.rate_hz
+    /// Leaves the head where it is and the scanner idle.
+    fn end_run(&mut self) {
+        self.head_rest_deg = self.head_angle_deg();
+        self.run = None;
+        self.mode = Mode::Idle;
     }
 
     fn gps_sow_at(&self, t_s: f64) -> (u32, f64) {
@@ -358,8 +496,8 @@ impl ScannerSim {
             let pps_report_s = self.next_pps_edge as f64 + self.pps_delay_s;
             let aux = pps_report_s.min(self.next_hk_s).min(self.next_incl_s);
             let limit = aux.min(t_end_s);
-            if self.mode != Mode::Idle && self.shot_time(self.shot_seq) < limit {
-                self.shots_until(limit);
+            if self.next_scan_event_s().is_some_and(|t| t < limit) {
+                self.scan_until(limit);
                 continue;
             }
             if aux >= t_end_s {
@@ -483,7 +621,7 @@ impl ScannerSim {
         if self.mode == Mode::Idle {
             return;
         }
-        let phi_raw = self.line.as_ref().map_or(0, |l| l.phi_raw);
+        let phi_raw = raw_angle(self.head_at_deg(t).to_radians(), FRAME_CIRCLE_COUNT);
         let n1 = self.noise();
         let n2 = self.noise();
         self.writer.write(&Inclination {
@@ -494,18 +632,14 @@ impl ScannerSim {
         });
     }
 
-    fn begin_line(&mut self, index: u32, t_s: f64) {
-        let f = &self.fov;
-        let (n_theta, _) = fov_counts(f);
-        let theta_raw: Vec<i64> = (0..n_theta)
-            .map(|i| {
-                raw_angle(
-                    (f.theta_min_deg + i as f64 * f.theta_step_deg).to_radians(),
-                    LINE_CIRCLE_COUNT,
-                )
-            })
-            .collect();
-        let phi_deg = f.phi_min_deg + f64::from(index) * f.phi_step_deg;
+    /// Time of the next line start, shot or frame end of the running measurement.
+    fn next_scan_event_s(&self) -> Option<f64> {
+        self.run
+            .as_ref()
+            .map(|r| r.next_event_s(self.in_line))
+    }
+
+    fn begin_line(&mut self, phi_deg: f64, t_s: f64) {
         let phi_raw = raw_angle(phi_deg.to_radians(), FRAME_CIRCLE_COUNT);
         let st = self.traj.state_at(t_s);
         let moving = st.velocity_s.norm() > 0.0 || st.yaw_rate_rad_s != 0.0;
@@ -525,11 +659,9 @@ impl ScannerSim {
             caster.line_candidates(&(r_s_from_l * Vector3::new(-phi.sin(), phi.cos(), 0.0)))
         };
         self.writer.marker(PacketId::LINE_START_UP);
+        self.in_line = true;
         self.line = Some(LineState {
-            index,
-            theta_raw,
             phi_raw,
-            next_shot: 0,
             caster,
             cands,
             origin_s,
@@ -538,62 +670,62 @@ impl ScannerSim {
         });
     }
 
-    /// Produces shots with times before `limit_s`.
-    fn shots_until(&mut self, limit_s: f64) {
-        loop {
-            let t = self.shot_time(self.shot_seq);
+    /// Produces the line starts, shots, line stops and the frame's end with times before
+    /// `limit_s`.
+    fn scan_until(&mut self, limit_s: f64) {
+        while let Some(t) = self.next_scan_event_s() {
             if t >= limit_s {
                 return;
             }
             self.t_s = t;
-            let need_line = self
-                .line
-                .as_ref()
-                .is_none_or(|l| l.next_shot >= l.theta_raw.len());
-            if need_line {
-                let prev = self.line.as_ref().map(|l| l.index);
-                let next_index = match prev {
-                    Some(i) => {
-                        self.flush_shots();
-                        self.writer.marker(PacketId::LINE_STOP);
-                        self.stats.lines += 1;
-                        i + 1
-                    }
-                    None => 0,
-                };
+            let Some(run) = self.run.as_ref() else {
+                return;
+            };
+            let line = run.line;
+            if !self.in_line {
                 if let Mode::Frame { lines, after_lines } = self.mode {
-                    if next_index >= lines {
-                        self.line = None;
+                    if line >= lines {
+                        self.flush_shots();
                         self.writer.marker(PacketId::FRAME_STOP);
                         self.writer.marker(PacketId::MEAS_STOP);
                         self.stats.frames += 1;
-                        self.mode = Mode::Idle;
+                        self.end_run();
                         if after_lines {
                             self.start_line_scanning();
                         }
-                        return;
+                        continue;
                     }
                 }
-                let index = if self.mode == Mode::Lines {
-                    0
-                } else {
-                    next_index
-                };
-                self.begin_line(index, t);
+                // Line scanning keeps the previous line's caster (the pose permitting).
+                let phi = self.line_phi_deg(line);
+                self.begin_line(phi, t);
+                continue;
             }
             self.one_shot(t);
-            self.shot_seq += 1;
+            let Some(run) = self.run.as_mut() else {
+                return;
+            };
+            run.next_shot += 1;
+            if run.next_shot >= run.theta_raw.len() {
+                run.next_shot = 0;
+                run.line += 1;
+                self.flush_shots();
+                self.writer.marker(PacketId::LINE_STOP);
+                self.stats.lines += 1;
+                self.in_line = false;
+            }
         }
     }
 
     fn one_shot(&mut self, t_s: f64) {
         let n_th = self.noise() * self.angle_noise_rad;
         let n_ph = self.noise() * self.angle_noise_rad;
+        let Some(theta_raw) = self.run.as_ref().map(|r| r.theta_raw[r.next_shot]) else {
+            return;
+        };
         let Some(line) = self.line.as_mut() else {
             return;
         };
-        let theta_raw = line.theta_raw[line.next_shot];
-        line.next_shot += 1;
         let theta = theta_raw as f64 / f64::from(LINE_CIRCLE_COUNT) * TAU + n_th;
         let phi = line.phi_raw as f64 / f64::from(FRAME_CIRCLE_COUNT) * TAU + n_ph;
         let (st, ct) = theta.sin_cos();

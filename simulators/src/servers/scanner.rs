@@ -3,7 +3,26 @@
 //! `SCN_SET_RECT_FOV` stores a frame pattern that the next `MEAS_START` scans (a 3D frame);
 //! `MEAS_START` without one starts 2D line scanning (`SCN_SET_LINE_SCAN` sets that pattern);
 //! `MEAS_STOP` / `MEAS_ABORT` stop; `MEAS_BUSY(1)` answers once the scanner is idle (in
-//! simulated time); `SCN_PROGRESS` reports the frame progress.
+//! simulated time); `SCN_PROGRESS` reports the frame progress (0 % while the head turns to
+//! the window).
+//!
+//! A frame scan takes the time a VZ-400 would ([`crate::scanner::timing`]): the head turns
+//! from where the last measurement left it to `phi_min` at its fastest rate (60 deg/s by
+//! default), the shorter way round, then every line costs a whole mirror sweep of the line
+//! field (theta 30..130 deg by default) whatever the window's theta range, at least 1/120 s
+//! and at least `phi_step / 60 deg/s`; the head stays on the last line's angle.
+//!
+//! `SCN_SET_RECT_FOV` is refused with an error reply (one sentence) when the pattern breaks
+//! the scanner's limits: a step finer or coarser than the scenario's `theta_step_*_deg` /
+//! `phi_step_*_deg`, a theta step that would need a line slower than `line_rate_min_hz`
+//! (3 lines/s: at 122 kHz any theta step finer than 0.00246 deg), a theta range outside the
+//! line field, or a phi range outside the convention below.
+//!
+//! **Windows across the frame's 0/360 deg seam**: `phi_min` lies in [0, 360) and `phi_max`
+//! in `phi_min ..= phi_min + 360`; a window over the seam is given with `phi_max` beyond 360
+//! (355..365 deg scans from 355 deg through 0 to 5 deg). Lines are at
+//! `phi_min + j * phi_step` and their written `frame_angle` wraps: the raw angle modulo one
+//! revolution (`frame_circle_count`), so a line at 361 deg reads 1 deg.
 
 use super::world::{lock, Shared};
 use crate::scenario::FieldOfView;
@@ -40,15 +59,6 @@ fn fov_of(f: &onesite_vzctl::RectFov) -> FieldOfView {
     }
 }
 
-fn valid(f: &FieldOfView) -> bool {
-    f.theta_step_deg > 0.0
-        && f.phi_step_deg > 0.0
-        && f.theta_max_deg >= f.theta_min_deg
-        && f.phi_max_deg >= f.phi_min_deg
-        && (f.theta_max_deg - f.theta_min_deg) / f.theta_step_deg < 1e6
-        && (f.phi_max_deg - f.phi_min_deg) / f.phi_step_deg < 1e6
-}
-
 /// Handles one request; `None` means "wait until idle, then answer `Busy(false)`".
 fn handle(state: &Shared, req: &Request) -> Option<Reply> {
     let mut s = lock(state);
@@ -72,8 +82,8 @@ fn handle(state: &Shared, req: &Request) -> Option<Reply> {
         }
         Request::ScnSetRectFov(f) | Request::ScnSetRectFovSeq { fov: f, .. } => {
             let fov = fov_of(f);
-            if !valid(&fov) {
-                return Some(Reply::error("invalid field of view"));
+            if let Err(e) = sc.sim.check_frame(&fov) {
+                return Some(Reply::error(&format!("field of view refused: {e}")));
             }
             sc.pending_fov = Some(fov);
             Answer::Done
@@ -83,7 +93,9 @@ fn handle(state: &Shared, req: &Request) -> Option<Reply> {
         | Request::ScnAlignPhi { .. } => Answer::Done,
         Request::MeasStart => {
             match sc.pending_fov.take() {
-                Some(f) => sc.sim.start_frame_scan(f),
+                Some(f) => {
+                    sc.sim.start_frame_scan(f);
+                }
                 None => sc.sim.start_line_scanning(),
             }
             Answer::Done
