@@ -12,10 +12,10 @@ fn small_file(dir: &std::path::Path) -> std::path::PathBuf {
     sc.scanner.frame_scan = FieldOfView {
         theta_min_deg: 70.0,
         theta_max_deg: 90.0,
-        theta_step_deg: 1.0,
+        theta_step_deg: 0.25,
         phi_min_deg: 0.0,
         phi_max_deg: 360.0,
-        phi_step_deg: 2.0,
+        phi_step_deg: 0.5,
     };
     let p = dir.join("scenario.toml");
     std::fs::write(&p, toml::to_string(&sc).unwrap()).unwrap();

@@ -36,8 +36,7 @@ fn frame_scan_stream(sc: &Scenario, seed: u64) -> (BytesMut, f64, ScannerSim) {
     let mut out = sim.stream_header();
     let t0 = stop.t0_s + 2.0;
     sim.advance_to(t0); // before any client: discarded
-    sim.start_frame_scan(coarse_fov());
-    let dur = shots_in_fov(&coarse_fov()) as f64 / sc.scanner.measurement_rate_hz;
+    let dur = sim.start_frame_scan(coarse_fov()).duration_s();
     let mut t = t0;
     while t < t0 + dur + 1.5 {
         t += 0.05;

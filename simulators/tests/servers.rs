@@ -115,7 +115,7 @@ fn fov() -> RectFov {
     RectFov {
         theta_min_deg: 60.0,
         theta_max_deg: 100.0,
-        theta_incr_deg: 1.0,
+        theta_incr_deg: 0.25,
         phi_min_deg: 0.0,
         phi_max_deg: 90.0,
         phi_incr_deg: 0.5,
@@ -155,7 +155,7 @@ async fn commanded_frame_scan_streams_and_decodes() {
     scanner_request(&mut ctl, &mut codec, Request::MeasStart).await;
     let mut reader = RxpReader::new();
     assert!(read_scan(&mut data, &mut reader).await);
-    assert_eq!(reader.assembler().stats().shots, 41 * 181);
+    assert_eq!(reader.assembler().stats().shots, 161 * 181);
     assert_eq!(reader.framer().stats().garbage_bytes, 0);
     assert_eq!(reader.decode_errors(), 0);
     scanner_request(&mut ctl, &mut codec, Request::MeasBusy { wait: true }).await;
