@@ -8,7 +8,7 @@ use onesite_poslv::{encode_message, Frame, Framer, Message};
 use onesite_rxp::{Measurement, RxpReader};
 use onesite_sim::servers::{start, Which};
 use onesite_sim::Scenario;
-use onesite_vzctl::{ClientCodec, RectFov, Request};
+use onesite_vzctl::{ClientCodec, RectFov, Reply, Request};
 use std::time::Duration;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
@@ -381,5 +381,170 @@ async fn corrupted_rxp_is_counted_and_decoding_goes_on() {
         "corruption at 1e-4 per byte over {total} bytes went unnoticed"
     );
     assert!(reader.assembler().stats().shots > 20_000);
+    h.shutdown().await;
+}
+
+async fn scanner_reply(ctl: &mut TcpStream, codec: &mut ClientCodec, req: &Request) -> Reply {
+    let mut out = BytesMut::new();
+    codec.encode_request(req, &mut out);
+    ctl.write_all(&out).await.unwrap();
+    let mut buf = BytesMut::new();
+    loop {
+        assert!(read_some(ctl, &mut buf).await > 0);
+        if let Some(reply) = codec.decode_reply(&mut buf).unwrap() {
+            return reply;
+        }
+    }
+}
+
+/// Internal seconds of a 32-bit `time_unit` counter, unwrapped next to `near_s`.
+fn unwrap_ticks(ticks: u32, near_s: f64) -> f64 {
+    let unit = f64::from(onesite_sim::scanner::clock::TIME_UNIT_S);
+    let wrap = 4_294_967_296.0 * unit;
+    let t = f64::from(ticks) * unit;
+    t + ((near_s - t) / wrap).round() * wrap
+}
+
+/// Window scans over the control port: steps the scanner cannot do are refused with an error
+/// reply; a window's shots come at the slew + line timing of a VZ-400 (checked against the
+/// head angle the `inclination` packets report during the slew), and the next window slews
+/// from where the last one ended.
+#[tokio::test]
+async fn window_scans_over_the_control_port_have_the_vz400_timing() {
+    let sc = small();
+    let h = start(Which::Scanner, sc.clone(), 1, 20.0).await.unwrap();
+    let mut data = TcpStream::connect(h.scanner_data.unwrap()).await.unwrap();
+    let reader = tokio::spawn(async move {
+        let mut reader = RxpReader::new();
+        let mut buf = BytesMut::new();
+        let mut ms = Vec::new();
+        let mut frames = 0;
+        while frames < 2 {
+            assert!(read_some(&mut data, &mut buf).await > 0, "stream ended");
+            while let Some(m) = reader.decode(&mut buf).unwrap() {
+                frames += usize::from(matches!(m, Measurement::FrameStop));
+                ms.push(m);
+            }
+        }
+        ms
+    });
+    let mut ctl = TcpStream::connect(h.scanner_control.unwrap())
+        .await
+        .unwrap();
+    let mut codec = ClientCodec::new();
+    let refused = [
+        (0.0024, 0.1, 0.0, 10.0, "slower than the mirror's slowest of 3 lines/s"),
+        (0.3, 0.1, 0.0, 10.0, "coarser than the scanner's maximum of 0.288 deg"),
+        (0.1, 0.6, 0.0, 10.0, "coarser than the scanner's maximum of 0.5 deg"),
+        (0.1, 0.1, 0.0, 361.0, "at most one revolution long"),
+        (0.1, 0.1, 360.0, 365.0, "starting in [0, 360) deg"),
+    ];
+    for (dt, dp, p0, p1, why) in refused {
+        let req = Request::ScnSetRectFov(RectFov {
+            theta_min_deg: 60.0,
+            theta_max_deg: 100.0,
+            theta_incr_deg: dt,
+            phi_min_deg: p0,
+            phi_max_deg: p1,
+            phi_incr_deg: dp,
+        });
+        let reply = scanner_reply(&mut ctl, &mut codec, &req).await;
+        assert!(reply.is_error(), "accepted {req:?}");
+        assert!(reply.prompt.contains(why), "{}", reply.prompt);
+    }
+    // The head rests at 90 deg (the line-scan angle). The windows look at the west wall.
+    // 90 -> 300 deg the shorter way is back through the seam, 150 deg, 2.5 s; then 21 lines
+    // of 1/120 s; 310 -> 290 deg is 20 deg back, 0.33 s, then 21 lines.
+    let windows = [(300.0, 310.0, 90.0), (290.0, 300.0, 310.0)];
+    for (p0, p1, _) in windows {
+        let fov = RectFov {
+            theta_min_deg: 85.0,
+            theta_max_deg: 95.0,
+            theta_incr_deg: 0.1,
+            phi_min_deg: p0,
+            phi_max_deg: p1,
+            phi_incr_deg: 0.5,
+        };
+        scanner_request(&mut ctl, &mut codec, Request::ScnSetRectFov(fov)).await;
+        scanner_request(&mut ctl, &mut codec, Request::MeasStart).await;
+        let progress = scanner_reply(
+            &mut ctl,
+            &mut codec,
+            &Request::Get(onesite_vzctl::Property::ScnProgress),
+        )
+        .await;
+        assert_eq!(progress.result.as_deref(), Some("0"), "during the slew");
+        scanner_request(&mut ctl, &mut codec, Request::MeasBusy { wait: true }).await;
+    }
+    let ms = tokio::time::timeout(Duration::from_secs(60), reader)
+        .await
+        .unwrap()
+        .unwrap();
+    let offset = sc.scanner.clock_offset_s;
+    let rate = 1.0 + sc.scanner.clock_drift_ppm * 1e-6;
+    let true_s = |internal: f64| (internal - offset) / rate;
+    let hr = f64::from(onesite_sim::scanner::clock::time_unit_hi_prec_s());
+    let frames: Vec<&[Measurement]> = ms
+        .split(|m| matches!(m, Measurement::FrameStop))
+        .take(2)
+        .collect();
+    let line = 1.0 / 120.0;
+    for (k, (frame, (p0, _, from))) in frames.iter().zip(windows).enumerate() {
+        // The shorter way from the rest angle to the window, signed, deg.
+        let delta: f64 = (p0 - from + 180.0f64).rem_euclid(360.0) - 180.0;
+        let slew_s = delta.abs() / 60.0;
+        let start = frame
+            .iter()
+            .rposition(|m| matches!(m, Measurement::FrameStart(_)))
+            .unwrap();
+        let frame = &frame[start..];
+        let echoes: Vec<&onesite_rxp::Echo> = frame
+            .iter()
+            .filter_map(|m| match m {
+                Measurement::Echo(e) => Some(e),
+                _ => None,
+            })
+            .collect();
+        assert!(echoes.len() > 500, "frame {k}: {} echoes", echoes.len());
+        // Shot indices count from the stream's first shot: this frame's first is a multiple of
+        // 101 shots a line after the previous frame's 21 lines.
+        let first_index = if k == 0 { 0 } else { 21 * 101 };
+        // The command time, from each shot: shot time - slew - j x line - (theta - 30) / 100 x
+        // line; every shot gives the same one.
+        let commands: Vec<f64> = echoes
+            .iter()
+            .map(|e| {
+                let i = (e.shot_index - first_index) as f64;
+                let (j, n) = ((i / 101.0).floor(), i % 101.0);
+                let theta = 85.0 + n * 0.1;
+                true_s(e.systime as f64 * hr) - slew_s - j * line - (theta - 30.0) / 100.0 * line
+            })
+            .collect();
+        let t_cmd = commands[0];
+        assert!(
+            commands.iter().all(|t| (t - t_cmd).abs() < 1e-8),
+            "frame {k}: shots off the model"
+        );
+        // The head during the slew, as the inclination packets report it: it left its rest
+        // angle at t_cmd and turns at 60 deg/s the shorter way to p0.
+        let mut seen = 0;
+        for m in frame {
+            if let Measurement::Inclination(p) = m {
+                let t = true_s(unwrap_ticks(p.systime, offset + t_cmd * rate));
+                if t > t_cmd && t < t_cmd + slew_s {
+                    let got = f64::from(p.frame_angle) / 1_382_400.0 * 360.0;
+                    let want = (from + delta.signum() * 60.0 * (t - t_cmd)).rem_euclid(360.0);
+                    let off = (got - want + 180.0).rem_euclid(360.0) - 180.0;
+                    assert!(off.abs() < 1e-3, "head at {got}, model {want}");
+                    seen += 1;
+                }
+            }
+        }
+        let want_seen = if k == 0 { 4 } else { 0 };
+        assert!(
+            seen >= want_seen,
+            "frame {k}: {seen} inclination samples during the slew"
+        );
+    }
     h.shutdown().await;
 }
