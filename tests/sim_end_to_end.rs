@@ -43,7 +43,7 @@ async fn rxp_codec_reads_a_commanded_frame_scan_without_rejects() {
     let mut ctl = TcpStream::connect(h.scanner_control.unwrap())
         .await
         .unwrap();
-    ctl.write_all(b"SCN_SET_RECT_FOV(60,100,1,0,45,1)\r\nMEAS_START()\r\n")
+    ctl.write_all(b"SCN_SET_RECT_FOV(60,100,0.25,0,45,0.5)\r\nMEAS_START()\r\n")
         .await
         .unwrap();
     let mut framed = FramedRead::new(data, RxpCodec::new());
