@@ -128,7 +128,10 @@ fn scan(
     assert!(sim.is_measuring(), "ended before slew + lines x line");
     assert_eq!(sim.stats().frames, frames);
     run_to(sim, out, end + 1e-6);
-    assert!(!sim.is_measuring(), "still scanning after slew + lines x line");
+    assert!(
+        !sim.is_measuring(),
+        "still scanning after slew + lines x line"
+    );
     assert_eq!(sim.stats().frames, frames + 1);
     let n = grid(fov.theta_min_deg, fov.theta_max_deg, fov.theta_step_deg);
     assert_eq!(sim.stats().shots - first_shot, u64::from(lines * n));
@@ -260,7 +263,10 @@ fn no_shots_during_the_slew_while_pps_and_housekeeping_go_on() {
         .iter()
         .filter(|m| matches!(m, Measurement::Inclination(_)))
         .count();
-    assert!(pps >= 4 && hk >= 2 && incl >= 5, "pps {pps} hk {hk} incl {incl}");
+    assert!(
+        pps >= 4 && hk >= 2 && incl >= 5,
+        "pps {pps} hk {hk} incl {incl}"
+    );
     run_to(&mut sim, &mut out, t0 + timing.duration_s() / 2.0 + 1.5);
     let p = sim.frame_progress().unwrap();
     assert!(p > 0.0 && p < 1.0, "progress {p}");
@@ -347,7 +353,8 @@ fn a_window_across_the_seam_wraps_its_frame_angle_and_hits_a_target_at_phi_zero(
     });
     let (mut sim, mut out) = at_stop(&sc);
     let fov = window([85.0, 95.0, 0.05], [355.0, 365.0, 0.05]);
-    sim.check_frame(&fov).expect("phi_max up to phi_min + 360 is accepted");
+    sim.check_frame(&fov)
+        .expect("phi_max up to phi_min + 360 is accepted");
     let case = scan(
         &mut sim,
         &mut out,
@@ -356,19 +363,28 @@ fn a_window_across_the_seam_wraps_its_frame_angle_and_hits_a_target_at_phi_zero(
         95.0 / 60.0,
         line_s(0.05, 0.05, 60.0),
     );
-    assert!((sim.head_angle_deg() - 5.0).abs() < 1e-9, "rests at 365 = 5 deg");
+    assert!(
+        (sim.head_angle_deg() - 5.0).abs() < 1e-9,
+        "rests at 365 = 5 deg"
+    );
     let ms = decode(&out);
     assert!(check_shot_times(&sc, &case, &ms) > 0);
     let deg = |e: &Echo| e.frame_angle_raw as f64 / f64::from(FRAME_CIRCLE_COUNT) * 360.0;
     let all = echoes(&ms);
-    assert!(all.iter().all(|e| deg(e) >= 355.0 - 1e-6 || deg(e) <= 5.0 + 1e-6));
+    assert!(all
+        .iter()
+        .all(|e| deg(e) >= 355.0 - 1e-6 || deg(e) <= 5.0 + 1e-6));
     assert!(all.iter().any(|e| deg(e) > 355.0) && all.iter().any(|e| deg(e) < 5.0));
     let bright: Vec<f64> = all
         .iter()
         .filter(|e| e.reflectance_db > 5.0 && (e.range_m - 5.0).abs() < 0.1)
         .map(|e| deg(e))
         .collect();
-    assert!(bright.len() > 50, "{} echoes on the seam target", bright.len());
+    assert!(
+        bright.len() > 50,
+        "{} echoes on the seam target",
+        bright.len()
+    );
     // The disc (0.05 m at 5 m) spans +-0.57 deg about phi 0, on both sides of the seam.
     assert!(bright.iter().all(|&p| p < 0.6 || p > 359.4), "{bright:?}");
     assert!(bright.iter().any(|&p| p < 0.3) && bright.iter().any(|&p| p > 359.7));
@@ -395,7 +411,11 @@ fn the_next_window_slews_from_where_the_last_one_ended() {
     sim.start_frame_scan(u);
     run_to(&mut sim, &mut out, t0 + 18.0 / 60.0 + 10.5 * line);
     sim.stop();
-    assert!((sim.head_angle_deg() - 31.0).abs() < 1e-9, "{}", sim.head_angle_deg());
+    assert!(
+        (sim.head_angle_deg() - 31.0).abs() < 1e-9,
+        "{}",
+        sim.head_angle_deg()
+    );
     let t = sim.time_s() + 1.0;
     run_to(&mut sim, &mut out, t);
     assert!((sim.head_angle_deg() - 31.0).abs() < 1e-9);
@@ -443,3 +463,51 @@ fn line_scanning_returns_after_a_frame_with_its_slew_and_chunking_keeps_the_byte
     );
 }
 
+/// Runs `fov` from the head angle the stepper has, at the calibration stop of `sc`, until it
+/// ends; returns (measured duration, predicted duration, shots), s.
+fn measure(sc: &Scenario, fov: FieldOfView) -> (f64, f64, u64) {
+    let (mut sim, _) = at_stop(sc);
+    let t0 = sim.time_s();
+    let predicted = sim.start_frame_scan(fov).duration_s();
+    // Coarse steps, then 1 ms steps near the end.
+    while sim.time_s() < t0 + predicted - 0.5 {
+        let t = sim.time_s() + 0.25;
+        sim.advance_to(t);
+    }
+    while sim.is_measuring() {
+        let t = sim.time_s() + 1e-3;
+        sim.advance_to(t);
+    }
+    (sim.time_s() - t0, predicted, sim.stats().shots)
+}
+
+/// The issue's figure: a 0.4 x 0.4 deg window at 0.01 deg after a 90 deg slew takes
+/// 1.5 s + 41 lines x 82.0 ms = 4.861 s (the line is the whole field's 10,000 positions).
+#[test]
+fn a_fine_window_after_a_quarter_turn_takes_4_9_s() {
+    let sc = small();
+    let (measured, predicted, shots) = measure(&sc, window([85.0, 85.4, 0.01], [0.0, 0.4, 0.01]));
+    let want = 1.5 + 41.0 * (10_000.0 / RATE_HZ);
+    assert!((predicted - want).abs() < 1e-9, "{predicted}");
+    assert!(measured >= want && measured < want + 1e-3, "{measured}");
+    assert_eq!(shots, 41 * 41);
+    println!("0.4 x 0.4 deg at 0.01 deg after 90 deg: {measured:.3} s, {shots} shots");
+}
+
+/// The coarse panorama of the default scenario at 0.1 deg over the full field (3.6 M shots,
+/// about 2 s to simulate): 1.5 s slew + 3601 lines of 1/120 s = 31.5 s.
+#[test]
+fn the_default_coarse_panorama_at_0_1_deg_takes_31_5_s() {
+    let path = format!("{}/../config/sim/default.toml", env!("CARGO_MANIFEST_DIR"));
+    let sc = Scenario::from_file(std::path::Path::new(&path)).unwrap();
+    let started = std::time::Instant::now();
+    let (measured, predicted, shots) = measure(&sc, window([30.0, 130.0, 0.1], [0.0, 360.0, 0.1]));
+    let want = 1.5 + 3601.0 / 120.0;
+    assert!((predicted - want).abs() < 1e-9, "{predicted}");
+    assert!(measured >= want && measured < want + 1e-3, "{measured}");
+    println!(
+        "default coarse panorama 30..130 x 0..360 at 0.1 deg: {measured:.3} s, {shots} shots \
+         ({:.1} s to simulate)",
+        started.elapsed().as_secs_f64()
+    );
+}

@@ -433,9 +433,27 @@ async fn window_scans_over_the_control_port_have_the_vz400_timing() {
         .unwrap();
     let mut codec = ClientCodec::new();
     let refused = [
-        (0.0024, 0.1, 0.0, 10.0, "slower than the mirror's slowest of 3 lines/s"),
-        (0.3, 0.1, 0.0, 10.0, "coarser than the scanner's maximum of 0.288 deg"),
-        (0.1, 0.6, 0.0, 10.0, "coarser than the scanner's maximum of 0.5 deg"),
+        (
+            0.0024,
+            0.1,
+            0.0,
+            10.0,
+            "slower than the mirror's slowest of 3 lines/s",
+        ),
+        (
+            0.3,
+            0.1,
+            0.0,
+            10.0,
+            "coarser than the scanner's maximum of 0.288 deg",
+        ),
+        (
+            0.1,
+            0.6,
+            0.0,
+            10.0,
+            "coarser than the scanner's maximum of 0.5 deg",
+        ),
         (0.1, 0.1, 0.0, 361.0, "at most one revolution long"),
         (0.1, 0.1, 360.0, 365.0, "starting in [0, 360) deg"),
     ];

@@ -634,9 +634,7 @@ impl ScannerSim {
 
     /// Time of the next line start, shot or frame end of the running measurement.
     fn next_scan_event_s(&self) -> Option<f64> {
-        self.run
-            .as_ref()
-            .map(|r| r.next_event_s(self.in_line))
+        self.run.as_ref().map(|r| r.next_event_s(self.in_line))
     }
 
     fn begin_line(&mut self, phi_deg: f64, t_s: f64) {

@@ -473,7 +473,10 @@ mod tests {
     #[test]
     fn errors_read_as_one_sentence_without_debug_text() {
         let m = vz400();
-        let e = m.check_window(0.0, &fov(0.0024, 0.1)).unwrap_err().to_string();
+        let e = m
+            .check_window(0.0, &fov(0.0024, 0.1))
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "the theta step 0.0024 deg needs a line of 0.3415 s, slower than the mirror's \
