@@ -386,7 +386,10 @@ fn a_window_across_the_seam_wraps_its_frame_angle_and_hits_a_target_at_phi_zero(
         bright.len()
     );
     // The disc (0.05 m at 5 m) spans +-0.57 deg about phi 0, on both sides of the seam.
-    assert!(bright.iter().all(|&p| p < 0.6 || p > 359.4), "{bright:?}");
+    assert!(
+        bright.iter().all(|&p| !(0.6..=359.4).contains(&p)),
+        "{bright:?}"
+    );
     assert!(bright.iter().any(|&p| p < 0.3) && bright.iter().any(|&p| p > 359.7));
 }
 
