@@ -295,9 +295,10 @@ pub struct FieldOfView {
     pub theta_max_deg: f64,
     /// Zenith angle step, deg.
     pub theta_step_deg: f64,
-    /// First head angle, deg.
+    /// First head angle, deg, in [0, 360).
     pub phi_min_deg: f64,
-    /// Last head angle, deg.
+    /// Last head angle, deg, in `phi_min_deg ..= phi_min_deg + 360` (a window across the
+    /// 0/360 deg seam ends beyond 360; the written frame angle wraps).
     pub phi_max_deg: f64,
     /// Head angle step between lines, deg.
     pub phi_step_deg: f64,
