@@ -215,7 +215,13 @@ impl LiveScene {
     }
 
     /// Ends the stream: drains the decoder, finishes the raw file; returns the scene.
-    pub fn finish(mut self) -> io::Result<Scene> {
+    pub fn finish(self) -> io::Result<Scene> {
+        self.finish_counted().map(|(scene, _)| scene)
+    }
+
+    /// [`LiveScene::finish`], with the decode errors of the whole stream, those of its end
+    /// (a packet cut by the end of the stream) included.
+    pub fn finish_counted(mut self) -> io::Result<(Scene, u64)> {
         let mut sink = BufferSink {
             buffer: &mut self.buffer,
             errors: &mut self.decode_errors,
@@ -230,7 +236,7 @@ impl LiveScene {
         if let Some(rec) = self.recorder.take() {
             rec.finish()?;
         }
-        Ok(self.buffer.finish())
+        Ok((self.buffer.finish(), self.decode_errors))
     }
 }
 
@@ -270,6 +276,5 @@ pub fn read_scene_gated<R: Read + Send>(
     if let Some(e) = failed {
         return Err(e);
     }
-    let errors = live.decode_errors();
-    Ok((live.finish()?, errors))
+    live.finish_counted()
 }
