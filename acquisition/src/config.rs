@@ -131,6 +131,11 @@ pub struct AcquisitionConfig {
     /// plus the reserve the daemon keeps, bytes (0: no check). Compared with the last
     /// [`crate::Event::DiskSpace`].
     pub min_free_bytes: u64,
+    /// Stops of one calibration session: the scans of each are kept and one adjustment is
+    /// made after the last (1: every stop is calibrated on its own).
+    pub session_stops: u32,
+    /// Spread of headings between a session's stops the operator is asked for, deg.
+    pub heading_spread_deg: f64,
 }
 
 impl Default for AcquisitionConfig {
@@ -143,6 +148,8 @@ impl Default for AcquisitionConfig {
             max_unlocked_fraction: 1e-4,
             session: SessionPlan::default(),
             min_free_bytes: 0,
+            session_stops: 1,
+            heading_spread_deg: 60.0,
         }
     }
 }

@@ -21,6 +21,8 @@ pub struct NavSample {
     pub alignment: u8,
     /// Distance of the POS reference point from the site origin, m.
     pub distance_to_site_m: f64,
+    /// True heading of the vehicle, rad (NaN: unknown).
+    pub heading_rad: f64,
 }
 
 /// A connection the daemon holds.

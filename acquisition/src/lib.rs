@@ -29,7 +29,9 @@ pub use config::{AcquisitionConfig, Deadlines, Procedure, SessionPlan, StopThres
 pub use event::{
     CalibrationSummary, Event, ExternalError, Link, NavSample, ScannerClock, SceneReport,
 };
-pub use machine::{Acquisition, Command, FineScan, Notice};
+pub use machine::{
+    farthest_heading_deg, Acquisition, Command, FineScan, NextStop, Notice, SessionStop,
+};
 pub use pattern::{PatternError, ScanPattern, ScannerLimits};
 pub use reason::{Abandonment, Refusal};
 pub use state::{ScanId, ScanKind, ScanRun, State, StopId, StopOutcome, StopRecord};

@@ -61,6 +61,9 @@ pub enum Command {
         /// The fine windows, in scan order (empty for the single panorama); the targets are
         /// extracted from these.
         fine: Vec<FineScan>,
+        /// The session's earlier stops, kept for this one adjustment (empty when a session is
+        /// one stop).
+        earlier: Vec<SessionStop>,
     },
     /// Write the calibration of `stop` to the calibration file.
     WriteCalibration {
@@ -87,9 +90,84 @@ pub struct FineScan {
     pub window: WindowScan,
 }
 
+/// A stop of a calibration session of several, scanned and kept for the adjustment after the
+/// last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionStop {
+    /// The stop.
+    pub stop: StopId,
+    /// Its panorama or coarse panorama.
+    pub scan: ScanId,
+    /// Its window, GPS time.
+    pub window: (GpsTime, GpsTime),
+    /// Its fine windows.
+    pub fine: Vec<FineScan>,
+    /// The vehicle's heading when the stop was declared, rad (NaN: unknown).
+    pub heading_rad: f64,
+}
+
+/// What the operator is asked to do between the stops of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NextStop {
+    /// Stops kept so far.
+    pub kept: u32,
+    /// Stops of the session.
+    pub of: u32,
+    /// Headings of the kept stops, deg in [0, 360).
+    pub headings_deg: Vec<f64>,
+    /// The heading asked for: the farthest from every kept one, deg.
+    pub heading_deg: f64,
+    /// The spread asked for from every kept stop, deg.
+    pub min_spread_deg: f64,
+}
+
+impl std::fmt::Display for NextStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let earlier: Vec<String> = self
+            .headings_deg
+            .iter()
+            .map(|h| format!("{h:.0}"))
+            .collect();
+        write!(
+            f,
+            "stop {} of {} done: drive on and stop again inside the geofence at a heading near \
+             {:.0} deg, at least {:.0} deg from the earlier stops ({} deg)",
+            self.kept,
+            self.of,
+            self.heading_deg,
+            self.min_spread_deg,
+            earlier.join(", ")
+        )
+    }
+}
+
+/// The heading farthest from every one of `headings_deg` (1 deg grid; the first best from
+/// the last heading clockwise), deg.
+pub fn farthest_heading_deg(headings_deg: &[f64]) -> f64 {
+    let known: Vec<f64> = headings_deg.iter().copied().filter(|h| h.is_finite()).collect();
+    let Some(&last) = known.last() else {
+        return 0.0;
+    };
+    let gap = |a: f64, b: f64| {
+        let d = (a - b).rem_euclid(360.0);
+        d.min(360.0 - d)
+    };
+    let mut best = (last, -1.0);
+    for k in 1..360 {
+        let h = (last + f64::from(k)).rem_euclid(360.0);
+        let nearest = known.iter().map(|&g| gap(h, g)).fold(f64::INFINITY, f64::min);
+        if nearest > best.1 + 1e-9 {
+            best = (h, nearest);
+        }
+    }
+    best.0
+}
+
 /// Something worth logging.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Notice {
+    /// A stop of a session of several was kept: what the operator should do next.
+    NextStop(NextStop),
     /// The coarse panorama's targets were found and their fine windows planned.
     WindowsPlanned {
         /// The stop.
@@ -154,6 +232,8 @@ struct StopProgress {
     done: Vec<FineScan>,
     /// Windows planned.
     planned: u32,
+    /// The vehicle's heading when the stop was declared, rad.
+    heading_rad: f64,
 }
 
 /// The acquisition core. See the crate documentation.
@@ -170,6 +250,10 @@ pub struct Acquisition {
     disk_available: Option<u64>,
     armed: Option<ScanId>,
     progress: Option<StopProgress>,
+    /// The session's stops kept for its one adjustment.
+    kept: Vec<SessionStop>,
+    /// What the operator was last asked to do (cleared when the session calibrates).
+    guidance: Option<NextStop>,
     stops_declared: u32,
     scans_commanded: u32,
     calibrated_this_visit: bool,
@@ -195,6 +279,8 @@ impl Acquisition {
             disk_available: None,
             armed: None,
             progress: None,
+            kept: Vec::new(),
+            guidance: None,
             stops_declared: 0,
             scans_commanded: 0,
             calibrated_this_visit: false,
@@ -224,6 +310,16 @@ impl Acquisition {
     /// The disk's free space last reported, bytes.
     pub fn disk_available(&self) -> Option<u64> {
         self.disk_available
+    }
+
+    /// What the operator is asked to do between the stops of a session, if anything.
+    pub fn guidance(&self) -> Option<&NextStop> {
+        self.guidance.as_ref()
+    }
+
+    /// The session's stops kept so far for its adjustment.
+    pub fn kept_stops(&self) -> &[SessionStop] {
+        &self.kept
     }
 
     /// The scanner clock's last reported state.
@@ -475,7 +571,10 @@ impl Acquisition {
                 }
             }
             State::Calibrating { .. } | State::Writing { .. } => {}
-            State::Done { .. } | State::Refused { .. } | State::Abandoned { .. } => {
+            State::Done { .. }
+            | State::Kept { .. }
+            | State::Refused { .. }
+            | State::Abandoned { .. } => {
                 // A stop's end holds until the vehicle drives on: the next stop retries.
                 if moving || !inside {
                     self.go(State::Driving);
@@ -537,6 +636,7 @@ impl Acquisition {
             current: None,
             done: Vec::new(),
             planned: 0,
+            heading_rad: nav.heading_rad,
         });
     }
 
@@ -606,7 +706,8 @@ impl Acquisition {
         self.begin_scan(stop, kind, pattern, window_start);
     }
 
-    /// Commands the calibration of `stop` from its scans.
+    /// Commands the calibration of `stop` from its scans (and the session's kept stops), or
+    /// keeps it when the session has stops to come.
     fn calibrate(&mut self, stop: StopId, scan: ScanId, fine: Vec<FineScan>) {
         let start = self
             .progress
@@ -618,6 +719,36 @@ impl Acquisition {
         };
         let end = self.last_nav.map_or(start, |n| n.time);
         let window = (start, end.max(start));
+        let heading_rad = self.progress.as_ref().map_or(f64::NAN, |p| p.heading_rad);
+        let of = self.config.session_stops.max(1);
+        if (self.kept.len() as u32) + 1 < of {
+            self.kept.push(SessionStop {
+                stop,
+                scan,
+                window,
+                fine,
+                heading_rad,
+            });
+            let headings_deg: Vec<f64> = self
+                .kept
+                .iter()
+                .map(|k| k.heading_rad.to_degrees().rem_euclid(360.0))
+                .collect();
+            let next = NextStop {
+                kept: self.kept.len() as u32,
+                of,
+                heading_deg: farthest_heading_deg(&headings_deg),
+                headings_deg,
+                min_spread_deg: self.config.heading_spread_deg,
+            };
+            self.guidance = Some(next.clone());
+            let kept = next.kept;
+            self.end_stop(stop, Some(scan), StopOutcome::Kept { kept, of });
+            self.commands.push_back(Command::Log(Notice::NextStop(next)));
+            return;
+        }
+        let earlier = std::mem::take(&mut self.kept);
+        self.guidance = None;
         let deadline_ns = self
             .now_ns
             .saturating_add(seconds_to_ns(self.config.deadlines.calibration_s));
@@ -632,6 +763,7 @@ impl Acquisition {
             scan,
             window,
             fine,
+            earlier,
         });
     }
 
@@ -811,6 +943,7 @@ impl Acquisition {
         self.stops_ended += 1;
         let next = match outcome {
             StopOutcome::Done => State::Done { stop },
+            StopOutcome::Kept { kept, of } => State::Kept { stop, kept, of },
             StopOutcome::Refused(reason) => State::Refused { stop, reason },
             StopOutcome::Abandoned(reason) => State::Abandoned { stop, reason },
         };

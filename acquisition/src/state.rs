@@ -131,6 +131,15 @@ pub enum State {
         /// Host time after which it is abandoned, ns.
         deadline_ns: i64,
     },
+    /// The stop's scans are kept for the session's adjustment after its last stop.
+    Kept {
+        /// The stop.
+        stop: StopId,
+        /// Stops kept so far.
+        kept: u32,
+        /// Stops of the session.
+        of: u32,
+    },
     /// The stop's calibration is written; nothing more until the vehicle leaves the site.
     Done {
         /// The stop.
@@ -163,6 +172,7 @@ impl State {
             State::FindingTargets { .. } => "finding-targets",
             State::Calibrating { .. } => "calibrating",
             State::Writing { .. } => "writing",
+            State::Kept { .. } => "kept",
             State::Done { .. } => "done",
             State::Refused { .. } => "refused",
             State::Abandoned { .. } => "abandoned",
@@ -181,6 +191,7 @@ impl fmt::Display for State {
                 (kind, Some(p)) => write!(f, "scanning ({kind}, {p:.0} %)"),
                 (kind, None) => write!(f, "scanning ({kind})"),
             },
+            State::Kept { kept, of, .. } => write!(f, "kept (stop {kept} of {of})"),
             other => f.write_str(other.name()),
         }
     }
@@ -191,6 +202,13 @@ impl fmt::Display for State {
 pub enum StopOutcome {
     /// Its calibration file was written.
     Done,
+    /// Scanned and kept for the session's one adjustment after its last stop.
+    Kept {
+        /// Stops kept so far, this one included.
+        kept: u32,
+        /// Stops of the session.
+        of: u32,
+    },
     /// Refused.
     Refused(Refusal),
     /// Abandoned.
@@ -201,6 +219,9 @@ impl fmt::Display for StopOutcome {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             StopOutcome::Done => f.write_str("calibration written"),
+            StopOutcome::Kept { kept, of } => {
+                write!(f, "scanned and kept for the session's adjustment ({kept} of {of})")
+            }
             StopOutcome::Refused(r) => write!(f, "refused: {r}"),
             StopOutcome::Abandoned(a) => write!(f, "abandoned: {a}"),
         }

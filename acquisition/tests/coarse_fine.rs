@@ -250,3 +250,81 @@ fn a_stalled_window_is_abandoned_at_its_own_deadline() {
     );
     assert_eq!(h.core.armed(), None);
 }
+
+/// A session of three stops: the first two are kept with the operator told where to stop
+/// next; a refused stop in between does not end the session; the third calibrates all three.
+#[test]
+fn a_session_of_three_stops_keeps_two_and_calibrates_from_all() {
+    let mut c = config();
+    c.session_stops = 3;
+    let mut h = Harness::new(c);
+    let mut kept = Vec::new();
+    for (k, heading_deg) in [(1u32, 10.0f64), (2, 130.0)] {
+        h.heading_rad = heading_deg.to_radians();
+        let cmds = h.stop_and_scan();
+        let scan = started(&cmds)[0].0;
+        let cmds = scene(&mut h, scan);
+        assert!(
+            !cmds.iter().any(|c| matches!(c, Command::Calibrate { .. })),
+            "stop {k} calibrated alone"
+        );
+        assert_eq!(
+            outcome(&cmds),
+            Some(StopOutcome::Kept { kept: k, of: 3 }),
+            "{cmds:?}"
+        );
+        let next = cmds
+            .iter()
+            .find_map(|c| match c {
+                Command::Log(Notice::NextStop(n)) => Some(n.clone()),
+                _ => None,
+            })
+            .expect("no guidance");
+        assert_eq!(h.core.guidance(), Some(&next));
+        kept.push(scan);
+        let text = next.to_string();
+        assert!(text.starts_with(&format!("stop {k} of 3 done: drive on")), "{text}");
+        if k == 1 {
+            assert!((next.heading_deg - 190.0).abs() < 1.0, "{text}");
+        } else {
+            // farthest from 10 and 130 deg: 250 deg
+            assert!((next.heading_deg - 250.0).abs() < 1.0, "{text}");
+        }
+        assert_eq!(h.core.state().name(), "kept");
+        h.drive(1.0, 3.0);
+    }
+    // a stop whose recording fails: abandoned, the session goes on
+    h.heading_rad = 200f64.to_radians();
+    let cmds = h.stop_and_scan();
+    let scan = started(&cmds)[0].0;
+    h.event(Event::RecordingFailed {
+        scan,
+        error: ExternalError("disk".into()),
+    });
+    assert!(matches!(
+        outcome(&h.take()),
+        Some(StopOutcome::Abandoned(_))
+    ));
+    assert_eq!(h.core.kept_stops().len(), 2);
+    h.drive(1.0, 3.0);
+    h.heading_rad = 250f64.to_radians();
+    let cmds = h.stop_and_scan();
+    let scan = started(&cmds)[0].0;
+    let cmds = scene(&mut h, scan);
+    let earlier = cmds
+        .iter()
+        .find_map(|c| match c {
+            Command::Calibrate { earlier, .. } => Some(earlier.clone()),
+            _ => None,
+        })
+        .expect("the session's last stop calibrates");
+    let scans: Vec<ScanId> = earlier.iter().map(|e| e.scan).collect();
+    assert_eq!(scans, kept);
+    let headings: Vec<f64> = earlier
+        .iter()
+        .map(|e| e.heading_rad.to_degrees().round())
+        .collect();
+    assert_eq!(headings, [10.0, 130.0]);
+    assert_eq!(h.core.guidance(), None);
+    assert!(h.core.kept_stops().is_empty());
+}

@@ -135,6 +135,7 @@ impl Checker {
                     scan,
                     window,
                     fine,
+                    ..
                 } => {
                     prop_assert!(
                         self.locked_scenes.contains(&scan),
@@ -245,10 +246,14 @@ proptest! {
     #[test]
     fn random_event_sequences_keep_the_promises(
         coarse_fine in any::<bool>(),
+        session_stops in 1u32..4,
         steps in proptest::collection::vec(step(), 1..400),
     ) {
         let mut ch = Checker {
-            core: Acquisition::new(config(coarse_fine)),
+            core: Acquisition::new(onesite_acquisition::AcquisitionConfig {
+                session_stops,
+                ..config(coarse_fine)
+            }),
             now_ns: 5 * S,
             t0: GpsTime::from_week_sow(2400, 0.0),
             armed: None,
@@ -269,6 +274,7 @@ proptest! {
                         max_rate_rad_s: 0.0,
                         alignment,
                         distance_to_site_m: distance,
+                        heading_rad: 1.0,
                     })
                 }
                 Step::Link(link, up) => Event::Link { link, up },
@@ -333,6 +339,7 @@ fn random_sequences_reach_calibration() {
                 max_rate_rad_s: 0.0,
                 alignment: 0,
                 distance_to_site_m: 10.0,
+                heading_rad: 1.0,
             }),
             now,
         );

@@ -648,6 +648,7 @@ impl Hub {
                     max_rate_rad_s: max_rate.to_radians(),
                     alignment,
                     distance_to_site_m: distance,
+                    heading_rad: n.heading_deg.map_or(f64::NAN, |h| h.to_radians()),
                 }));
             }
             _ => {}

@@ -55,6 +55,8 @@ pub struct Harness {
     pub core: Acquisition,
     pub now_ns: i64,
     pub commands: Vec<Command>,
+    /// Heading of the navigation samples, rad.
+    pub heading_rad: f64,
     t0: GpsTime,
 }
 
@@ -64,6 +66,7 @@ impl Harness {
             core: Acquisition::new(config),
             now_ns: 1_000 * S,
             commands: Vec::new(),
+            heading_rad: 1.0,
             t0: GpsTime::from_week_sow(2400, 1000.0),
         };
         h.event(Event::Link {
@@ -91,6 +94,7 @@ impl Harness {
             max_rate_rad_s: 0.0,
             alignment,
             distance_to_site_m: distance,
+            heading_rad: self.heading_rad,
         }
     }
 
