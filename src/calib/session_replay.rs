@@ -63,6 +63,40 @@ pub struct StopReplay {
     /// Scanning time of the stop, from the first scan command to the last echo, s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stop_scan_s: Option<f64>,
+    /// The earlier stops of the session this stop closed, adjusted together with it (empty
+    /// when a session is one stop).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub earlier: Vec<EarlierStop>,
+}
+
+/// An earlier stop of a session of several, as the session's last stop records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EarlierStop {
+    /// The stop's number.
+    pub stop: u32,
+    /// Its recordings: the panorama or coarse panorama, then its fine windows'.
+    pub scans: Vec<String>,
+    /// Its fine windows.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub windows: Vec<FineWindow>,
+    /// GPS times of its first and last echo, ns since the GPS epoch.
+    pub window_ns: [i64; 2],
+    /// Its scanning time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_scan_s: Option<f64>,
+}
+
+/// A recorded stop's scenes by role: the first the panorama or coarse panorama, the rest its
+/// fine windows in order.
+fn stop_scans<'a>(scenes: &'a [Scene], windows: &'a [FineWindow]) -> StopScans<'a> {
+    match scenes.split_first() {
+        Some((coarse, rest)) if !windows.is_empty() => StopScans::CoarseFine {
+            coarse,
+            windows: windows.iter().zip(rest).collect(),
+        },
+        _ => StopScans::Panorama(scenes.iter().collect()),
+    }
 }
 
 /// The scenes of one stop, by their role.
@@ -187,7 +221,7 @@ impl StopReplay {
 /// Calibrates one stop from its scenes and the POS bytes: the daemon's calibration and
 /// `onesite calibrate --session`'s, so that the two cannot diverge.
 pub fn calibrate_recorded_stop(
-    scans: &StopScans<'_>,
+    stops: &[StopScans<'_>],
     pos_bytes: &[u8],
     pos_week: Option<u32>,
     survey: Vec<SurveyedTarget>,
@@ -195,14 +229,16 @@ pub fn calibrate_recorded_stop(
 ) -> Result<Calibration, StopCalibrationError> {
     let (records, _) = pos_records_from_bytes(pos_bytes, pos_week)?;
     let mut calibrator = Calibrator::new(config, survey);
-    match scans {
-        StopScans::Panorama(scenes) => {
-            for scene in scenes {
-                calibrator.add_stop(scene, &records)?;
+    for scans in stops {
+        match scans {
+            StopScans::Panorama(scenes) => {
+                for scene in scenes {
+                    calibrator.add_stop(scene, &records)?;
+                }
             }
-        }
-        StopScans::CoarseFine { coarse, windows } => {
-            calibrator.add_stop_windows(coarse, windows, &records)?;
+            StopScans::CoarseFine { coarse, windows } => {
+                calibrator.add_stop_windows(coarse, windows, &records)?;
+            }
         }
     }
     Ok(calibrator.solve()?)
@@ -290,48 +326,59 @@ pub fn replay_session(
                 end,
             });
         };
-        let mut scenes = Vec::with_capacity(record.scans.len());
         let mut decode_errors = 0;
-        for scan in &record.scans {
-            let path = dir.join(scan);
-            let input = fs::File::open(&path).map_err(|source| SessionReplayError::Read {
-                path: path.clone(),
-                source,
-            })?;
-            let (scene, errors) = read_scene_gated(
-                input,
-                record.scan_config(),
-                record.buffer,
-                FrameGate::first_frame(),
-                |n| progress(&path, n),
-            )
-            .map_err(|source| SessionReplayError::Read {
-                path: path.clone(),
-                source,
-            })?;
-            decode_errors += errors;
-            scenes.push(scene);
+        let mut read_scenes = |names: &[String]| -> Result<Vec<Scene>, SessionReplayError> {
+            let mut scenes = Vec::with_capacity(names.len());
+            for scan in names {
+                let path = dir.join(scan);
+                let input = fs::File::open(&path).map_err(|source| SessionReplayError::Read {
+                    path: path.clone(),
+                    source,
+                })?;
+                let (scene, errors) = read_scene_gated(
+                    input,
+                    record.scan_config(),
+                    record.buffer,
+                    FrameGate::first_frame(),
+                    |n| progress(&path, n),
+                )
+                .map_err(|source| SessionReplayError::Read {
+                    path: path.clone(),
+                    source,
+                })?;
+                decode_errors += errors;
+                scenes.push(scene);
+            }
+            Ok(scenes)
+        };
+        let mut earlier = Vec::with_capacity(record.earlier.len());
+        for e in &record.earlier {
+            earlier.push((read_scenes(&e.scans)?, &e.windows));
         }
+        let scenes = read_scenes(&record.scans)?;
         let window = (
             scenes.iter().filter_map(|s| s.stats.first_time).min(),
             scenes.iter().filter_map(|s| s.stats.last_time).max(),
         );
         let live = record.window();
         let window_matches = window == (Some(live.0), Some(live.1));
-        let scans = match scenes.split_first() {
-            Some((coarse, rest)) if !record.windows.is_empty() => StopScans::CoarseFine {
-                coarse,
-                windows: record.windows.iter().zip(rest).collect(),
-            },
-            _ => StopScans::Panorama(scenes.iter().collect()),
-        };
-        let result =
-            calibrate_recorded_stop(&scans, pos, record.pos_week, survey, record.calibration).map(
-                |mut c| {
-                    c.stop_scan_s = record.stop_scan_s;
-                    c
-                },
-            );
+        let mut all: Vec<StopScans<'_>> = earlier
+            .iter()
+            .map(|(scenes, windows)| stop_scans(scenes, windows))
+            .collect();
+        all.push(stop_scans(&scenes, &record.windows));
+        let stop_scan_s = record
+            .earlier
+            .iter()
+            .filter_map(|e| e.stop_scan_s)
+            .chain(record.stop_scan_s)
+            .reduce(f64::max);
+        let result = calibrate_recorded_stop(&all, pos, record.pos_week, survey, record.calibration)
+            .map(|mut c| {
+                c.stop_scan_s = stop_scan_s;
+                c
+            });
+        drop(all);
         out.push(ReplayedStop {
             site_name: site.name.clone(),
             scenes: scenes.into_iter().map(|s| s.stats).collect(),

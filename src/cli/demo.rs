@@ -62,6 +62,17 @@ pub enum DemoProcedure {
     Panorama,
 }
 
+/// The scenario's calibration stops (at least 1).
+fn calibration_stops(scenario: &Scenario) -> u32 {
+    let n = scenario
+        .vehicle
+        .segments
+        .iter()
+        .filter(|s| s.calibration)
+        .count();
+    u32::try_from(n.max(1)).unwrap_or(u32::MAX)
+}
+
 fn parse_triple(s: &str) -> Result<[f64; 3], String> {
     let v: Vec<f64> = s
         .split(',')
@@ -114,6 +125,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         if args.procedure == DemoProcedure::Panorama {
             config.scanner.procedure = crate::daemon::config::ProcedureName::Panorama;
         }
+        // Every calibration stop of the scenario is one stop of one calibration session.
+        config.site.stops = calibration_stops(&scenario);
         let (phase_tx, mut phase_rx) = watch::channel(String::new());
         let progress = tokio::spawn(async move {
             while phase_rx.changed().await.is_ok() {

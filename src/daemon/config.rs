@@ -399,6 +399,21 @@ pub struct SiteConfig {
     /// Calibrate only within this distance of the site origin, m.
     #[serde(default = "default_geofence")]
     pub geofence_radius_m: f64,
+    /// Stops of one calibration session, adjusted together after the last (1: each stop on
+    /// its own).
+    #[serde(default = "default_session_stops")]
+    pub stops: u32,
+    /// Spread of headings between a session's stops the operator is asked for, deg.
+    #[serde(default = "default_heading_spread")]
+    pub heading_spread_deg: f64,
+}
+
+fn default_session_stops() -> u32 {
+    1
+}
+
+fn default_heading_spread() -> f64 {
+    60.0
 }
 
 fn default_geofence() -> f64 {

@@ -11,8 +11,8 @@ use std::time::Duration;
 use nalgebra::Vector3;
 use onesite_acquisition::{
     Acquisition, AcquisitionConfig, CalibrationSummary, Command, Event, ExternalError, FineScan,
-    Link, NavSample, Notice, ScanId, ScanPattern, ScannerClock, SceneReport, SessionPlan, StopId,
-    StopOutcome, StopRecord, StopThresholds,
+    Link, NavSample, Notice, ScanId, ScanPattern, ScannerClock, SceneReport, SessionPlan,
+    SessionStop, StopId, StopOutcome, StopRecord, StopThresholds,
 };
 use onesite_core::geodesy::Geodetic;
 use onesite_core::GpsTime;
@@ -37,7 +37,7 @@ use super::session::{Event as LogEvent, EventLine, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
 use crate::calib::fine::{find_targets, FineWindow};
-use crate::calib::session_replay::{calibrate_recorded_stop, StopReplay, StopScans};
+use crate::calib::session_replay::{calibrate_recorded_stop, EarlierStop, StopReplay, StopScans};
 use crate::calib::site::SiteError;
 use crate::calib::{
     Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
@@ -85,10 +85,18 @@ impl RunOutcome {
     pub fn failures(&self) -> Vec<String> {
         self.stops
             .iter()
-            .filter(|s| s.outcome != StopOutcome::Done)
+            .filter(|s| !matches!(s.outcome, StopOutcome::Done | StopOutcome::Kept { .. }))
             .map(|s| format!("{}: {}", s.stop, s.outcome))
             .collect()
     }
+}
+
+/// One stop of a calibration: its first scan and its fine windows.
+struct StopPart {
+    stop: StopId,
+    scan: ScanId,
+    window: (GpsTime, GpsTime),
+    windows: Vec<(ScanId, FineWindow)>,
 }
 
 /// Why the daemon could not run.
@@ -198,6 +206,8 @@ pub fn acquisition_config(
             config.scanner.stop_shots(),
             config.sessions.min_free_bytes(),
         ),
+        session_stops: config.site.stops.max(1),
+        heading_spread_deg: config.site.heading_spread_deg,
     }
 }
 
@@ -816,7 +826,8 @@ impl Hub {
                     scan,
                     window,
                     fine,
-                } => self.calibrate(stop, scan, window, fine),
+                    earlier,
+                } => self.calibrate(stop, scan, window, fine, earlier),
                 Command::WriteCalibration { stop } => self.write_calibration(stop),
                 Command::Log(notice) => self.notice(notice).await,
                 Command::SessionOver {
@@ -922,16 +933,58 @@ impl Hub {
         });
     }
 
+    /// The fine windows of `fine` as the stop records them.
+    fn fine_windows(&self, fine: &[FineScan]) -> Vec<(ScanId, FineWindow)> {
+        fine.iter()
+            .map(|f| {
+                let w = &f.window;
+                let scan = self.replays.get(&f.scan).map_or_else(
+                    || format!("scan-{:03}.rxp", f.scan.0),
+                    |(n, _)| n.clone(),
+                );
+                (
+                    f.scan,
+                    FineWindow {
+                        scan,
+                        target: w.target.clone(),
+                        coarse_centre_l_m: w.coarse_centre_l_m,
+                        search_radius_m: w.search_radius_m,
+                        step_deg: w.pattern.theta_step_deg,
+                        coarse_points: w.coarse_points,
+                        expected_points: w.expected_points,
+                    },
+                )
+            })
+            .collect()
+    }
+
     fn calibrate(
         &mut self,
         stop: StopId,
         scan: ScanId,
         window: (GpsTime, GpsTime),
         fine: Vec<FineScan>,
+        earlier: Vec<SessionStop>,
     ) {
         let scenes = std::mem::take(&mut self.scenes);
-        let missing = std::iter::once(scan)
-            .chain(fine.iter().map(|f| f.scan))
+        let mut parts: Vec<StopPart> = earlier
+            .iter()
+            .map(|e| StopPart {
+                stop: e.stop,
+                scan: e.scan,
+                window: e.window,
+                windows: self.fine_windows(&e.fine),
+            })
+            .collect();
+        parts.push(StopPart {
+            stop,
+            scan,
+            window,
+            windows: self.fine_windows(&fine),
+        });
+        let missing = parts
+            .iter()
+            .flat_map(|p| std::iter::once(p.scan).chain(p.windows.iter().map(|w| w.0)))
             .find(|s| !scenes.contains_key(s));
         if let Some(missing) = missing {
             self.feed(Event::Calibrated {
@@ -942,57 +995,52 @@ impl Hub {
             });
             return;
         }
-        let file_of = |s: ScanId| {
-            self.replays
-                .get(&s)
-                .map_or_else(|| format!("scan-{:03}.rxp", s.0), |(n, _)| n.clone())
-        };
-        let windows: Vec<(ScanId, FineWindow)> = fine
+        // Each stop's scanning time, from its first scan command to its last scan's last echo.
+        let scan_s: Vec<Option<f64>> = parts
             .iter()
-            .map(|f| {
-                let w = &f.window;
-                (
-                    f.scan,
-                    FineWindow {
-                        scan: file_of(f.scan),
-                        target: w.target.clone(),
-                        coarse_centre_l_m: w.coarse_centre_l_m,
-                        search_radius_m: w.search_radius_m,
-                        step_deg: w.pattern.theta_step_deg,
-                        coarse_points: w.coarse_points,
-                        expected_points: w.expected_points,
-                    },
-                )
+            .map(|p| {
+                let last = p.windows.last().map_or(p.scan, |w| w.0);
+                scenes
+                    .get(&last)
+                    .and_then(|s| s.stats.last_time)
+                    .map(|t| t.seconds_since(p.window.0).max(0.0))
             })
             .collect();
-        // From the first scan command to the last echo of the last scan.
-        let last_scan = fine.last().map_or(scan, |f| f.scan);
-        let last_echo = scenes.get(&last_scan).and_then(|s| s.stats.last_time);
-        let stop_scan_s = last_echo.map(|t| t.seconds_since(window.0).max(0.0));
+        let stop_scan_s = scan_s.iter().flatten().copied().reduce(f64::max);
         let bytes = self.pos_ring.clone();
         let week = self.week;
         let survey = self.survey.clone();
         let config = self.calib_config;
-        self.record_stop(stop, scan, &scenes, &windows, stop_scan_s);
+        self.record_stop(&parts, &scenes, &scan_s);
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
                 let mut scenes = scenes;
-                let Some(first) = scenes.remove(&scan) else {
-                    return Err("the stop's first scene is gone".to_string());
-                };
-                let parts: Vec<(FineWindow, Scene)> = windows
-                    .into_iter()
-                    .filter_map(|(s, w)| scenes.remove(&s).map(|scene| (w, scene)))
+                let mut owned: Vec<(Scene, Vec<(FineWindow, Scene)>)> = Vec::new();
+                for p in parts {
+                    let Some(first) = scenes.remove(&p.scan) else {
+                        return Err(format!("the scene of {} is gone", p.scan));
+                    };
+                    let windows = p
+                        .windows
+                        .into_iter()
+                        .filter_map(|(s, w)| scenes.remove(&s).map(|scene| (w, scene)))
+                        .collect();
+                    owned.push((first, windows));
+                }
+                let scans: Vec<StopScans<'_>> = owned
+                    .iter()
+                    .map(|(first, windows)| {
+                        if windows.is_empty() {
+                            StopScans::Panorama(vec![first])
+                        } else {
+                            StopScans::CoarseFine {
+                                coarse: first,
+                                windows: windows.iter().map(|(w, s)| (w, s)).collect(),
+                            }
+                        }
+                    })
                     .collect();
-                let scans = if parts.is_empty() {
-                    StopScans::Panorama(vec![&first])
-                } else {
-                    StopScans::CoarseFine {
-                        coarse: &first,
-                        windows: parts.iter().map(|(w, s)| (w, s)).collect(),
-                    }
-                };
                 calibrate_recorded_stop(&scans, &bytes, week, survey, config)
                     .map(|mut c| {
                         c.stop_scan_s = stop_scan_s;
@@ -1006,28 +1054,38 @@ impl Hub {
         });
     }
 
-    /// Writes `stop-NNN.toml` ([`StopReplay`]): what `onesite calibrate --session` needs to
-    /// calibrate this stop again to the same numbers.
+    /// Writes `stop-NNN.toml` ([`StopReplay`]) of the session's last stop (with its earlier
+    /// stops): what `onesite calibrate --session` needs to calibrate it again to the same
+    /// numbers.
     fn record_stop(
         &mut self,
-        stop: StopId,
-        scan: ScanId,
+        parts: &[StopPart],
         scenes: &HashMap<ScanId, Scene>,
-        windows: &[(ScanId, FineWindow)],
-        stop_scan_s: Option<f64>,
+        scan_s: &[Option<f64>],
     ) {
-        let all: Vec<&Scene> = std::iter::once(scan)
-            .chain(windows.iter().map(|(s, _)| *s))
-            .filter_map(|s| scenes.get(&s))
-            .collect();
-        let first = all.iter().filter_map(|s| s.stats.first_time).min();
-        let last = all.iter().filter_map(|s| s.stats.last_time).max();
-        let (Some((file, replay)), Some(site), Some(first), Some(last), Some(scene)) = (
-            self.replays.get(&scan),
+        let Some((last, earlier_parts)) = parts.split_last() else {
+            return;
+        };
+        let scenes_of = |p: &StopPart| -> Vec<&Scene> {
+            std::iter::once(p.scan)
+                .chain(p.windows.iter().map(|(s, _)| *s))
+                .filter_map(|s| scenes.get(&s))
+                .collect()
+        };
+        let span = |all: &[&Scene]| {
+            (
+                all.iter().filter_map(|s| s.stats.first_time).min(),
+                all.iter().filter_map(|s| s.stats.last_time).max(),
+            )
+        };
+        let all = scenes_of(last);
+        let (first, end) = span(&all);
+        let (Some((file, replay)), Some(site), Some(first), Some(end), Some(scene)) = (
+            self.replays.get(&last.scan),
             self.site_copy.clone(),
             first,
-            last,
-            scenes.get(&scan),
+            end,
+            scenes.get(&last.scan),
         ) else {
             return;
         };
@@ -1035,14 +1093,37 @@ impl Hub {
             crate::timetag::TimeLabel::GpsWeek { week } => week,
             crate::timetag::TimeLabel::UtcDay { .. } => return,
         };
-        let replay_complete = replay.complete
-            && windows
-                .iter()
-                .all(|(s, _)| self.replays.get(s).is_some_and(|(_, r)| r.complete));
+        let every_scan = parts
+            .iter()
+            .flat_map(|p| std::iter::once(p.scan).chain(p.windows.iter().map(|w| w.0)));
+        let replay_complete = every_scan
+            .clone()
+            .all(|s| self.replays.get(&s).is_some_and(|(_, r)| r.complete));
+        let file_name = |s: ScanId| {
+            self.replays
+                .get(&s)
+                .map_or_else(|| format!("scan-{:03}.rxp", s.0), |(n, _)| n.clone())
+        };
         let mut scans = vec![file.clone()];
-        scans.extend(windows.iter().map(|(_, w)| w.scan.clone()));
+        scans.extend(last.windows.iter().map(|(_, w)| w.scan.clone()));
+        let earlier = earlier_parts
+            .iter()
+            .zip(scan_s)
+            .filter_map(|(p, t)| {
+                let (a, b) = span(&scenes_of(p));
+                let mut scans = vec![file_name(p.scan)];
+                scans.extend(p.windows.iter().map(|(_, w)| w.scan.clone()));
+                Some(EarlierStop {
+                    stop: p.stop.0,
+                    scans,
+                    windows: p.windows.iter().map(|(_, w)| w.clone()).collect(),
+                    window_ns: [a?.ns(), b?.ns()],
+                    stop_scan_s: *t,
+                })
+            })
+            .collect();
         let record = StopReplay {
-            stop: stop.0,
+            stop: last.stop.0,
             scans,
             site,
             pos: "pos.bin".into(),
@@ -1053,15 +1134,16 @@ impl Hub {
             pos_week: self.week,
             scanner_week,
             replay_complete,
-            window_ns: [first.ns(), last.ns()],
+            window_ns: [first.ns(), end.ns()],
             untimed_echoes: all.iter().map(|s| s.stats.echoes_untimed).sum(),
             buffer: SceneBufferConfig {
                 threshold: scene.threshold,
                 max_kept_points: self.config.calibration.max_kept_points.unwrap_or(2_000_000),
             },
             calibration: self.calib_config,
-            windows: windows.iter().map(|(_, w)| w.clone()).collect(),
-            stop_scan_s,
+            windows: last.windows.iter().map(|(_, w)| w.clone()).collect(),
+            stop_scan_s: scan_s.last().copied().flatten(),
+            earlier,
         };
         let text = match record.to_toml() {
             Ok(t) => t,
@@ -1070,7 +1152,7 @@ impl Hub {
                 return;
             }
         };
-        let path = self.session.folder().join(StopReplay::file_name(stop.0));
+        let path = self.session.folder().join(StopReplay::file_name(last.stop.0));
         let writer = self.writer.clone();
         tokio::spawn(async move {
             let target = path.clone();
@@ -1155,12 +1237,35 @@ impl Hub {
                 })
                 .await;
             }
+            Notice::NextStop(next) => {
+                let text = next.to_string();
+                tracing::info!("{text}");
+                self.status.guidance = Some(text.clone());
+                self.log(LogEvent::Guidance {
+                    kept: next.kept,
+                    of: next.of,
+                    heading_deg: next.heading_deg,
+                    text,
+                })
+                .await;
+            }
             Notice::StopEnded(record) => {
-                // The stop's scenes and recordings are not needed any more.
-                self.scenes.clear();
-                self.replays.clear();
+                // The stop's scenes and recordings are not needed any more, unless the
+                // session keeps them for its adjustment.
+                let kept: Vec<ScanId> = self
+                    .core
+                    .kept_stops()
+                    .iter()
+                    .flat_map(|k| std::iter::once(k.scan).chain(k.fine.iter().map(|f| f.scan)))
+                    .collect();
+                self.scenes.retain(|s, _| kept.contains(s));
+                self.replays.retain(|s, _| kept.contains(s));
+                if self.core.guidance().is_none() {
+                    self.status.guidance = None;
+                }
                 let (outcome, reason) = match &record.outcome {
                     StopOutcome::Done => ("done", None),
+                    StopOutcome::Kept { .. } => ("kept", None),
                     StopOutcome::Refused(r) => ("refused", Some(r.to_string())),
                     StopOutcome::Abandoned(a) => ("abandoned", Some(a.to_string())),
                 };

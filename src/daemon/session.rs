@@ -162,6 +162,17 @@ pub enum Event {
         /// Expected scanning time of the windows, s.
         expected_s: f64,
     },
+    /// A stop of a session of several was kept: what the operator should do next.
+    Guidance {
+        /// Stops kept so far.
+        kept: u32,
+        /// Stops of the session.
+        of: u32,
+        /// The heading asked for, deg.
+        heading_deg: f64,
+        /// The sentence for the operator.
+        text: String,
+    },
     /// A sync state changed (scanner PPS lock, POS time sync, NMEA/PPS).
     Sync {
         /// Which source.

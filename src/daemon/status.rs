@@ -45,6 +45,9 @@ pub struct Status {
     pub distance_to_site_m: Option<f64>,
     /// The last refusal, if any.
     pub last_refusal: Option<String>,
+    /// What the operator should do next in a calibration session of several stops.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guidance: Option<String>,
 }
 
 impl Status {
@@ -100,6 +103,9 @@ impl fmt::Display for Status {
         )?;
         if let Some(r) = &self.last_refusal {
             write!(f, " | last refusal: {r}")?;
+        }
+        if let Some(g) = &self.guidance {
+            write!(f, " | next: {g}")?;
         }
         Ok(())
     }

@@ -139,6 +139,8 @@ pub fn daemon_config(
         site: SiteConfig {
             file: site.site_file.clone(),
             geofence_radius_m: 20.0,
+            stops: 1,
+            heading_spread_deg: 60.0,
         },
         calibration: CalibrationSettings::default(),
         output: OutputConfig {
