@@ -144,7 +144,11 @@ impl std::fmt::Display for NextStop {
 /// The heading farthest from every one of `headings_deg` (1 deg grid; the first best from
 /// the last heading clockwise), deg.
 pub fn farthest_heading_deg(headings_deg: &[f64]) -> f64 {
-    let known: Vec<f64> = headings_deg.iter().copied().filter(|h| h.is_finite()).collect();
+    let known: Vec<f64> = headings_deg
+        .iter()
+        .copied()
+        .filter(|h| h.is_finite())
+        .collect();
     let Some(&last) = known.last() else {
         return 0.0;
     };
@@ -155,7 +159,10 @@ pub fn farthest_heading_deg(headings_deg: &[f64]) -> f64 {
     let mut best = (last, -1.0);
     for k in 1..360 {
         let h = (last + f64::from(k)).rem_euclid(360.0);
-        let nearest = known.iter().map(|&g| gap(h, g)).fold(f64::INFINITY, f64::min);
+        let nearest = known
+            .iter()
+            .map(|&g| gap(h, g))
+            .fold(f64::INFINITY, f64::min);
         if nearest > best.1 + 1e-9 {
             best = (h, nearest);
         }
@@ -744,7 +751,8 @@ impl Acquisition {
             self.guidance = Some(next.clone());
             let kept = next.kept;
             self.end_stop(stop, Some(scan), StopOutcome::Kept { kept, of });
-            self.commands.push_back(Command::Log(Notice::NextStop(next)));
+            self.commands
+                .push_back(Command::Log(Notice::NextStop(next)));
             return;
         }
         let earlier = std::mem::take(&mut self.kept);

@@ -220,7 +220,10 @@ impl fmt::Display for StopOutcome {
         match self {
             StopOutcome::Done => f.write_str("calibration written"),
             StopOutcome::Kept { kept, of } => {
-                write!(f, "scanned and kept for the session's adjustment ({kept} of {of})")
+                write!(
+                    f,
+                    "scanned and kept for the session's adjustment ({kept} of {of})"
+                )
             }
             StopOutcome::Refused(r) => write!(f, "refused: {r}"),
             StopOutcome::Abandoned(a) => write!(f, "abandoned: {a}"),

@@ -283,7 +283,10 @@ fn a_session_of_three_stops_keeps_two_and_calibrates_from_all() {
         assert_eq!(h.core.guidance(), Some(&next));
         kept.push(scan);
         let text = next.to_string();
-        assert!(text.starts_with(&format!("stop {k} of 3 done: drive on")), "{text}");
+        assert!(
+            text.starts_with(&format!("stop {k} of 3 done: drive on")),
+            "{text}"
+        );
         if k == 1 {
             assert!((next.heading_deg - 190.0).abs() < 1.0, "{text}");
         } else {

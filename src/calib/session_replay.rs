@@ -373,11 +373,13 @@ pub fn replay_session(
             .filter_map(|e| e.stop_scan_s)
             .chain(record.stop_scan_s)
             .reduce(f64::max);
-        let result = calibrate_recorded_stop(&all, pos, record.pos_week, survey, record.calibration)
-            .map(|mut c| {
-                c.stop_scan_s = stop_scan_s;
-                c
-            });
+        let result =
+            calibrate_recorded_stop(&all, pos, record.pos_week, survey, record.calibration).map(
+                |mut c| {
+                    c.stop_scan_s = stop_scan_s;
+                    c
+                },
+            );
         drop(all);
         out.push(ReplayedStop {
             site_name: site.name.clone(),

@@ -21,6 +21,14 @@ pub struct StatusArgs {
     /// Print the status as JSON instead of one line.
     #[arg(long)]
     pub json: bool,
+    /// Keep showing the status: refreshed in place on a terminal (one fact a line, the POS
+    /// states by name, the state's age, the scan's progress), a new line or JSON object per
+    /// change on a pipe; until interrupted.
+    #[arg(long)]
+    pub watch: bool,
+    /// Refresh period of `--watch`, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub interval_s: f64,
 }
 
 /// Runs `onesite status`.
@@ -39,23 +47,66 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
         (None, None) => anyhow::bail!("give --session DIR or --config FILE"),
     };
     let path = folder.join("status.json");
-    if path.exists() {
-        crate::sniff::expect_file(
-            &path,
-            &[crate::sniff::FileKind::JsonLines],
-            "a status file (JSON)",
-        )?;
+    if args.watch {
+        return watch(&path, &args);
     }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("no status in {} (is the daemon running?)", path.display()))?;
-    let status: Status = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a onesite status file", path.display()))?;
+    let status = read_status(&path)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&status)?);
     } else {
         println!("{status}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Reads and parses `status.json`.
+fn read_status(path: &Path) -> anyhow::Result<Status> {
+    if path.exists() {
+        crate::sniff::expect_file(
+            path,
+            &[crate::sniff::FileKind::JsonLines],
+            "a status file (JSON)",
+        )?;
+    }
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("no status in {} (is the daemon running?)", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a onesite status file", path.display()))
+}
+
+/// `--watch`: the status again every `interval_s`, in place on a terminal.
+fn watch(path: &Path, args: &StatusArgs) -> anyhow::Result<ExitCode> {
+    use std::io::{IsTerminal, Write};
+    let interval = std::time::Duration::from_secs_f64(args.interval_s.clamp(0.05, 3600.0));
+    let terminal = std::io::stdout().is_terminal();
+    let mut last: Option<Status> = None;
+    loop {
+        // A status replaced between two reads (one rename) is read whole next time.
+        let status = match read_status(path) {
+            Ok(s) => s,
+            Err(e) if last.is_some() => {
+                tracing::debug!(error = %e, "status not readable this time");
+                std::thread::sleep(interval);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let mut out = std::io::stdout().lock();
+        if terminal {
+            // Home, clear the screen, then the view.
+            write!(out, "\x1b[H\x1b[2J{}", status.watch_view())?;
+        } else if last.as_ref() != Some(&status) {
+            if args.json {
+                writeln!(out, "{}", serde_json::to_string(&status)?)?;
+            } else {
+                writeln!(out, "{status}")?;
+            }
+        }
+        out.flush()?;
+        drop(out);
+        last = Some(status);
+        std::thread::sleep(interval);
+    }
 }
 
 /// The most recently modified sub-folder holding a `status.json`.

@@ -10,4 +10,5 @@ pub mod retention;
 pub mod run;
 pub mod session;
 pub mod status;
+pub mod status_names;
 pub mod writer;

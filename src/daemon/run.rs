@@ -605,6 +605,8 @@ impl Hub {
         let Frame::Group(g) = frame else { return };
         match &g.group {
             Group::PrimaryGnssStatus(s) => {
+                self.status.satellites = s.sv_tracked;
+                self.status.gnss_solution = Some(s.nav_solution_status);
                 // A week the GPS time cannot hold is refused here, before any label uses it.
                 let valid = |w: &u32| (1..=onesite_core::time::MAX_WEEK).contains(w);
                 if let Some(w) = s.gps_utc_week.filter(valid) {
@@ -613,6 +615,16 @@ impl Hub {
                         let _ = self.week_tx.send(Some(w));
                     }
                 }
+            }
+            Group::NavPerformance(p) => {
+                let f = |v: Option<f32>| v.map_or(f64::NAN, f64::from);
+                self.status.pos_position_rms_m = Some([
+                    f(p.north_position_rms_m),
+                    f(p.east_position_rms_m),
+                    f(p.down_position_rms_m),
+                ]);
+                self.status.pos_attitude_rms_deg =
+                    Some([f(p.roll_rms_deg), f(p.pitch_rms_deg), f(p.heading_rms_deg)]);
             }
             Group::PpsTimeRecovery(p) if p.time_sync_status != self.status.pos_time_sync => {
                 self.status.pos_time_sync = p.time_sync_status;
@@ -752,6 +764,7 @@ impl Hub {
                 self.feed(Event::ScanStarted { scan });
             }
             ControlEvent::Progress { scan, percent } => {
+                self.status.scan_progress_percent = percent.is_finite().then_some(percent);
                 self.feed(Event::ScanProgress { scan, percent });
             }
             ControlEvent::Measured { scan } => self.feed(Event::ScanMeasured { scan }),
@@ -938,10 +951,10 @@ impl Hub {
         fine.iter()
             .map(|f| {
                 let w = &f.window;
-                let scan = self.replays.get(&f.scan).map_or_else(
-                    || format!("scan-{:03}.rxp", f.scan.0),
-                    |(n, _)| n.clone(),
-                );
+                let scan = self
+                    .replays
+                    .get(&f.scan)
+                    .map_or_else(|| format!("scan-{:03}.rxp", f.scan.0), |(n, _)| n.clone());
                 (
                     f.scan,
                     FineWindow {
@@ -1152,7 +1165,10 @@ impl Hub {
                 return;
             }
         };
-        let path = self.session.folder().join(StopReplay::file_name(last.stop.0));
+        let path = self
+            .session
+            .folder()
+            .join(StopReplay::file_name(last.stop.0));
         let writer = self.writer.clone();
         tokio::spawn(async move {
             let target = path.clone();
@@ -1199,6 +1215,8 @@ impl Hub {
                 tracing::info!(from, to = %text, "state");
                 self.status.state = text.clone();
                 let host_ns = self.clock.now_ns();
+                self.status.state_since_ns = Some(host_ns);
+                self.status.scan_progress_percent = None;
                 self.log_at(
                     host_ns,
                     gps_time,

@@ -45,12 +45,101 @@ pub struct Status {
     pub distance_to_site_m: Option<f64>,
     /// The last refusal, if any.
     pub last_refusal: Option<String>,
+    /// Host time the state was entered at, ns since the Unix epoch (its age is the
+    /// difference from `host_time_ns`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state_since_ns: Option<i64>,
+    /// The running scan's progress reported by the scanner, percent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scan_progress_percent: Option<f64>,
+    /// POS position RMS (north, east, down), m (Group 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pos_position_rms_m: Option<[f64; 3]>,
+    /// POS attitude RMS (roll, pitch, heading), deg (Group 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pos_attitude_rms_deg: Option<[f64; 3]>,
+    /// Satellites the POS's primary receiver tracks (Group 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub satellites: Option<u8>,
+    /// The POS's GNSS navigation solution status (Group 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gnss_solution: Option<i8>,
     /// What the operator should do next in a calibration session of several stops.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guidance: Option<String>,
 }
 
 impl Status {
+    /// The watch view: one fact a line, with the POS states by their ICD names, the state's
+    /// age and the scan's progress.
+    pub fn watch_view(&self) -> String {
+        use super::status_names::{alignment_name, gnss_solution_name, time_sync_name};
+        use std::fmt::Write;
+        let mut s = String::new();
+        let age = self
+            .state_since_ns
+            .map(|t| format!(" for {:.0} s", (self.host_time_ns - t).max(0) as f64 * 1e-9))
+            .unwrap_or_default();
+        let _ = writeln!(s, "state      {}{age}", self.state);
+        if let Some(p) = self.scan_progress_percent {
+            let _ = writeln!(s, "scan       {p:.0} %");
+        }
+        let up = |b: bool| if b { "up" } else { "DOWN" };
+        let _ = write!(s, "POS        {}", up(self.pos_link));
+        if let Some(a) = self.pos_alignment {
+            let _ = write!(s, ", {}", alignment_name(a));
+        }
+        if let Some(t) = self.pos_time_sync {
+            let _ = write!(s, ", {}", time_sync_name(t));
+        }
+        s.push('\n');
+        if let (Some(p), Some(a)) = (self.pos_position_rms_m, self.pos_attitude_rms_deg) {
+            let _ = writeln!(
+                s,
+                "POS RMS    position {:.3}/{:.3}/{:.3} m (N/E/D), attitude {:.4}/{:.4}/{:.4} deg (R/P/H)",
+                p[0], p[1], p[2], a[0], a[1], a[2]
+            );
+        }
+        if self.satellites.is_some() || self.gnss_solution.is_some() {
+            let _ = writeln!(
+                s,
+                "POS GNSS   {} satellites, {}",
+                self.satellites.map_or("-".to_string(), |n| n.to_string()),
+                self.gnss_solution
+                    .map_or("no solution reported", gnss_solution_name)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "scanner    {}, clock {}",
+            up(self.scanner_link),
+            self.scanner_clock
+        );
+        let _ = write!(s, "time       GNSS {}", self.gnss_time);
+        if let Some(o) = self.host_offset_ns {
+            let _ = write!(s, ", host {:+.3} ms", o as f64 * 1e-6);
+        }
+        if let Some(fix) = &self.gnss_fix {
+            let _ = write!(s, ", fix {fix}");
+        }
+        s.push('\n');
+        if let (Some(v), Some(d)) = (self.speed_m_s, self.distance_to_site_m) {
+            let _ = writeln!(s, "vehicle    {v:.2} m/s, {d:.0} m from the site");
+        }
+        let _ = writeln!(
+            s,
+            "rejected   pos {}, rxp {}, gnss {}",
+            self.pos_rejected, self.rxp_rejected, self.nmea_rejected
+        );
+        if let Some(r) = &self.last_refusal {
+            let _ = writeln!(s, "last       {r}");
+        }
+        if let Some(g) = &self.guidance {
+            let _ = writeln!(s, "next       {g}");
+        }
+        s
+    }
+
     /// Whether every clock the calibration depends on is in a good state.
     pub fn all_synced(&self) -> bool {
         self.pos_alignment == Some(0)
@@ -59,23 +148,21 @@ impl Status {
     }
 }
 
-fn opt<T: fmt::Display>(v: &Option<T>) -> String {
-    v.as_ref()
-        .map_or_else(|| "-".to_owned(), ToString::to_string)
-}
-
 impl fmt::Display for Status {
     /// One line, e.g.
-    /// `driving | POS up align 0 sync 2 | scanner up locked | GNSS locked (+0.3 ms) | 2.1 m/s 40 m from site | rejected pos 0 rxp 0 nmea 0`.
+    /// `driving | POS up full navigation, time synchronised | scanner up locked | GNSS locked (+0.3 ms) | 2.1 m/s 40 m from site | rejected pos 0 rxp 0 nmea 0`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use super::status_names::{alignment_name, time_sync_name};
         let up = |b: bool| if b { "up" } else { "DOWN" };
         write!(
             f,
-            "{} | POS {} align {} sync {} | scanner {} {} | GNSS {}",
+            "{} | POS {} {}, {} | scanner {} {} | GNSS {}",
             self.state,
             up(self.pos_link),
-            opt(&self.pos_alignment),
-            opt(&self.pos_time_sync),
+            self.pos_alignment
+                .map_or("alignment not reported", alignment_name),
+            self.pos_time_sync
+                .map_or("time sync not reported", time_sync_name),
             up(self.scanner_link),
             self.scanner_clock,
             self.gnss_time,
