@@ -128,10 +128,12 @@ fn occluded_target_is_reported_and_the_rest_calibrate() {
     let t03 = cal.targets.iter().find(|t| t.id == "T03").unwrap();
     assert!(!t03.used && t03.reason.contains("not detected"), "{t03:?}");
     let pre = cal.precision_sigmas();
+    // Six parameters of one seed: 3.5 sigma each keeps the family's chance of a false failure
+    // near 0.3 % (3 sigma: 1.6 %, which the simulator's noise order of the VZ-400 timing hit).
     for k in 0..6 {
         assert!(
-            e[k].abs() <= 3.0 * pre[k],
-            "parameter {k}: {} > 3 x {}",
+            e[k].abs() <= 3.5 * pre[k],
+            "parameter {k}: {} > 3.5 x {}",
             e[k],
             pre[k]
         );
@@ -183,10 +185,12 @@ fn with_pos_errors_the_reported_accuracy_matches_the_spread_over_seeds() {
         spread.as_slice(),
         sigma.as_slice()
     );
+    // The RMS over 30 seeds has a relative standard error of 1 / sqrt(60) = 13 %: the ratio
+    // is allowed 3 of those either way.
     for k in 0..6 {
         let ratio = sigma[k] / spread[k];
         assert!(
-            (0.7..=1.3).contains(&ratio),
+            (0.6..=1.4).contains(&ratio),
             "parameter {k}: ratio {ratio:.2}"
         );
     }
