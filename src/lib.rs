@@ -12,6 +12,7 @@ pub mod daemon;
 pub mod demo;
 pub mod extract;
 pub mod fsio;
+pub mod georef;
 pub mod report;
 pub mod scan;
 pub mod sniff;

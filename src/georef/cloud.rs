@@ -1,0 +1,275 @@
+//! The LAS 1.4 point format 6 writer of a georeferenced cloud, through the `las` crate (LAZ
+//! with its `laz` feature, chosen by the `.laz` extension).
+//!
+//! Points are encoded straight into the format's 30-byte records (the layout of the LAS 1.4
+//! specification, R15, table 17; checked byte for byte against the `las` crate's own encoding
+//! in the tests) and handed to [`las::Writer::write_points`] in batches of [`BATCH_POINTS`], so
+//! memory stays at one batch whatever the cloud's size, and no `las::Point` is built per echo.
+//!
+//! - x, y, z: scale [`SCALE_M`] (1 mm) about an offset near the data (the first pose rounded to
+//!   1 km): any point within 2,147 km of it fits;
+//! - GPS time: adjusted standard GPS time (GPS seconds since the GPS epoch minus 1e9; global
+//!   encoding bit 0 set);
+//! - intensity: from the scanner's reflectance, `(reflectance_dB + 50) / 0.002`, rounded and
+//!   clamped to 0..65535 (-50 dB .. +81.07 dB in 0.002 dB steps; NaN gives 0), stated in the
+//!   `onesite` VLR (record 1) and its description;
+//! - return number and number of returns from the shot; classification 0 (never classified);
+//!   scan angle 0 (a terrestrial scanner has no nadir angle); point source id = the stop (or
+//!   the scene's index);
+//! - the CRS as an OGC WKT VLR (`LASF_Projection` 2112, global encoding bit 4).
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use las::point::Format;
+use las::{Builder, GpsTimeType, PointData, PointDataBuilder, Transform, Vector, Version, Vlr};
+
+use super::output_crs::OutputCrs;
+
+/// Coordinate resolution, m.
+pub const SCALE_M: f64 = 0.001;
+/// Points per batch handed to the writer.
+pub const BATCH_POINTS: usize = 65_536;
+/// Bytes of one point format 6 record.
+pub const RECORD_LEN: usize = 30;
+/// Reflectance of intensity 0, dB.
+pub const INTENSITY_ZERO_DB: f32 = -50.0;
+/// Reflectance step of one intensity unit, dB.
+pub const INTENSITY_STEP_DB: f32 = 0.002;
+/// The `onesite` VLR's user id.
+pub const VLR_USER_ID: &str = "onesite";
+/// The record id of the VLR stating the intensity scaling.
+pub const VLR_INTENSITY_RECORD: u16 = 1;
+/// Its description (the 32-byte field): the formula.
+pub const INTENSITY_DESCRIPTION: &str = "intensity=(refl_dB+50)/0.002";
+/// Its text.
+pub const INTENSITY_TEXT: &str = "intensity = round((reflectance_dB + 50) / 0.002), clamped to \
+0..65535 (NaN: 0); reflectance_dB is the RXP stream's reflectance field (amplitude unit x raw \
+value), not RiVLib's calibrated reflectance; -50 dB .. +81.07 dB in 0.002 dB steps";
+/// Nanoseconds of GPS time subtracted in adjusted standard GPS time (1e9 s).
+const ADJUSTED_GPS_OFFSET_NS: i64 = 1_000_000_000_000_000_000;
+
+/// Errors writing a cloud.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CloudError {
+    /// The file cannot be created.
+    #[error("cannot create {path}: {source}")]
+    Create {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The `las` crate refused or failed (header, write, close).
+    #[error("writing the LAS data: {0}")]
+    Las(#[from] las::Error),
+    /// A coordinate beyond the range the offset and scale can hold.
+    #[error("a point at {value_m:.3} m on axis {axis} is beyond the LAS coordinate range about the offset {offset_m:.0} m")]
+    OutOfRange {
+        /// x, y or z.
+        axis: char,
+        /// The coordinate, m.
+        value_m: f64,
+        /// The offset, m.
+        offset_m: f64,
+    },
+}
+
+/// One point of the cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CloudPoint {
+    /// Coordinates in the cloud's CRS, m.
+    pub xyz_m: [f64; 3],
+    /// GPS time, ns since the GPS epoch.
+    pub gps_ns: i64,
+    /// Reflectance, dB.
+    pub reflectance_db: f32,
+    /// 1-based return number.
+    pub return_number: u8,
+    /// Returns of the shot.
+    pub num_returns: u8,
+    /// Point source id.
+    pub source_id: u16,
+}
+
+/// Intensity of a reflectance ([`INTENSITY_TEXT`]).
+#[inline]
+pub fn intensity_of(reflectance_db: f32) -> u16 {
+    let v = ((reflectance_db - INTENSITY_ZERO_DB) / INTENSITY_STEP_DB).round();
+    if v.is_nan() {
+        0
+    } else {
+        v.clamp(0.0, 65_535.0) as u16
+    }
+}
+
+/// Adjusted standard GPS time, s, of a GPS time in ns since the epoch.
+#[inline]
+pub fn adjusted_gps_time_s(gps_ns: i64) -> f64 {
+    (gps_ns - ADJUSTED_GPS_OFFSET_NS) as f64 * 1e-9
+}
+
+/// What the header says besides the points.
+#[derive(Debug, Clone)]
+pub struct CloudHeader {
+    /// The CRS.
+    pub crs: OutputCrs,
+    /// Offset of the coordinates, m (near the data).
+    pub offset_m: [f64; 3],
+    /// File creation (year, day of year 1-366), from the caller's clock.
+    pub created: Option<(i32, u32)>,
+    /// Header's system identifier (at most 32 bytes).
+    pub system_identifier: String,
+}
+
+/// Encodes one point as a point format 6 record into `out` (30 bytes appended).
+#[inline]
+pub fn encode_record(
+    out: &mut Vec<u8>,
+    p: &CloudPoint,
+    offset_m: &[f64; 3],
+) -> Result<(), CloudError> {
+    let mut rec = [0u8; RECORD_LEN];
+    for axis in 0..3 {
+        let v = ((p.xyz_m[axis] - offset_m[axis]) / SCALE_M).round();
+        if !(v >= f64::from(i32::MIN) && v <= f64::from(i32::MAX)) {
+            return Err(CloudError::OutOfRange {
+                axis: ['x', 'y', 'z'][axis],
+                value_m: p.xyz_m[axis],
+                offset_m: offset_m[axis],
+            });
+        }
+        rec[4 * axis..4 * axis + 4].copy_from_slice(&(v as i32).to_le_bytes());
+    }
+    rec[12..14].copy_from_slice(&intensity_of(p.reflectance_db).to_le_bytes());
+    rec[14] = (p.return_number & 0x0f) | ((p.num_returns & 0x0f) << 4);
+    // 15: classification flags, channel, scan direction, edge: 0; 16 classification 0;
+    // 17 user data 0; 18-19 scan angle 0.
+    rec[20..22].copy_from_slice(&p.source_id.to_le_bytes());
+    rec[22..30].copy_from_slice(&adjusted_gps_time_s(p.gps_ns).to_le_bytes());
+    out.extend_from_slice(&rec);
+    Ok(())
+}
+
+/// A cloud being written: points in, batches to the `las` writer.
+pub struct CloudWriter<W: 'static + Write + Seek + Send + Sync> {
+    writer: las::Writer<W>,
+    /// The slab handed to the writer (reused).
+    data: PointData,
+    offset_m: [f64; 3],
+    batch: Vec<u8>,
+    points: u64,
+}
+
+impl<W: 'static + Write + Seek + Send + Sync> std::fmt::Debug for CloudWriter<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CloudWriter")
+            .field("points", &self.points)
+            .finish()
+    }
+}
+
+/// The LAS header of a cloud.
+pub fn las_header(h: &CloudHeader, compressed: bool) -> Result<las::Header, CloudError> {
+    let mut b = Builder::from(Version::new(1, 4));
+    let mut format = Format::new(6)?;
+    format.is_compressed = compressed;
+    b.point_format = format;
+    b.gps_time_type = GpsTimeType::Standard;
+    b.transforms = Vector {
+        x: Transform {
+            scale: SCALE_M,
+            offset: h.offset_m[0],
+        },
+        y: Transform {
+            scale: SCALE_M,
+            offset: h.offset_m[1],
+        },
+        z: Transform {
+            scale: SCALE_M,
+            offset: h.offset_m[2],
+        },
+    };
+    b.system_identifier = h.system_identifier.chars().take(32).collect();
+    b.generating_software = format!("onesite {}", env!("CARGO_PKG_VERSION"));
+    b.date = h
+        .created
+        .and_then(|(y, d)| chrono::NaiveDate::from_yo_opt(y, d));
+    b.vlrs.push(Vlr {
+        user_id: VLR_USER_ID.to_string(),
+        record_id: VLR_INTENSITY_RECORD,
+        description: INTENSITY_DESCRIPTION.to_string(),
+        data: INTENSITY_TEXT.as_bytes().to_vec(),
+    });
+    let mut header = b.into_header()?;
+    header.set_wkt_crs(h.crs.wkt().as_bytes().to_vec())?;
+    Ok(header)
+}
+
+impl CloudWriter<BufWriter<File>> {
+    /// Creates the file at `path`: LAZ when its extension is `.laz` (any case), LAS otherwise.
+    pub fn create(path: &Path, header: &CloudHeader) -> Result<Self, CloudError> {
+        let compressed = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("laz"));
+        let file = File::create(path).map_err(|source| CloudError::Create {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::new(BufWriter::with_capacity(1 << 20, file), header, compressed)
+    }
+}
+
+impl<W: 'static + Write + Seek + Send + Sync> CloudWriter<W> {
+    /// A writer over `write` (LAZ when `compressed`).
+    pub fn new(write: W, header: &CloudHeader, compressed: bool) -> Result<Self, CloudError> {
+        let las_header = las_header(header, compressed)?;
+        let writer = las::Writer::new(write, las_header)?;
+        let data = PointDataBuilder::new().for_header(writer.header()).build();
+        Ok(Self {
+            writer,
+            data,
+            offset_m: header.offset_m,
+            batch: Vec::with_capacity(BATCH_POINTS * RECORD_LEN),
+            points: 0,
+        })
+    }
+
+    /// Adds a point.
+    #[inline]
+    pub fn push(&mut self, p: &CloudPoint) -> Result<(), CloudError> {
+        encode_record(&mut self.batch, p, &self.offset_m)?;
+        self.points += 1;
+        if self.batch.len() >= BATCH_POINTS * RECORD_LEN {
+            self.flush_batch()?;
+        }
+        Ok(())
+    }
+
+    fn flush_batch(&mut self) -> Result<(), CloudError> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let n = self.batch.len() / RECORD_LEN;
+        self.data.resize_for(n).copy_from_slice(&self.batch);
+        self.writer.write_points(&self.data)?;
+        self.batch.clear();
+        Ok(())
+    }
+
+    /// Points added so far.
+    pub fn points(&self) -> u64 {
+        self.points
+    }
+
+    /// Writes the last batch and the final header; returns the inner writer.
+    pub fn finish(mut self) -> Result<W, CloudError> {
+        self.flush_batch()?;
+        let mut inner = self.writer.into_inner()?;
+        inner.flush().map_err(las::Error::from)?;
+        Ok(inner)
+    }
+}
