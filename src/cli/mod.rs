@@ -10,6 +10,7 @@ pub mod decode_rxp;
 #[cfg(feature = "demo")]
 pub mod demo;
 pub mod fit;
+pub mod georef;
 pub mod report;
 pub mod residual_table;
 pub mod run_daemon;
@@ -37,6 +38,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// Re-run the one-site calibration offline from recorded captures.
     Calibrate(calibrate::CalibrateArgs),
+    /// Georeference every echo of recorded scans into a LAS/LAZ cloud.
+    Georef(georef::GeorefArgs),
     /// Write a calibration file's report: one self-contained HTML page.
     Report(report::ReportArgs),
     /// Run the acquisition daemon on the vehicle.
@@ -67,6 +70,7 @@ pub fn run() -> ExitCode {
         Command::Survey(args) => survey::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::Georef(args) => georef::run(args),
         Command::Report(args) => report::run(args),
         Command::Run(args) => run_daemon::run(args),
         Command::Status(args) => status::run(args),

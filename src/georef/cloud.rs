@@ -208,13 +208,21 @@ pub fn las_header(h: &CloudHeader, compressed: bool) -> Result<las::Header, Clou
     Ok(header)
 }
 
+/// Whether a cloud at `path` is LAZ (`.laz`), LAS (`.las`), or neither (`None`); any case.
+pub fn compressed_by_extension(path: &Path) -> Option<bool> {
+    let ext = path.extension().and_then(|e| e.to_str())?;
+    if ext.eq_ignore_ascii_case("laz") {
+        Some(true)
+    } else if ext.eq_ignore_ascii_case("las") {
+        Some(false)
+    } else {
+        None
+    }
+}
+
 impl CloudWriter<BufWriter<File>> {
-    /// Creates the file at `path`: LAZ when its extension is `.laz` (any case), LAS otherwise.
-    pub fn create(path: &Path, header: &CloudHeader) -> Result<Self, CloudError> {
-        let compressed = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("laz"));
+    /// Creates the file at `path`, LAZ when `compressed`.
+    pub fn create(path: &Path, header: &CloudHeader, compressed: bool) -> Result<Self, CloudError> {
         let file = File::create(path).map_err(|source| CloudError::Create {
             path: path.display().to_string(),
             source,

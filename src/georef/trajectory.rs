@@ -195,7 +195,9 @@ impl Trajectory {
     fn next_interval(&self, t_ns: i64) -> Option<usize> {
         if let Some(iv) = self.current {
             let j = iv.i + 1;
-            if j + 1 < self.times_ns.len() && t_ns >= self.times_ns[j] && t_ns <= self.times_ns[j + 1]
+            if j + 1 < self.times_ns.len()
+                && t_ns >= self.times_ns[j]
+                && t_ns <= self.times_ns[j + 1]
             {
                 return Some(j);
             }
@@ -234,8 +236,8 @@ mod tests {
         let lat = nav[0].lat_rad;
         let want = r_e_from_n(lat, nav[0].lon_rad) * r_n_from_v(0.01, -0.02, 0.0).matrix();
         assert!((mid.r_e_from_v - want).amax() < 1e-6, "{}", mid.r_e_from_v);
-        let want0 = r_e_from_n(lat, nav[0].lon_rad)
-            * r_n_from_v(0.01, -0.02, 359f64.to_radians()).matrix();
+        let want0 =
+            r_e_from_n(lat, nav[0].lon_rad) * r_n_from_v(0.01, -0.02, 359f64.to_radians()).matrix();
         assert!((p0.r_e_from_v - want0).amax() < 1e-12);
         assert!(tr.pose_at(GpsTime::from_week_sow(2400, 99.999)).is_none());
         assert!(tr.pose_at(GpsTime::from_week_sow(2400, 100.011)).is_none());
