@@ -281,3 +281,83 @@ impl<W: 'static + Write + Seek + Send + Sync> CloudWriter<W> {
         Ok(inner)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header() -> CloudHeader {
+        CloudHeader {
+            crs: OutputCrs::Ecef,
+            offset_m: [4_085_000.0, 1_200_000.0, 4_733_000.0],
+            created: Some((2026, 351)),
+            system_identifier: "test".into(),
+        }
+    }
+
+    #[test]
+    fn records_are_the_las_crates_own_encoding() {
+        let h = header();
+        let las_header = las_header(&h, false).unwrap();
+        let points = [
+            CloudPoint {
+                xyz_m: [4_085_123.4567, 1_199_876.5432, 4_733_210.0009],
+                gps_ns: 1_450_000_000_123_456_789,
+                reflectance_db: -12.345,
+                return_number: 2,
+                num_returns: 3,
+                source_id: 7,
+            },
+            CloudPoint {
+                xyz_m: [4_084_000.0, 1_201_000.25, 4_732_999.9995],
+                gps_ns: 1_000_000_000_000_000_001,
+                reflectance_db: f32::NAN,
+                return_number: 1,
+                num_returns: 1,
+                source_id: 0,
+            },
+        ];
+        let mut ours = Vec::new();
+        for p in &points {
+            encode_record(&mut ours, p, &h.offset_m).unwrap();
+        }
+        let theirs = PointDataBuilder::new()
+            .for_header(&las_header)
+            .build_from_points(points.iter().map(|p| las::Point {
+                x: p.xyz_m[0],
+                y: p.xyz_m[1],
+                z: p.xyz_m[2],
+                intensity: intensity_of(p.reflectance_db),
+                return_number: p.return_number,
+                number_of_returns: p.num_returns,
+                point_source_id: p.source_id,
+                gps_time: Some(adjusted_gps_time_s(p.gps_ns)),
+                ..las::Point::default()
+            }))
+            .unwrap();
+        assert_eq!(ours, theirs.raw_bytes());
+        assert_eq!(ours.len(), 2 * RECORD_LEN);
+    }
+
+    #[test]
+    fn intensity_and_time_scalings() {
+        assert_eq!(intensity_of(-50.0), 0);
+        assert_eq!(intensity_of(-60.0), 0);
+        assert_eq!(intensity_of(0.0), 25_000);
+        assert_eq!(intensity_of(8.0), 29_000);
+        assert_eq!(intensity_of(100.0), 65_535);
+        assert_eq!(intensity_of(f32::NAN), 0);
+        assert_eq!(adjusted_gps_time_s(1_000_000_000_000_000_000), 0.0);
+        assert!((adjusted_gps_time_s(1_450_000_000_500_000_000) - 450_000_000.5).abs() < 1e-7);
+        let far = CloudPoint {
+            xyz_m: [4_085_000.0 + 3.0e6, 0.0, 0.0],
+            gps_ns: 0,
+            reflectance_db: 0.0,
+            return_number: 1,
+            num_returns: 1,
+            source_id: 0,
+        };
+        let err = encode_record(&mut Vec::new(), &far, &header().offset_m).unwrap_err();
+        assert!(err.to_string().contains("axis x"), "{err}");
+    }
+}
