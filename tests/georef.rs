@@ -49,9 +49,10 @@ fn exact_pos_scenario() -> Scenario {
     sc
 }
 
-/// One capture for every test of this file (made once), with its calibration file.
+/// One capture for every test of this file (made once per run, in the target's temporary
+/// folder: a static is never dropped, so the folder is emptied at the start of the next run
+/// instead), with its calibration file.
 struct Shared {
-    _dir: tempfile::TempDir,
     dir: PathBuf,
     truth: Truth,
     cal: PathBuf,
@@ -60,15 +61,11 @@ struct Shared {
 fn shared() -> &'static Shared {
     static SHARED: OnceLock<Shared> = OnceLock::new();
     SHARED.get_or_init(|| {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().to_owned();
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("georef-tests");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
         let (truth, cal) = capture_with_truth_calibration(&dir);
-        Shared {
-            _dir: tmp,
-            dir,
-            truth,
-            cal,
-        }
+        Shared { dir, truth, cal }
     })
 }
 
@@ -166,6 +163,7 @@ fn target_discs_close_on_the_true_centres_and_the_header_says_what_the_points_ar
         "{stdout}"
     );
     let (header, points) = read_all(&las_path);
+    std::fs::remove_file(&las_path).unwrap();
 
     // Header.
     assert_eq!(header.version(), las::Version::new(1, 4));
@@ -297,6 +295,7 @@ fn laz_holds_the_same_points_as_las_and_a_session_folder_reads_its_stops() {
     let out = d.join("session.las");
     georef(d, cal, &out, &["--session", session.to_str().unwrap()]);
     let (_, p_session) = read_all(&out);
+    std::fs::remove_file(&out).unwrap();
     // The frame scan's echoes only, with the stop number as point source id.
     assert!(!p_session.is_empty() && p_session.len() <= p_las.len());
     assert!(p_session.iter().all(|p| p.point_source_id == 3));
@@ -316,6 +315,9 @@ fn laz_holds_the_same_points_as_las_and_a_session_folder_reads_its_stops() {
     let thr = d.join("thr.las");
     georef(d, cal, &thr, &["--threshold-db", "0"]);
     let (_, p_thr) = read_all(&thr);
+    for f in [&thr, &las_path, &laz_path] {
+        std::fs::remove_file(f).unwrap();
+    }
     assert!(!p_thr.is_empty() && p_thr.len() < p_las.len() / 10);
     assert!(p_thr.iter().all(|p| p.intensity >= intensity_of(0.0)));
 }
@@ -386,6 +388,8 @@ fn a_projected_cloud_agrees_with_proj_and_with_the_ecef_cloud() {
     assert!(stdout.contains("EPSG:32633"), "{stdout}");
     let (_, p_ecef) = read_all(&ecef);
     let (h_utm, p_utm) = read_all(&utm);
+    std::fs::remove_file(&ecef).unwrap();
+    std::fs::remove_file(&utm).unwrap();
     let wkt = std::str::from_utf8(h_utm.get_wkt_crs_bytes().unwrap()).unwrap();
     assert!(wkt.starts_with("PROJCS[\"WGS 84 / UTM zone 33N\""), "{wkt}");
     assert_eq!(p_ecef.len(), p_utm.len());

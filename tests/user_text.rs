@@ -244,6 +244,20 @@ fn simulated_session_commands_print_no_debug_text_and_wrong_files_are_named() {
     assert_eq!(used as u32, file.quality.targets_used, "{text}");
     assert!(table.iter().any(|l| l.contains(" no: ")), "{text}");
 
+    // georef: the cloud of the scan with the calibration just written.
+    let out = onesite(&[
+        &"georef",
+        &"--scene",
+        &scan,
+        &"--pos",
+        &pos,
+        &"--calibration",
+        &cal,
+        &"-o",
+        &d.join("cloud.laz"),
+    ]);
+    assert_ok("georef", &out);
+
     // fit and survey.
     let from = d.join("from.csv");
     let to = d.join("to.csv");
@@ -343,6 +357,30 @@ fn simulated_session_commands_print_no_debug_text_and_wrong_files_are_named() {
                 &cal,
             ],
             "is a CSV file, not a site file (TOML)",
+        ),
+        (
+            vec![
+                &"georef",
+                &"--scene",
+                &pos,
+                &"--pos",
+                &scan,
+                &"--calibration",
+                &cal,
+            ],
+            "--scene and --pos are swapped",
+        ),
+        (
+            vec![
+                &"georef",
+                &"--scene",
+                &scan,
+                &"--pos",
+                &pos,
+                &"--calibration",
+                &targets,
+            ],
+            "is a CSV file, not a calibration file (TOML)",
         ),
         (
             vec![&"fit", &"--from", &station, &"--to", &to],
