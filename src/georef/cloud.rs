@@ -134,7 +134,7 @@ pub fn encode_record(
     let mut rec = [0u8; RECORD_LEN];
     for axis in 0..3 {
         let v = ((p.xyz_m[axis] - offset_m[axis]) / SCALE_M).round();
-        if !(v >= f64::from(i32::MIN) && v <= f64::from(i32::MAX)) {
+        if v.is_nan() || v < f64::from(i32::MIN) || v > f64::from(i32::MAX) {
             return Err(CloudError::OutOfRange {
                 axis: ['x', 'y', 'z'][axis],
                 value_m: p.xyz_m[axis],
@@ -301,7 +301,7 @@ mod tests {
         let las_header = las_header(&h, false).unwrap();
         let points = [
             CloudPoint {
-                xyz_m: [4_085_123.4567, 1_199_876.5432, 4_733_210.0009],
+                xyz_m: [4_085_123.456_7, 1_199_876.543_2, 4_733_210.000_9],
                 gps_ns: 1_450_000_000_123_456_789,
                 reflectance_db: -12.345,
                 return_number: 2,
@@ -309,7 +309,7 @@ mod tests {
                 source_id: 7,
             },
             CloudPoint {
-                xyz_m: [4_084_000.0, 1_201_000.25, 4_732_999.9995],
+                xyz_m: [4_084_000.0, 1_201_000.25, 4_732_999.999_5],
                 gps_ns: 1_000_000_000_000_000_001,
                 reflectance_db: f32::NAN,
                 return_number: 1,

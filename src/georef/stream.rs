@@ -82,7 +82,7 @@ impl<W: 'static + Write + Seek + Send + Sync> ScanSink for GeorefSink<'_, W> {
         let e = echo.echo;
         if let Some(min) = self.min_reflectance_db {
             // NaN reflectance is below any threshold.
-            if !(e.reflectance_db >= min) {
+            if e.reflectance_db.is_nan() || e.reflectance_db < min {
                 self.stats.below_threshold += 1;
                 return;
             }
