@@ -3,11 +3,11 @@
 //! correlated over all targets of a stop) into the six parameters:
 //! `Cov = N^-1 A^T W C W A N^-1`, `N = A^T W A`.
 
-use nalgebra::{DMatrix, Matrix3, Matrix3x6, Matrix6, Rotation3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix3x6, Matrix6, Rotation3, SMatrix, Vector3};
 
 use super::angles::angles_from_rotvec_jacobian;
 use super::error::SolverError;
-use super::gauss_newton::{combined_covariance, point_jacobian};
+use super::gauss_newton::{combined_covariance, jacobian, Observation};
 use super::types::{Fit, PointPair};
 
 /// Maps a covariance of `[lever_arm; phi]` to `[lever_arm; angles]` at `angles_rad`; `None` at
@@ -48,10 +48,7 @@ pub fn propagate_xv_covariance(
             found: c_xv_m2.nrows(),
         });
     }
-    let r = &fit.r_v_from_l;
-    // B_i = N^-1 A_i^T W_i (6x3) for each used point; Cov = sum_ij B_i C_ij B_j^T.
-    let n_inv = fit.covariance_rotvec_unscaled;
-    let mut b: Vec<(usize, nalgebra::Matrix6x3<f64>)> = Vec::new();
+    let mut used = Vec::with_capacity(fit.used_indices.len());
     for &i in &fit.used_indices {
         let Some(pair) = pairs.get(i) else {
             return Err(SolverError::CovarianceSize {
@@ -59,24 +56,49 @@ pub fn propagate_xv_covariance(
                 found: c_xv_m2.nrows(),
             });
         };
-        let a: Matrix3x6<f64> = point_jacobian(r, &pair.x_l);
-        let w = combined_covariance(r, pair)
-            .try_inverse()
-            .unwrap_or_else(Matrix3::zeros);
-        b.push((i, n_inv * a.transpose() * w));
+        used.push(Observation::plain(i, pair));
     }
-    let mut cov = Matrix6::zeros();
+    let cov = propagate(
+        &fit.covariance_rotvec_unscaled,
+        &fit.r_v_from_l,
+        &used,
+        c_xv_m2,
+    );
+    let rotvec = (cov + cov.transpose()) * 0.5;
+    Ok(PropagatedCovariance {
+        angles: rotvec_to_angles_covariance(&rotvec, &fit.angles_rad),
+        rotvec,
+    })
+}
+
+/// `N^-1 A^T W C W A N^-1` over the `used` observations (their `index` addresses the 3-row
+/// blocks of `c_xv_m2`, which must cover them), with `n_inv` the unscaled `Q_xx` and the weights
+/// formed at rotation `r`.
+pub(crate) fn propagate<const P: usize>(
+    n_inv: &SMatrix<f64, P, P>,
+    r: &Rotation3<f64>,
+    used: &[Observation<'_, P>],
+    c_xv_m2: &DMatrix<f64>,
+) -> SMatrix<f64, P, P> {
+    // B_i = N^-1 A_i^T W_i (P x 3) for each used point; Cov = sum_ij B_i C_ij B_j^T.
+    let b: Vec<(usize, SMatrix<f64, P, 3>)> = used
+        .iter()
+        .map(|obs| {
+            let a: SMatrix<f64, 3, P> = jacobian(r, obs);
+            let w = combined_covariance(r, obs.pair)
+                .try_inverse()
+                .unwrap_or_else(Matrix3::zeros);
+            (obs.index, n_inv * a.transpose() * w)
+        })
+        .collect();
+    let mut cov = SMatrix::<f64, P, P>::zeros();
     for (i, bi) in &b {
         for (j, bj) in &b {
             let cij: Matrix3<f64> = c_xv_m2.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
             cov += bi * cij * bj.transpose();
         }
     }
-    let rotvec = (cov + cov.transpose()) * 0.5;
-    Ok(PropagatedCovariance {
-        angles: rotvec_to_angles_covariance(&rotvec, &fit.angles_rad),
-        rotvec,
-    })
+    cov
 }
 
 /// The POS solution of one stop and its reported errors, for [`pos_error_covariance`].

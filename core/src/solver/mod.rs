@@ -44,20 +44,34 @@ pub use types::{
     Fit, Outlier, Parameter, PointPair, PointResult, SolverOptions, SolverWarning, TestVariance,
 };
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix6, SMatrix, Vector3};
 
-use gauss_newton::Adjustment;
+use gauss_newton::{Adjustment, Observation, MOUNTING};
 
 /// Within this of +-90 deg `omega_y` earns a [`SolverWarning::NearGimbalLock`].
 const NEAR_GIMBAL_DEG: f64 = 1.0;
 
 /// Estimates the mounting parameters from `pairs` (see the module doc for the steps).
 pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, SolverError> {
+    solve_with::<MOUNTING>(pairs, &|_| SMatrix::zeros(), options).map(|(fit, _)| fit)
+}
+
+/// The linear part of the model of input pair `i` (3 x P, first six columns zero), see
+/// [`gauss_newton::Observation::linear`].
+pub(crate) type LinearPart<'a, const P: usize> = &'a dyn Fn(usize) -> SMatrix<f64, 3, P>;
+
+/// [`solve`] for a model with `P - 6` extra parameters entering linearly: returns the fit of
+/// the mounting (covariances marginal over the extra parameters) and the final adjustment.
+pub(crate) fn solve_with<const P: usize>(
+    pairs: &[PointPair],
+    linear: LinearPart<'_, P>,
+    options: &SolverOptions,
+) -> Result<(Fit, Adjustment<P>), SolverError> {
     check_options(options)?;
     check_finite(pairs)?;
     let mut active: Vec<usize> = (0..pairs.len()).collect();
     let mut outliers = Vec::new();
-    let mut adj = adjust(pairs, &active, options)?;
+    let mut adj = adjust(pairs, &active, linear, options)?;
     while options.snooping && options.max_outliers.is_none_or(|m| outliers.len() < m) {
         let Some((k, test, decision)) =
             snooping::worst_point(&adj, options.alpha, options.test_variance)
@@ -70,7 +84,7 @@ pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, Solver
         let mut rest = active.clone();
         rest.remove(k);
         // Stop rather than remove a point whose loss leaves an unsolvable geometry.
-        let Ok(next) = adjust(pairs, &rest, options) else {
+        let Ok(next) = adjust(pairs, &rest, linear, options) else {
             break;
         };
         let index = active[k];
@@ -89,7 +103,8 @@ pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, Solver
         active = rest;
         adj = next;
     }
-    Ok(assemble(pairs, &active, adj, outliers, options))
+    let fit = assemble(pairs, &active, &adj, outliers, linear, options);
+    Ok((fit, adj))
 }
 
 fn check_options(o: &SolverOptions) -> Result<(), SolverError> {
@@ -134,11 +149,12 @@ fn check_finite(pairs: &[PointPair]) -> Result<(), SolverError> {
 }
 
 /// Checks the geometry of the `active` pairs, starts with Horn and refines.
-fn adjust(
+fn adjust<const P: usize>(
     pairs: &[PointPair],
     active: &[usize],
+    linear: LinearPart<'_, P>,
     options: &SolverOptions,
-) -> Result<Adjustment, SolverError> {
+) -> Result<Adjustment<P>, SolverError> {
     geometry_checks::check_count(active.len())?;
     let x_l: Vec<Vector3<f64>> = active.iter().map(|&i| pairs[i].x_l).collect();
     let x_v: Vec<Vector3<f64>> = active.iter().map(|&i| pairs[i].x_v).collect();
@@ -158,32 +174,67 @@ fn adjust(
     let start = horn_fit(&x_l, &x_v, &weights).ok_or(SolverError::SingularNormalMatrix {
         condition_number: f64::INFINITY,
     })?;
-    let with_index: Vec<(usize, &PointPair)> = active.iter().map(|&i| (i, &pairs[i])).collect();
-    gauss_newton::refine(&with_index, start, options.max_iterations)
+    let observations: Vec<Observation<'_, P>> = active
+        .iter()
+        .map(|&i| observation(pairs, i, linear))
+        .collect();
+    gauss_newton::refine(&observations, start, options.max_iterations)
+}
+
+fn observation<'a, const P: usize>(
+    pairs: &'a [PointPair],
+    index: usize,
+    linear: LinearPart<'_, P>,
+) -> Observation<'a, P> {
+    Observation {
+        index,
+        pair: &pairs[index],
+        linear: linear(index),
+    }
+}
+
+/// The mounting's blocks of an adjustment: `(normal, Q_xx)` in `[t; phi]`. With extra
+/// parameters `Q_xx` is the marginal block and the normal matrix its inverse (the Schur
+/// complement, the information left on the mounting).
+fn mounting_blocks<const P: usize>(adj: &Adjustment<P>) -> (Matrix6<f64>, Matrix6<f64>) {
+    let q: Matrix6<f64> = adj.q_xx.fixed_view::<6, 6>(0, 0).into_owned();
+    let block: Matrix6<f64> = adj.normal.fixed_view::<6, 6>(0, 0).into_owned();
+    if P == MOUNTING {
+        return (block, q);
+    }
+    let normal = nalgebra::Cholesky::new(q)
+        .map(|c| {
+            let n = c.inverse();
+            (n + n.transpose()) * 0.5
+        })
+        .unwrap_or(block);
+    (normal, q)
 }
 
 /// Builds the [`Fit`] from the final adjustment.
-fn assemble(
+fn assemble<const P: usize>(
     pairs: &[PointPair],
     active: &[usize],
-    adj: Adjustment,
+    adj: &Adjustment<P>,
     outliers: Vec<Outlier>,
+    linear: LinearPart<'_, P>,
     options: &SolverOptions,
 ) -> Fit {
     let n = active.len();
-    let dof = 3 * n - 6;
+    let dof = adj.dof();
     let variance_factor = adj.vtwv / dof as f64;
     let sigma0 = variance_factor.sqrt();
     let r_v_from_l = adj.transform.r_v_from_l;
     let angles_rad = angles_from_rotation(&r_v_from_l);
-    let covariance_unscaled = rotvec_to_angles_covariance(&adj.q_xx, &angles_rad);
+    let (normal, q_xx) = mounting_blocks(adj);
+    let covariance_unscaled = rotvec_to_angles_covariance(&q_xx, &angles_rad);
 
     let mut points = Vec::with_capacity(pairs.len());
     for (index, pair) in pairs.iter().enumerate() {
         let (residual_m, test, used) = match active.iter().position(|&a| a == index) {
-            Some(k) => (adj.residuals[k], snooping::test_used(&adj, k), true),
+            Some(k) => (adj.residuals[k], snooping::test_used(adj, k), true),
             None => {
-                let (v, t) = snooping::test_unused(&adj, pair);
+                let (v, t) = snooping::test_unused(adj, &observation(pairs, index, linear));
                 (v, t, false)
             }
         };
@@ -202,7 +253,7 @@ fn assemble(
 
     let mut warnings = Vec::new();
     let x_v: Vec<Vector3<f64>> = active.iter().map(|&i| pairs[i].x_v).collect();
-    if let Some(w) = geometry_checks::weak_parameter(&adj.normal, &x_v, options.condition_warning) {
+    if let Some(w) = geometry_checks::weak_parameter(&normal, &x_v, options.condition_warning) {
         warnings.push(w);
     }
     let omega_y_deg = angles_rad[1].to_degrees();
@@ -227,7 +278,7 @@ fn assemble(
         angles_rad,
         covariance: covariance_unscaled.map(|c| c * variance_factor),
         covariance_unscaled,
-        covariance_rotvec_unscaled: adj.q_xx,
+        covariance_rotvec_unscaled: q_xx,
         sigma0,
         dof,
         rms_m,
@@ -236,6 +287,6 @@ fn assemble(
         outliers,
         warnings,
         used_indices: active.to_vec(),
-        normal_matrix: adj.normal,
+        normal_matrix: normal,
     }
 }

@@ -14,9 +14,9 @@
 
 use nalgebra::{Cholesky, Matrix3, SymmetricEigen, Vector3};
 
-use super::gauss_newton::{combined_covariance, point_jacobian, Adjustment};
+use super::gauss_newton::{combined_covariance, jacobian, predict, Adjustment, Observation};
 use super::stats::{chi2_quantile, f_quantile};
-use super::types::{PointPair, TestVariance};
+use super::types::TestVariance;
 
 /// Eigenvalues of the whitened residual covariance below this count as zero (its eigenvalues
 /// are the point's redundancy components, between 0 and 1 for a used point).
@@ -125,19 +125,22 @@ fn test_residual(v: &Vector3<f64>, q: &Matrix3<f64>, c: &Matrix3<f64>) -> PointT
 }
 
 /// Tests the `k`-th point of the adjustment.
-pub(crate) fn test_used(adj: &Adjustment, k: usize) -> PointTest {
+pub(crate) fn test_used<const P: usize>(adj: &Adjustment<P>, k: usize) -> PointTest {
     let a = &adj.jacobian[k];
     let q = adj.cov[k] - a * adj.q_xx * a.transpose();
     test_residual(&adj.residuals[k], &((q + q.transpose()) * 0.5), &adj.cov[k])
 }
 
 /// Tests a point left out of the adjustment against its prediction. Returns the residual too.
-pub(crate) fn test_unused(adj: &Adjustment, pair: &PointPair) -> (Vector3<f64>, PointTest) {
+pub(crate) fn test_unused<const P: usize>(
+    adj: &Adjustment<P>,
+    obs: &Observation<'_, P>,
+) -> (Vector3<f64>, PointTest) {
     let r = &adj.transform.r_v_from_l;
-    let a = point_jacobian(r, &pair.x_l);
-    let c = combined_covariance(r, pair);
+    let a = jacobian(r, obs);
+    let c = combined_covariance(r, obs.pair);
     let q = c + a * adj.q_xx * a.transpose();
-    let v = pair.x_v - adj.transform.apply(&pair.x_l);
+    let v = obs.pair.x_v - predict(&adj.transform, &adj.extra, obs);
     // The statistic of a left-out point is against its full prediction covariance.
     let t = test_residual(&v, &((q + q.transpose()) * 0.5), &q);
     (
@@ -150,12 +153,12 @@ pub(crate) fn test_unused(adj: &Adjustment, pair: &PointPair) -> (Vector3<f64>, 
 }
 
 /// The worst testable point of the adjustment, `(k, test, decision)`.
-pub(crate) fn worst_point(
-    adj: &Adjustment,
+pub(crate) fn worst_point<const P: usize>(
+    adj: &Adjustment<P>,
     alpha: f64,
     mode: TestVariance,
 ) -> Option<(usize, PointTest, Decision)> {
-    let dof_total = (3 * adj.residuals.len()).saturating_sub(6);
+    let dof_total = adj.dof();
     (0..adj.residuals.len())
         .filter_map(|k| {
             let t = test_used(adj, k);
