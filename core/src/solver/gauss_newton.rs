@@ -110,12 +110,27 @@ pub(crate) struct Adjustment<const P: usize = MOUNTING> {
     pub vtwv: f64,
     /// Iterations done.
     pub iterations: usize,
+    /// Per used point: covariance its residual gets from error sources outside the weights
+    /// (the POS errors of the multi-stop adjustment), m^2; empty when there are none.
+    pub residual_extra: Vec<Matrix3<f64>>,
 }
 
 impl<const P: usize> Adjustment<P> {
     /// Redundancy `3 n - P`, saturating at 0.
     pub fn dof(&self) -> usize {
         (3 * self.residuals.len()).saturating_sub(P)
+    }
+
+    /// The expectation of `v^T W v` for a variance factor 1: `dof` plus
+    /// `sum trace(W_i residual_extra_i)`.
+    pub fn expected_vtwv(&self) -> f64 {
+        let extra: f64 = self
+            .residual_extra
+            .iter()
+            .zip(&self.weight)
+            .map(|(e, w)| (w * e).trace())
+            .sum();
+        self.dof() as f64 + extra
     }
 }
 
@@ -161,6 +176,7 @@ fn linearise<const P: usize>(
         jacobian: Vec::with_capacity(n),
         vtwv: 0.0,
         iterations: 0,
+        residual_extra: Vec::new(),
     };
     let mut rhs = SVector::zeros();
     for obs in observations {

@@ -13,7 +13,8 @@
 //!    scaled normal matrix, near gimbal lock, global variance test).
 //!
 //! [`match_points`] pairs two point sets without ids; [`propagate_xv_covariance`] and
-//! [`pos_error_covariance`] carry POS errors into the parameters.
+//! [`pos_error_covariance`] carry POS errors into the parameters. [`solve_stops`] adjusts
+//! several stops jointly with the site's datum offset (`multi_stop`).
 
 mod angles;
 mod correspondence;
@@ -22,6 +23,7 @@ mod error;
 mod gauss_newton;
 mod geometry_checks;
 mod horn;
+mod multi_stop;
 mod snooping;
 mod stats;
 mod types;
@@ -39,6 +41,10 @@ pub use error::{CorrespondenceError, PointSet, SolverError};
 pub use gauss_newton::point_jacobian;
 pub use geometry_checks::{principal_spreads, MIN_POINTS};
 pub use horn::{horn_fit, RigidTransform};
+pub use multi_stop::{
+    concatenate, heading_spread_deg, joint_point_jacobian, solve_stops, DatumEstimate,
+    DatumNotEstimated, DatumOptions, MultiStopFit, MultiStopOptions, StopPairs, StopSummary, JOINT,
+};
 pub use stats::{chi2_cdf, chi2_quantile, f_cdf, f_quantile};
 pub use types::{
     Fit, Outlier, Parameter, PointPair, PointResult, SolverOptions, SolverWarning, TestVariance,
@@ -53,25 +59,39 @@ const NEAR_GIMBAL_DEG: f64 = 1.0;
 
 /// Estimates the mounting parameters from `pairs` (see the module doc for the steps).
 pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, SolverError> {
-    solve_with::<MOUNTING>(pairs, &|_| SMatrix::zeros(), options).map(|(fit, _)| fit)
+    solve_with::<MOUNTING>(pairs, &|_| SMatrix::zeros(), None, options).map(|(fit, _)| fit)
 }
 
 /// The linear part of the model of input pair `i` (3 x P, first six columns zero), see
 /// [`gauss_newton::Observation::linear`].
 pub(crate) type LinearPart<'a, const P: usize> = &'a dyn Fn(usize) -> SMatrix<f64, 3, P>;
 
+/// Given an adjustment and the input indices of its points, the covariance each point's
+/// residual gets from error sources outside the weights (see
+/// [`gauss_newton::Adjustment::residual_extra`]).
+pub(crate) type ResidualExtra<'a, const P: usize> =
+    &'a dyn Fn(&Adjustment<P>, &[usize]) -> Vec<nalgebra::Matrix3<f64>>;
+
 /// [`solve`] for a model with `P - 6` extra parameters entering linearly: returns the fit of
 /// the mounting (covariances marginal over the extra parameters) and the final adjustment.
 pub(crate) fn solve_with<const P: usize>(
     pairs: &[PointPair],
     linear: LinearPart<'_, P>,
+    residual_extra: Option<ResidualExtra<'_, P>>,
     options: &SolverOptions,
 ) -> Result<(Fit, Adjustment<P>), SolverError> {
     check_options(options)?;
     check_finite(pairs)?;
+    let adjust = |active: &[usize]| {
+        let mut adj = adjust(pairs, active, linear, options)?;
+        if let Some(extra) = residual_extra {
+            adj.residual_extra = extra(&adj, active);
+        }
+        Ok::<_, SolverError>(adj)
+    };
     let mut active: Vec<usize> = (0..pairs.len()).collect();
     let mut outliers = Vec::new();
-    let mut adj = adjust(pairs, &active, linear, options)?;
+    let mut adj = adjust(&active)?;
     while options.snooping && options.max_outliers.is_none_or(|m| outliers.len() < m) {
         let Some((k, test, decision)) =
             snooping::worst_point(&adj, options.alpha, options.test_variance)
@@ -84,7 +104,7 @@ pub(crate) fn solve_with<const P: usize>(
         let mut rest = active.clone();
         rest.remove(k);
         // Stop rather than remove a point whose loss leaves an unsolvable geometry.
-        let Ok(next) = adjust(pairs, &rest, linear, options) else {
+        let Ok(next) = adjust(&rest) else {
             break;
         };
         let index = active[k];
@@ -222,7 +242,14 @@ fn assemble<const P: usize>(
 ) -> Fit {
     let n = active.len();
     let dof = adj.dof();
-    let variance_factor = adj.vtwv / dof as f64;
+    // With residual covariance from outside the weights, the variance factor is v'Wv over its
+    // expectation, and the global test compares v'Wv scaled to dof.
+    let (variance_factor, statistic) = if adj.residual_extra.is_empty() {
+        (adj.vtwv / dof as f64, adj.vtwv)
+    } else {
+        let expected = adj.expected_vtwv();
+        (adj.vtwv / expected, adj.vtwv * dof as f64 / expected)
+    };
     let sigma0 = variance_factor.sqrt();
     let r_v_from_l = adj.transform.r_v_from_l;
     let angles_rad = angles_from_rotation(&r_v_from_l);
@@ -262,10 +289,10 @@ fn assemble<const P: usize>(
     }
     let lower = chi2_quantile(options.alpha / 2.0, dof);
     let upper = chi2_quantile(1.0 - options.alpha / 2.0, dof);
-    if adj.vtwv < lower || adj.vtwv > upper {
+    if statistic < lower || statistic > upper {
         warnings.push(SolverWarning::GlobalTestFailed {
             variance_factor,
-            statistic: adj.vtwv,
+            statistic,
             lower,
             upper,
             dof,

@@ -81,3 +81,5 @@ pub fn pairs(
 pub fn rot_diff(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
     (a.matrix() - b.matrix()).norm()
 }
+
+pub mod site;
