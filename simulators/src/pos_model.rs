@@ -1,6 +1,7 @@
 //! The POS LV error model: what the navigation system reports at a given time, from the true
 //! trajectory, a static error drawn once per segment (so each stop has its own position and
-//! attitude error, as a real POS has), white noise per record, and the alignment state.
+//! attitude error, as a real POS has), a constant datum offset (the POS's GNSS datum against
+//! the survey's, the same at every stop), white noise per record, and the alignment state.
 
 use crate::rng;
 use crate::scenario::Scenario;
@@ -83,6 +84,7 @@ pub struct PosModel {
     sync_time_s: f64,
     rms_pos: [f64; 3],
     rms_att: [f64; 3],
+    datum_ned_m: [f64; 3],
 }
 
 fn wrap360(a: f64) -> f64 {
@@ -129,6 +131,7 @@ impl PosModel {
             sync_time_s: p.sync_time_s,
             rms_pos: p.reported_position_rms_m,
             rms_att: p.reported_attitude_rms_deg,
+            datum_ned_m: p.datum_offset_m,
         }
     }
 
@@ -200,11 +203,9 @@ impl PosModel {
             std::array::from_fn(|_| self.pos_noise_m * normal(&mut self.record_noise));
         let noise_a: [f64; 3] =
             std::array::from_fn(|_| self.att_noise_deg * normal(&mut self.record_noise));
-        let dp_n = Vector3::new(
-            err.position_ned_m[0] + noise_p[0],
-            err.position_ned_m[1] + noise_p[1],
-            err.position_ned_m[2] + noise_p[2],
-        );
+        let dp_n = Vector3::from(std::array::from_fn(|i| {
+            err.position_ned_m[i] + self.datum_ned_m[i] + noise_p[i]
+        }));
         let reported = Ecef(pos_e + r_n_from_e_v.transpose() * dp_n).to_geodetic();
         let (r, p, h) = roll_pitch_heading(&(r_n_from_s * st.r_s_from_v()));
         let v_n = r_n_from_s * st.velocity_s;

@@ -382,6 +382,10 @@ pub struct Pos {
     /// Number of satellites reported in Group 3.
     #[serde(default = "default_satellites")]
     pub satellites: u8,
+    /// Constant offset of the POS's GNSS datum against the survey's, north/east/down, m:
+    /// added to every position the POS outputs (default zero).
+    #[serde(default)]
+    pub datum_offset_m: [f64; 3],
 }
 
 fn one_hz() -> f64 {
@@ -545,6 +549,16 @@ impl Scenario {
                 "pos.status_rate_hz",
                 "must be in (0, group1_rate_hz]",
                 p.status_rate_hz,
+            ));
+        }
+        if p.datum_offset_m
+            .iter()
+            .any(|v| !v.is_finite() || v.abs() > 100.0)
+        {
+            return Err(bad(
+                "pos.datum_offset_m",
+                "must be finite and within 100 m",
+                p.datum_offset_m,
             ));
         }
         if !(self.start.sow_s >= 0.0 && self.start.sow_s < 604_800.0) {

@@ -173,6 +173,16 @@ impl Trajectory {
             .or_else(|| self.segments.iter().position(|s| s.stopped))
     }
 
+    /// Every calibration stop (segment indices, in time order).
+    pub fn calibration_stops(&self) -> Vec<usize> {
+        self.segments
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.stopped && s.calibration)
+            .map(|(i, _)| i)
+            .collect()
+    }
+
     /// Total scheduled duration, s.
     pub fn duration_s(&self) -> f64 {
         self.segments.last().map_or(0.0, |s| s.t0_s + s.duration_s)

@@ -22,6 +22,10 @@ pub struct Truth {
     pub site: SiteTruth,
     /// Mounting truth.
     pub mounting: MountingOut,
+    /// The POS's datum offset against the survey (north, east, down, m), added to every POS
+    /// position on top of each stop's own error.
+    #[serde(default)]
+    pub pos_datum_offset_ned_m: [f64; 3],
     /// Scanner clock.
     pub clock: ClockTruth,
     /// GNSS time source.
@@ -123,10 +127,19 @@ pub struct StopTruth {
     pub index: usize,
     /// A calibration stop.
     pub calibration: bool,
+    /// Its rank among the calibration stops (0, 1, ...); absent for other stops.
+    #[serde(default)]
+    pub calibration_index: Option<usize>,
     /// Start, GPS seconds of week.
     pub start_sow_s: f64,
+    /// End, GPS seconds of week.
+    #[serde(default)]
+    pub end_sow_s: f64,
     /// Duration, s.
     pub duration_s: f64,
+    /// True heading during the stop, deg (as `rph_deg[2]`).
+    #[serde(default)]
+    pub heading_deg: f64,
     /// True POS reference point (stop start), ECEF, m.
     pub position_ecef_m: [f64; 3],
     /// True latitude, longitude (deg), ellipsoidal height (m).
@@ -194,6 +207,7 @@ pub fn build_truth(
     let tr = pos.trajectory();
     let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m.r_v_from_l));
     let r = m.r_v_from_l;
+    let calibration_stops = tr.calibration_stops();
     let stops = tr
         .segments
         .iter()
@@ -203,11 +217,15 @@ pub fn build_truth(
             let p = pos.true_pose(s.t0_s);
             let (o_s, _) = m.scanner_pose(&tr.state_at(s.t0_s));
             let e = pos.segment_errors()[i];
+            let sow = |t: f64| (sc.start.sow_s + t).rem_euclid(604_800.0);
             StopTruth {
                 index: i,
                 calibration: s.calibration,
-                start_sow_s: (sc.start.sow_s + s.t0_s).rem_euclid(604_800.0),
+                calibration_index: calibration_stops.iter().position(|&c| c == i),
+                start_sow_s: sow(s.t0_s),
+                end_sow_s: sow(s.t0_s + s.duration_s),
                 duration_s: s.duration_s,
+                heading_deg: p.rph_deg[2],
                 position_ecef_m: arr(&p.position_e),
                 lat_lon_h: p.lat_lon_h,
                 rph_deg: p.rph_deg,
@@ -237,6 +255,7 @@ pub fn build_truth(
             ],
             quaternion_wxyz: [q.w, q.i, q.j, q.k],
         },
+        pos_datum_offset_ned_m: sc.pos.datum_offset_m,
         clock: ClockTruth {
             offset_s: sc.scanner.clock_offset_s,
             drift_ppm: sc.scanner.clock_drift_ppm,
