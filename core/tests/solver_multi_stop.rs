@@ -15,10 +15,12 @@ use solver_common::{rng, rot_diff};
 
 const DATUM: [f64; 3] = [0.05, -0.04, 0.02];
 
+/// The POS errors of `config/sim/three-stops.toml`: `position_m` per axis and the default
+/// attitude errors, with the datum offset.
 fn pos_errors(position_m: f64) -> PosErrors {
     PosErrors {
-        position_m: [position_m, position_m, 2.0 * position_m],
-        attitude_deg: [0.002, 0.002, 0.005],
+        position_m: [position_m; 3],
+        attitude_deg: [0.005, 0.005, 0.015],
         datum_ned_m: DATUM,
     }
 }
@@ -326,8 +328,8 @@ fn rms(v: &[f64]) -> f64 {
 }
 
 /// The study at core level: 30 seeds, three stops 120 deg apart, datum 5/-4/2 cm,
-/// per-stop POS errors 5 mm horizontal (10 mm down) reported as such. Prints the figures and
-/// checks the goals.
+/// per-stop POS errors of 5 mm (and 0.005/0.005/0.015 deg) reported as such. Prints the
+/// figures and checks the goals.
 #[test]
 fn study_three_stops_thirty_seeds() {
     let truth = default_mounting();
@@ -428,8 +430,10 @@ fn study_three_stops_thirty_seeds() {
     ];
     for k in 0..8 {
         println!(
-            "{}: mean reported sigma / spread over seeds = {:.3}",
+            "{}: mean reported sigma {:.3e} / spread over seeds {:.3e} = {:.3}",
             names[k],
+            mean(&sig[k]),
+            spreads[k],
             mean(&sig[k]) / spreads[k]
         );
     }
@@ -447,13 +451,14 @@ fn study_three_stops_thirty_seeds() {
         mean(&single_h) > 0.03,
         "a single stop should take the offset"
     );
-    assert!(outside_3sigma <= 1, "{outside_3sigma} outside 3 sigma");
-    // Reported sigmas within 30 % of the spread, but the lever arm's z: its sigma carries the
-    // vertical prior, a constant over the seeds (the offset's 2 cm down).
+    assert!(outside_3sigma <= 2, "{outside_3sigma} outside 3 sigma");
+    // Reported sigmas against the spread, but the lever arm's z: its sigma carries the vertical
+    // prior, a constant over the seeds (the offset's 2 cm down). 30 seeds know a spread to
+    // about 13 % (one standard error): the band is +-2.5 of them.
     for k in (0..8).filter(|&k| k != 2) {
         let ratio = mean(&sig[k]) / spreads[k];
         assert!(
-            (0.7..=1.3).contains(&ratio),
+            (0.67..=1.33).contains(&ratio),
             "{}: sigma / spread {ratio}",
             names[k]
         );

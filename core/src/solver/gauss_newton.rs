@@ -110,27 +110,15 @@ pub(crate) struct Adjustment<const P: usize = MOUNTING> {
     pub vtwv: f64,
     /// Iterations done.
     pub iterations: usize,
-    /// Per used point: covariance its residual gets from error sources outside the weights
-    /// (the POS errors of the multi-stop adjustment), m^2; empty when there are none.
-    pub residual_extra: Vec<Matrix3<f64>>,
+    /// Inverse variances of zero-mean priors on the parameters (0: none), 1/unit^2.
+    pub prior: SVector<f64, P>,
 }
 
 impl<const P: usize> Adjustment<P> {
-    /// Redundancy `3 n - P`, saturating at 0.
+    /// Redundancy `3 n + (parameters with a prior) - P`, saturating at 0.
     pub fn dof(&self) -> usize {
-        (3 * self.residuals.len()).saturating_sub(P)
-    }
-
-    /// The expectation of `v^T W v` for a variance factor 1: `dof` plus
-    /// `sum trace(W_i residual_extra_i)`.
-    pub fn expected_vtwv(&self) -> f64 {
-        let extra: f64 = self
-            .residual_extra
-            .iter()
-            .zip(&self.weight)
-            .map(|(e, w)| (w * e).trace())
-            .sum();
-        self.dof() as f64 + extra
+        let priors = self.prior.iter().filter(|w| **w > 0.0).count();
+        (3 * self.residuals.len() + priors).saturating_sub(P)
     }
 }
 
@@ -158,11 +146,13 @@ fn invert_covariance(
     Cholesky::new(*c).map(|ch| ch.inverse()).ok_or_else(err)
 }
 
-/// Linearises at `(x, extra)` and accumulates everything.
+/// Linearises at `(x, extra)` and accumulates everything, the priors too (each a
+/// pseudo-observation `0 = parameter` of weight `prior`).
 fn linearise<const P: usize>(
     observations: &[Observation<'_, P>],
     x: &RigidTransform,
     extra: &SVector<f64, P>,
+    prior: &SVector<f64, P>,
 ) -> Result<(Adjustment<P>, SVector<f64, P>), SolverError> {
     let n = observations.len();
     let mut adj = Adjustment {
@@ -176,7 +166,7 @@ fn linearise<const P: usize>(
         jacobian: Vec::with_capacity(n),
         vtwv: 0.0,
         iterations: 0,
-        residual_extra: Vec::new(),
+        prior: *prior,
     };
     let mut rhs = SVector::zeros();
     for obs in observations {
@@ -193,6 +183,13 @@ fn linearise<const P: usize>(
         adj.cov.push(cov);
         adj.weight.push(w);
         adj.jacobian.push(a);
+    }
+    if P > MOUNTING {
+        for k in MOUNTING..P {
+            adj.normal[(k, k)] += prior[k];
+            rhs[k] -= prior[k] * extra[k];
+            adj.vtwv += prior[k] * extra[k] * extra[k];
+        }
     }
     adj.normal = (adj.normal + adj.normal.transpose()) * 0.5;
     Ok((adj, rhs))
@@ -211,17 +208,18 @@ pub(crate) fn condition_number<const P: usize>(n: &SMatrix<f64, P, P>) -> f64 {
 }
 
 /// Refines `start` (with the linear parameters at zero) over `observations` until the step is
-/// negligible.
+/// negligible; `prior` holds the inverse variances of zero-mean priors on parameters `6..P`.
 pub(crate) fn refine<const P: usize>(
     observations: &[Observation<'_, P>],
     start: RigidTransform,
+    prior: &SVector<f64, P>,
     max_iterations: usize,
 ) -> Result<Adjustment<P>, SolverError> {
     let mut x = start;
     let mut extra = SVector::<f64, P>::zeros();
     let mut last = (f64::NAN, f64::NAN);
     for iteration in 1..=max_iterations {
-        let (adj, rhs) = linearise(observations, &x, &extra)?;
+        let (adj, rhs) = linearise(observations, &x, &extra, prior)?;
         let singular = || SolverError::SingularNormalMatrix {
             condition_number: condition_number(&adj.normal),
         };
@@ -250,7 +248,7 @@ pub(crate) fn refine<const P: usize>(
             && last.1 < 1e-9
             && last.0 + last.1 >= 0.5 * (previous.0 + previous.1);
         if tiny || stalled {
-            let (mut fin, _) = linearise(observations, &x, &extra)?;
+            let (mut fin, _) = linearise(observations, &x, &extra, prior)?;
             let chol =
                 Cholesky::new(fin.normal).ok_or_else(|| SolverError::SingularNormalMatrix {
                     condition_number: condition_number(&fin.normal),
@@ -338,7 +336,7 @@ mod tests {
             r_v_from_l: Rotation3::from_euler_angles(0.25, -0.12, 1.2),
             translation_m: Vector3::zeros(),
         };
-        let adj = refine(&obs, start, 50).unwrap();
+        let adj = refine(&obs, start, &SVector::zeros(), 50).unwrap();
         assert!((adj.extra.fixed_rows::<2>(6) - e).norm() < 1e-9);
         assert!((adj.transform.translation_m - truth.translation_m).norm() < 1e-9);
         assert!(adj.vtwv < 1e-12);

@@ -50,7 +50,7 @@ pub use types::{
     Fit, Outlier, Parameter, PointPair, PointResult, SolverOptions, SolverWarning, TestVariance,
 };
 
-use nalgebra::{Matrix6, SMatrix, Vector3};
+use nalgebra::{Matrix6, SMatrix, SVector, Vector3};
 
 use gauss_newton::{Adjustment, Observation, MOUNTING};
 
@@ -59,36 +59,26 @@ const NEAR_GIMBAL_DEG: f64 = 1.0;
 
 /// Estimates the mounting parameters from `pairs` (see the module doc for the steps).
 pub fn solve(pairs: &[PointPair], options: &SolverOptions) -> Result<Fit, SolverError> {
-    solve_with::<MOUNTING>(pairs, &|_| SMatrix::zeros(), None, options).map(|(fit, _)| fit)
+    solve_with::<MOUNTING>(pairs, &|_| SMatrix::zeros(), &SVector::zeros(), options)
+        .map(|(fit, _)| fit)
 }
 
 /// The linear part of the model of input pair `i` (3 x P, first six columns zero), see
 /// [`gauss_newton::Observation::linear`].
 pub(crate) type LinearPart<'a, const P: usize> = &'a dyn Fn(usize) -> SMatrix<f64, 3, P>;
 
-/// Given an adjustment and the input indices of its points, the covariance each point's
-/// residual gets from error sources outside the weights (see
-/// [`gauss_newton::Adjustment::residual_extra`]).
-pub(crate) type ResidualExtra<'a, const P: usize> =
-    &'a dyn Fn(&Adjustment<P>, &[usize]) -> Vec<nalgebra::Matrix3<f64>>;
-
-/// [`solve`] for a model with `P - 6` extra parameters entering linearly: returns the fit of
-/// the mounting (covariances marginal over the extra parameters) and the final adjustment.
+/// [`solve`] for a model with `P - 6` extra parameters entering linearly, `prior` the inverse
+/// variances of zero-mean priors on them (0: none): returns the fit of the mounting
+/// (covariances marginal over the extra parameters) and the final adjustment.
 pub(crate) fn solve_with<const P: usize>(
     pairs: &[PointPair],
     linear: LinearPart<'_, P>,
-    residual_extra: Option<ResidualExtra<'_, P>>,
+    prior: &SVector<f64, P>,
     options: &SolverOptions,
 ) -> Result<(Fit, Adjustment<P>), SolverError> {
     check_options(options)?;
     check_finite(pairs)?;
-    let adjust = |active: &[usize]| {
-        let mut adj = adjust(pairs, active, linear, options)?;
-        if let Some(extra) = residual_extra {
-            adj.residual_extra = extra(&adj, active);
-        }
-        Ok::<_, SolverError>(adj)
-    };
+    let adjust = |active: &[usize]| adjust(pairs, active, linear, prior, options);
     let mut active: Vec<usize> = (0..pairs.len()).collect();
     let mut outliers = Vec::new();
     let mut adj = adjust(&active)?;
@@ -173,6 +163,7 @@ fn adjust<const P: usize>(
     pairs: &[PointPair],
     active: &[usize],
     linear: LinearPart<'_, P>,
+    prior: &SVector<f64, P>,
     options: &SolverOptions,
 ) -> Result<Adjustment<P>, SolverError> {
     geometry_checks::check_count(active.len())?;
@@ -198,7 +189,7 @@ fn adjust<const P: usize>(
         .iter()
         .map(|&i| observation(pairs, i, linear))
         .collect();
-    gauss_newton::refine(&observations, start, options.max_iterations)
+    gauss_newton::refine(&observations, start, prior, options.max_iterations)
 }
 
 fn observation<'a, const P: usize>(
@@ -242,14 +233,8 @@ fn assemble<const P: usize>(
 ) -> Fit {
     let n = active.len();
     let dof = adj.dof();
-    // With residual covariance from outside the weights, the variance factor is v'Wv over its
-    // expectation, and the global test compares v'Wv scaled to dof.
-    let (variance_factor, statistic) = if adj.residual_extra.is_empty() {
-        (adj.vtwv / dof as f64, adj.vtwv)
-    } else {
-        let expected = adj.expected_vtwv();
-        (adj.vtwv / expected, adj.vtwv * dof as f64 / expected)
-    };
+    let variance_factor = adj.vtwv / dof as f64;
+    let statistic = adj.vtwv;
     let sigma0 = variance_factor.sqrt();
     let r_v_from_l = adj.transform.r_v_from_l;
     let angles_rad = angles_from_rotation(&r_v_from_l);

@@ -18,7 +18,7 @@
 //!
 //! `d`'s horizontal part `(north, east)` maps into frame v through the heading, so stops at
 //! different headings separate it from the lever arm. It is estimated (parameters 7 and 8 of
-//! the adjustment) only when the stops' largest pairwise heading difference reaches
+//! the adjustment; at most 8 stops) only when the stops' largest pairwise heading difference reaches
 //! [`DatumOptions::min_heading_spread_deg`], the condition number of the scaled 8x8 normal
 //! matrix stays within [`DatumOptions::max_condition`] and its accuracy sigma within
 //! [`DatumOptions::max_sigma_m`]; otherwise the result is exactly [`super::solve`] over all
@@ -28,11 +28,21 @@
 //! separable. It is a prior ([`DatumOptions::vertical_prior_sigma_m`]) propagated like a POS
 //! position error common to all stops, so it lands in the accuracy of the lever arm's z.
 //!
-//! The POS's own errors are random per stop, correlated over the targets of a stop
-//! ([`super::pos_error_covariance`], [`super::block_diagonal`]) and propagated into the
-//! parameters as [`super::propagate_xv_covariance`] does. Data snooping runs over all pairs.
+//! The POS's own errors are random per stop, common to the targets of a stop and independent
+//! between stops. With the datum estimated they are parameters of the adjustment, six per
+//! stop (position north/east/down, roll, pitch, heading, entering through
+//! [`super::pos_error_jacobian`]) with the POS's reported sigmas as zero-mean priors: the
+//! generalised least squares with the POS errors correlated within a stop, which lets each
+//! stop's own errors stay in that stop (propagating them into an adjustment that ignores them
+//! costs the boresight several times its error: a per-stop vertical error tilts the joint
+//! solution). The covariance `Q = (N_targets + P)^-1` splits exactly into the targets' part
+//! `Q N_targets Q` (scaled by `sigma0^2`: the precision) and the POS errors' part `Q P Q`.
+//! Without the datum (one stop, not separable) the adjustment is [`super::solve`] and the POS
+//! errors are propagated as [`super::propagate_xv_covariance`] does, over
+//! [`super::block_diagonal`] of each stop's [`super::pos_error_covariance`]. Data snooping
+//! runs over all pairs, the residuals tested against their covariance in that adjustment.
 
-use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, Rotation3, SMatrix, Vector3, Vector6};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, Rotation3, SMatrix, SVector, Vector3, Vector6};
 
 use super::angles::wrap_pi;
 use super::covariance::{
@@ -40,7 +50,7 @@ use super::covariance::{
     rotvec_to_angles_covariance, PosStopErrors, PropagatedCovariance,
 };
 use super::error::SolverError;
-use super::gauss_newton::{condition_number, point_jacobian, Adjustment, Observation, MOUNTING};
+use super::gauss_newton::{condition_number, point_jacobian, Observation, MOUNTING};
 use super::geometry_checks::rms_radius;
 use super::types::{Fit, PointPair, SolverOptions};
 
@@ -72,8 +82,9 @@ pub struct DatumOptions {
     pub estimate_horizontal: bool,
     /// Least largest pairwise heading difference of the stops, deg. Default 60.
     pub min_heading_spread_deg: f64,
-    /// Largest condition number of the 8x8 normal matrix with the rotations scaled to metres
-    /// by the RMS radius of the points. Default 1e4.
+    /// Largest condition number of the 8x8 information matrix of `[lever arm; phi; d_north,
+    /// d_east]` (marginal over the POS errors) with the rotations scaled to metres by the RMS
+    /// radius of the points. Default 1e4.
     pub max_condition: f64,
     /// Largest accuracy standard deviation of the horizontal offset (its covariance's largest
     /// axis), m. Default 0.05.
@@ -171,7 +182,7 @@ pub struct DatumEstimate {
     pub accuracy_covariance_m2: Matrix3<f64>,
     /// Largest pairwise heading difference of the stops with pairs, deg.
     pub heading_spread_deg: f64,
-    /// Condition number of the scaled 8x8 normal matrix (NaN when not formed).
+    /// Condition number of the scaled 8x8 information matrix (NaN when not formed).
     pub condition_number: f64,
 }
 
@@ -210,11 +221,16 @@ pub struct StopSummary {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultiStopFit {
     /// The mounting over the concatenated pairs ([`concatenate`]; indices address it): with the
-    /// datum estimated its covariances are marginal over the datum, its `dof` is `3 n - 8` and
-    /// its residuals are `x_v - (r_v_from_l x_l + lever_arm - r_v_from_n_k d)`; otherwise it
-    /// is exactly [`super::solve`] over the concatenation.
+    /// datum estimated, the joint adjustment's (its covariances cover the targets and the POS
+    /// errors together, marginal over the datum and the POS errors; `dof` is `3 n - 8`; the
+    /// residuals are `x_v - (r_v_from_l x_l + lever_arm - r_v_from_n_k d + J_k e_k)` with
+    /// `e_k` stop k's estimated POS errors); otherwise exactly [`super::solve`] over the
+    /// concatenation. Use [`MultiStopFit::accuracy_covariance`] and `precision` for the
+    /// uncertainties.
     pub fit: Fit,
-    /// The POS's per-stop reported errors propagated into the mounting.
+    /// Precision of the mounting: the targets' errors alone, scaled by `sigma0^2`.
+    pub precision: PropagatedCovariance,
+    /// The POS's per-stop reported errors' share of the mounting's covariance.
     pub pos_covariance: PropagatedCovariance,
     /// The vertical datum prior propagated into the mounting.
     pub datum_prior_covariance: PropagatedCovariance,
@@ -229,7 +245,7 @@ impl MultiStopFit {
     /// (`None` at exact gimbal lock).
     pub fn accuracy_covariance(&self) -> Option<Matrix6<f64>> {
         Some(
-            self.fit.covariance?
+            self.precision.angles?
                 + self.pos_covariance.angles?
                 + self.datum_prior_covariance.angles?,
         )
@@ -237,9 +253,7 @@ impl MultiStopFit {
 
     /// The same in `[lever arm (m); rotation vector (rad)]`: always defined.
     pub fn accuracy_covariance_rotvec(&self) -> Matrix6<f64> {
-        self.fit.covariance_rotvec_unscaled * self.fit.sigma0.powi(2)
-            + self.pos_covariance.rotvec
-            + self.datum_prior_covariance.rotvec
+        self.precision.rotvec + self.pos_covariance.rotvec + self.datum_prior_covariance.rotvec
     }
 
     /// Accuracy standard deviations `[lever arm (m); angles (rad)]` (NaN angles at gimbal lock).
@@ -348,82 +362,28 @@ pub fn solve_stops(
     };
     let mut condition = f64::NAN;
     if reason.is_none() {
-        let linear = |i: usize| datum_part(&r_v_from_n[stop_of[i]]);
-        let sources = error_sources(stops, &pairs, &stop_of, &r_v_from_n, d);
-        let extra =
-            |adj: &Adjustment<JOINT>, active: &[usize]| residual_extra(adj, active, &sources);
-        match super::solve_with::<JOINT>(&pairs, &linear, Some(&extra), &options.solver) {
-            Err(SolverError::SingularNormalMatrix { condition_number }) => {
-                reason = Some(DatumNotEstimated::IllConditioned {
-                    condition_number,
-                    max: d.max_condition,
-                })
-            }
-            Err(e) => return Err(e),
-            Ok((fit, adj)) => {
-                let used: Vec<Observation<'_, JOINT>> = fit
-                    .used_indices
-                    .iter()
-                    .map(|&i| Observation {
-                        index: i,
-                        pair: &pairs[i],
-                        linear: linear(i),
-                    })
-                    .collect();
-                let x_v: Vec<Vector3<f64>> = used.iter().map(|o| o.pair.x_v).collect();
-                condition = scaled_condition(&adj.normal, rms_radius(&x_v));
-                let r = &fit.r_v_from_l;
-                let pos = sym(propagate(&adj.q_xx, r, &used, &c_pos));
-                let prior = sym(propagate(&adj.q_xx, r, &used, &c_prior));
-                let precision = adj.q_xx * fit.sigma0.powi(2);
-                let dd = |m: &SMatrix<f64, JOINT, JOINT>| -> Matrix2<f64> {
-                    m.fixed_view::<2, 2>(MOUNTING, MOUNTING).into_owned()
-                };
-                let accuracy_h = dd(&precision) + dd(&pos) + dd(&prior);
-                let sigma_m = accuracy_h.symmetric_eigenvalues().max().max(0.0).sqrt();
-                if condition.is_nan() || condition > d.max_condition {
-                    reason = Some(DatumNotEstimated::IllConditioned {
-                        condition_number: condition,
-                        max: d.max_condition,
-                    });
-                } else if sigma_m.is_nan() || sigma_m > d.max_sigma_m {
-                    reason = Some(DatumNotEstimated::TooUncertain {
-                        sigma_m,
-                        max_m: d.max_sigma_m,
-                    });
-                } else {
-                    let mut offset = Vector3::zeros();
-                    offset
-                        .fixed_rows_mut::<2>(0)
-                        .copy_from(&adj.extra.fixed_rows::<2>(MOUNTING));
-                    let mut precision_ned = Matrix3::zeros();
-                    precision_ned
-                        .fixed_view_mut::<2, 2>(0, 0)
-                        .copy_from(&dd(&precision));
-                    let mut accuracy_ned = Matrix3::zeros();
-                    accuracy_ned
-                        .fixed_view_mut::<2, 2>(0, 0)
-                        .copy_from(&accuracy_h);
-                    accuracy_ned[(2, 2)] = d.vertical_prior_sigma_m.powi(2);
-                    let datum = DatumEstimate {
-                        not_estimated: None,
-                        offset_ned_m: offset,
-                        precision_covariance_m2: precision_ned,
-                        accuracy_covariance_m2: accuracy_ned,
-                        heading_spread_deg: spread,
-                        condition_number: condition,
-                    };
-                    let mounting = |m: &SMatrix<f64, JOINT, JOINT>| {
-                        mounting_covariance(&m.fixed_view::<6, 6>(0, 0).into_owned(), &fit)
-                    };
-                    return Ok(MultiStopFit {
-                        pos_covariance: mounting(&pos),
-                        datum_prior_covariance: mounting(&prior),
-                        stops: summaries(stops, &fit),
-                        datum,
-                        fit,
-                    });
-                }
+        let input = JointInput {
+            stops,
+            pairs: &pairs,
+            stop_of: &stop_of,
+            r_v_from_n: &r_v_from_n,
+            c_prior: &c_prior,
+            spread,
+        };
+        let outcome = match stops.len() {
+            2 => joint::<20>(&input, options),
+            3 => joint::<26>(&input, options),
+            4 => joint::<32>(&input, options),
+            5 => joint::<38>(&input, options),
+            6 => joint::<44>(&input, options),
+            7 => joint::<50>(&input, options),
+            _ => joint::<56>(&input, options),
+        }?;
+        match outcome {
+            Ok(fit) => return Ok(fit),
+            Err((why, cond)) => {
+                reason = Some(why);
+                condition = cond;
             }
         }
     }
@@ -435,6 +395,10 @@ pub fn solve_stops(
     let mut accuracy_ned = Matrix3::zeros();
     accuracy_ned[(2, 2)] = d.vertical_prior_sigma_m.powi(2);
     Ok(MultiStopFit {
+        precision: PropagatedCovariance {
+            rotvec: fit.covariance_rotvec_unscaled * fit.sigma0.powi(2),
+            angles: fit.covariance,
+        },
         pos_covariance,
         datum_prior_covariance,
         stops: summaries(stops, &fit),
@@ -450,70 +414,157 @@ pub fn solve_stops(
     })
 }
 
-/// Per input pair, how the error sources outside the weights move its `x_v` (3 x E, m per
-/// unit standard deviation): the six POS errors of each stop (position north/east/down,
-/// roll, pitch, heading; [`pos_error_jacobian`] scaled by the reported sigmas) and the
-/// vertical datum prior (last column).
-fn error_sources(
-    stops: &[StopPairs],
-    pairs: &[PointPair],
-    stop_of: &[usize],
-    r_v_from_n: &[Matrix3<f64>],
-    d: &DatumOptions,
-) -> Vec<DMatrix<f64>> {
-    let e = 6 * stops.len() + 1;
-    pairs
-        .iter()
-        .zip(stop_of)
-        .map(|(pair, &k)| {
-            let pos = &stops[k].pos;
-            let j = pos_error_jacobian(&pair.x_v, pos);
-            let sigma = [
-                pos.sigma_position_ned_m.x,
-                pos.sigma_position_ned_m.y,
-                pos.sigma_position_ned_m.z,
-                pos.sigma_attitude_rad.x,
-                pos.sigma_attitude_rad.y,
-                pos.sigma_attitude_rad.z,
-            ];
-            let mut s = DMatrix::zeros(3, e);
-            for (c, sg) in sigma.iter().enumerate() {
-                s.set_column(6 * k + c, &(j.column(c) * *sg));
-            }
-            s.set_column(
-                e - 1,
-                &(-r_v_from_n[k].column(2) * d.vertical_prior_sigma_m),
-            );
-            s
-        })
-        .collect()
+/// What the joint adjustment works on.
+struct JointInput<'a> {
+    stops: &'a [StopPairs],
+    pairs: &'a [PointPair],
+    stop_of: &'a [usize],
+    r_v_from_n: &'a [Matrix3<f64>],
+    c_prior: &'a DMatrix<f64>,
+    spread: f64,
 }
 
-/// The residual covariance of each used point from the error `sources` (input order):
-/// the residual moves by `(S_i - A_i K) e`, `K = Q_xx sum_j A_j^T W_j S_j`, `e` the unit
-/// errors, so its covariance is `(S_i - A_i K)(S_i - A_i K)^T`.
-fn residual_extra(
-    adj: &Adjustment<JOINT>,
-    active: &[usize],
-    sources: &[DMatrix<f64>],
-) -> Vec<Matrix3<f64>> {
-    let dense = |a: &SMatrix<f64, 3, JOINT>| DMatrix::from_column_slice(3, JOINT, a.as_slice());
-    let w3 = |w: &Matrix3<f64>| DMatrix::from_column_slice(3, 3, w.as_slice());
-    let e = sources.first().map_or(0, |s| s.ncols());
-    let mut k = DMatrix::zeros(JOINT, e);
-    for (n, &i) in active.iter().enumerate() {
-        k += dense(&adj.jacobian[n]).transpose() * w3(&adj.weight[n]) * &sources[i];
+/// The joint adjustment with `P = 8 + 6 N` parameters: the mounting, the horizontal datum and
+/// per stop its six POS errors (position north/east/down, roll, pitch, heading) with their
+/// reported sigmas as zero-mean priors, the generalised least squares with the POS errors
+/// correlated within a stop and independent between stops. `Ok(Err(..))` when the datum
+/// turns out not separable (with the condition number, NaN if not formed).
+#[allow(
+    clippy::type_complexity,
+    reason = "an outcome and a refusal, each with its numbers"
+)]
+fn joint<const P: usize>(
+    input: &JointInput<'_>,
+    options: &MultiStopOptions,
+) -> Result<Result<MultiStopFit, (DatumNotEstimated, f64)>, SolverError> {
+    let d = &options.datum;
+    let stops = input.stops;
+    if JOINT + 6 * stops.len() > P {
+        return Err(SolverError::InvalidOption {
+            name: "stops",
+            value: stops.len() as f64,
+            range: "at most 8 stops in one adjustment",
+        });
     }
-    let k = DMatrix::from_column_slice(JOINT, JOINT, adj.q_xx.as_slice()) * k;
-    active
+    let sigmas = |k: usize| -> [f64; 6] {
+        let pos = &stops[k].pos;
+        [
+            pos.sigma_position_ned_m.x,
+            pos.sigma_position_ned_m.y,
+            pos.sigma_position_ned_m.z,
+            pos.sigma_attitude_rad.x,
+            pos.sigma_attitude_rad.y,
+            pos.sigma_attitude_rad.z,
+        ]
+    };
+    // A component reported with no error is pinned at zero (no column, unit prior).
+    let mut prior = SVector::<f64, P>::zeros();
+    for k in 0..stops.len() {
+        for (c, sg) in sigmas(k).iter().enumerate() {
+            prior[JOINT + 6 * k + c] = if *sg > 0.0 { 1.0 / (sg * sg) } else { 1.0 };
+        }
+    }
+    for j in JOINT + 6 * stops.len()..P {
+        prior[j] = 1.0;
+    }
+    let linear = |i: usize| {
+        let k = input.stop_of[i];
+        let pair = &input.pairs[i];
+        let mut a = SMatrix::<f64, 3, P>::zeros();
+        a.fixed_view_mut::<3, 2>(0, MOUNTING)
+            .copy_from(&(-input.r_v_from_n[k].fixed_view::<3, 2>(0, 0)));
+        let j = pos_error_jacobian(&pair.x_v, &stops[k].pos);
+        for (c, sg) in sigmas(k).iter().enumerate() {
+            if *sg > 0.0 {
+                a.set_column(JOINT + 6 * k + c, &j.column(c));
+            }
+        }
+        a
+    };
+    let (fit, adj) = match super::solve_with::<P>(input.pairs, &linear, &prior, &options.solver) {
+        Err(SolverError::SingularNormalMatrix { condition_number }) => {
+            return Ok(Err((
+                DatumNotEstimated::IllConditioned {
+                    condition_number,
+                    max: d.max_condition,
+                },
+                condition_number,
+            )))
+        }
+        Err(e) => return Err(e),
+        Ok(v) => v,
+    };
+    let used: Vec<Observation<'_, P>> = fit
+        .used_indices
         .iter()
-        .enumerate()
-        .map(|(n, &i)| {
-            let m = &sources[i] - dense(&adj.jacobian[n]) * &k;
-            let c = &m * m.transpose();
-            Matrix3::from_fn(|r, col| 0.5 * (c[(r, col)] + c[(col, r)]))
+        .map(|&i| Observation {
+            index: i,
+            pair: &input.pairs[i],
+            linear: linear(i),
         })
-        .collect()
+        .collect();
+    // Q = (N_pts + Pr)^-1 = Q N_pts Q + Q Pr Q: the targets' part (scaled by sigma0^2: the
+    // precision) and the POS errors' part.
+    let q = &adj.q_xx;
+    let n_pts = adj.normal - SMatrix::<f64, P, P>::from_diagonal(&adj.prior);
+    let precision = sym(q * n_pts * q) * fit.sigma0.powi(2);
+    let pos = sym(q * SMatrix::<f64, P, P>::from_diagonal(&adj.prior) * q);
+    let prior_cov = sym(propagate(q, &fit.r_v_from_l, &used, input.c_prior));
+    let x_v: Vec<Vector3<f64>> = used.iter().map(|o| o.pair.x_v).collect();
+    let q8: SMatrix<f64, JOINT, JOINT> = q.fixed_view::<JOINT, JOINT>(0, 0).into_owned();
+    let condition = q8.try_inverse().map_or(f64::INFINITY, |info| {
+        scaled_condition(&sym(info), rms_radius(&x_v))
+    });
+    let dd = |m: &SMatrix<f64, P, P>| -> Matrix2<f64> {
+        m.fixed_view::<2, 2>(MOUNTING, MOUNTING).into_owned()
+    };
+    let accuracy_h = dd(&precision) + dd(&pos) + dd(&prior_cov);
+    let sigma_m = accuracy_h.symmetric_eigenvalues().max().max(0.0).sqrt();
+    if condition.is_nan() || condition > d.max_condition {
+        let why = DatumNotEstimated::IllConditioned {
+            condition_number: condition,
+            max: d.max_condition,
+        };
+        return Ok(Err((why, condition)));
+    }
+    if sigma_m.is_nan() || sigma_m > d.max_sigma_m {
+        let why = DatumNotEstimated::TooUncertain {
+            sigma_m,
+            max_m: d.max_sigma_m,
+        };
+        return Ok(Err((why, condition)));
+    }
+    let mut offset = Vector3::zeros();
+    offset
+        .fixed_rows_mut::<2>(0)
+        .copy_from(&adj.extra.fixed_rows::<2>(MOUNTING));
+    let mut precision_ned = Matrix3::zeros();
+    precision_ned
+        .fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&dd(&precision));
+    let mut accuracy_ned = Matrix3::zeros();
+    accuracy_ned
+        .fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&accuracy_h);
+    accuracy_ned[(2, 2)] = d.vertical_prior_sigma_m.powi(2);
+    let mounting = |m: &SMatrix<f64, P, P>| {
+        mounting_covariance(&m.fixed_view::<6, 6>(0, 0).into_owned(), &fit)
+    };
+    Ok(Ok(MultiStopFit {
+        precision: mounting(&precision),
+        pos_covariance: mounting(&pos),
+        datum_prior_covariance: mounting(&prior_cov),
+        stops: summaries(stops, &fit),
+        datum: DatumEstimate {
+            not_estimated: None,
+            offset_ned_m: offset,
+            precision_covariance_m2: precision_ned,
+            accuracy_covariance_m2: accuracy_ned,
+            heading_spread_deg: input.spread,
+            condition_number: condition,
+        },
+        fit,
+    }))
 }
 
 fn check_datum_options(d: &DatumOptions) -> Result<(), SolverError> {
@@ -539,8 +590,9 @@ fn sym<const P: usize>(m: SMatrix<f64, P, P>) -> SMatrix<f64, P, P> {
     (m + m.transpose()) * 0.5
 }
 
-/// Condition number of the 8x8 normal matrix with the rotations scaled to metres at
-/// `length_m` (as the weak-parameter warning scales the 6x6 one).
+/// Condition number of an 8x8 information matrix of `[lever arm; phi; d_north, d_east]`
+/// (with the POS errors, the inverse of their marginal covariance) with the rotations scaled
+/// to metres at `length_m` (as the weak-parameter warning scales the 6x6 one).
 fn scaled_condition(normal: &SMatrix<f64, JOINT, JOINT>, length_m: f64) -> f64 {
     let l = if length_m > 0.0 { length_m } else { 1.0 };
     let s = SMatrix::<f64, JOINT, JOINT>::from_diagonal(&nalgebra::SVector::from([

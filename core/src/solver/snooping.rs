@@ -127,10 +127,7 @@ fn test_residual(v: &Vector3<f64>, q: &Matrix3<f64>, c: &Matrix3<f64>) -> PointT
 /// Tests the `k`-th point of the adjustment.
 pub(crate) fn test_used<const P: usize>(adj: &Adjustment<P>, k: usize) -> PointTest {
     let a = &adj.jacobian[k];
-    let mut q = adj.cov[k] - a * adj.q_xx * a.transpose();
-    if let Some(extra) = adj.residual_extra.get(k) {
-        q += extra;
-    }
+    let q = adj.cov[k] - a * adj.q_xx * a.transpose();
     test_residual(&adj.residuals[k], &((q + q.transpose()) * 0.5), &adj.cov[k])
 }
 
