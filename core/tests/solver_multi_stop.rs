@@ -4,11 +4,11 @@
 
 mod solver_common;
 
-use nalgebra::{DMatrix, Matrix3, Rotation3, SVector, Vector3};
+use nalgebra::{Matrix3, Rotation3, SVector, Vector3};
 use onesite_core::solver::{
-    block_diagonal, concatenate, heading_spread_deg, joint_point_jacobian, pos_error_covariance,
-    propagate_xv_covariance, solve, solve_stops, DatumNotEstimated, DatumOptions, MultiStopOptions,
-    JOINT,
+    concatenate, heading_spread_deg, joint_point_jacobian, pos_error_covariance,
+    propagate_xv_covariance, solve, solve_stops, stops_pos_covariance, DatumNotEstimated,
+    DatumOptions, MultiStopOptions, StopPairs, JOINT,
 };
 use solver_common::site::{default_mounting, stop_pairs, three_stops, PosErrors, StopPose};
 use solver_common::{rng, rot_diff};
@@ -23,6 +23,19 @@ fn pos_errors(position_m: f64) -> PosErrors {
         attitude_deg: [0.005, 0.005, 0.015],
         datum_ned_m: DATUM,
     }
+}
+
+/// The three stops with 2 mm extraction and 1 mm survey noise and the shipped POS errors.
+fn noisy_three_stops(seed: u64) -> Vec<StopPairs> {
+    let mut r = rng(seed);
+    stop_pairs(
+        &default_mounting(),
+        &three_stops(),
+        &pos_errors(0.005),
+        0.002,
+        0.001,
+        &mut r,
+    )
 }
 
 #[test]
@@ -146,14 +159,14 @@ fn two_stops_at_one_heading_are_the_plain_adjustment() {
         other => panic!("expected the heading spread as the reason, got {other:?}"),
     }
     // The POS errors propagate exactly as over the concatenation.
-    let blocks: Vec<DMatrix<f64>> = stops
-        .iter()
-        .map(|s| {
-            let x_v: Vec<Vector3<f64>> = s.pairs.iter().map(|p| p.x_v).collect();
-            pos_error_covariance(&x_v, &s.pos)
-        })
-        .collect();
-    let c = block_diagonal(&blocks);
+    let c = stops_pos_covariance(&stops);
+    let x_v: Vec<Vector3<f64>> = stops[1].pairs.iter().map(|p| p.x_v).collect();
+    let n0 = 3 * stops[0].pairs.len();
+    assert_eq!(
+        c.view((n0, n0), (3 * x_v.len(), 3 * x_v.len())),
+        pos_error_covariance(&x_v, &stops[1].pos)
+    );
+    assert_eq!(c[(0, n0)], 0.0);
     assert_eq!(
         joint.pos_covariance,
         propagate_xv_covariance(&plain, &pairs, &c).unwrap()
@@ -212,15 +225,7 @@ fn three_stops_recover_the_datum_offset_without_noise() {
 
 #[test]
 fn separability_is_decided_by_spread_condition_and_sigma() {
-    let mut r = rng(2);
-    let stops = stop_pairs(
-        &default_mounting(),
-        &three_stops(),
-        &pos_errors(0.005),
-        0.002,
-        0.001,
-        &mut r,
-    );
+    let stops = noisy_three_stops(2);
     let with = |datum: DatumOptions| {
         solve_stops(
             &stops,
@@ -298,15 +303,7 @@ fn heading_spread_wraps() {
 
 #[test]
 fn snooping_removes_a_bad_target_of_one_stop_with_the_datum_estimated() {
-    let mut r = rng(3);
-    let mut stops = stop_pairs(
-        &default_mounting(),
-        &three_stops(),
-        &pos_errors(0.005),
-        0.002,
-        0.001,
-        &mut r,
-    );
+    let mut stops = noisy_three_stops(3);
     stops[1].pairs[4].x_v += Vector3::new(0.0, 0.06, 0.0);
     let joint = solve_stops(&stops, &MultiStopOptions::default()).unwrap();
     assert!(joint.datum.estimated());

@@ -1,7 +1,7 @@
 //! Geometry checks before and after solving: enough points, not collinear, and no parameter
 //! left weak by the layout.
 
-use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SymmetricEigen, Vector3};
 
 use super::error::{PointSet, SolverError};
 use super::types::{Parameter, SolverWarning};
@@ -58,19 +58,21 @@ pub fn check_collinear(
     Ok(())
 }
 
-/// The normal matrix `[t; phi]` with the rotation scaled to metres at `length_m` (the RMS
-/// distance of the points from their centroid), so that its condition number compares how
-/// well each direction is known in one unit.
-pub fn scaled_normal(normal: &Matrix6<f64>, length_m: f64) -> Matrix6<f64> {
+/// The normal matrix `[t; phi; ...]` (metres after the rotation) with the rotation scaled to
+/// metres at `length_m` (the RMS distance of the points from their centroid), so that its
+/// condition number compares how well each direction is known in one unit.
+pub fn scaled_normal<const P: usize>(
+    normal: &SMatrix<f64, P, P>,
+    length_m: f64,
+) -> SMatrix<f64, P, P> {
     let l = if length_m > 0.0 { length_m } else { 1.0 };
-    let s = Matrix6::from_diagonal(&nalgebra::Vector6::new(
-        1.0,
-        1.0,
-        1.0,
-        1.0 / l,
-        1.0 / l,
-        1.0 / l,
-    ));
+    let s = SMatrix::<f64, P, P>::from_diagonal(&SVector::from_fn(|k, _| {
+        if (3..6).contains(&k) {
+            1.0 / l
+        } else {
+            1.0
+        }
+    }));
     s * normal * s
 }
 

@@ -42,8 +42,9 @@ pub use gauss_newton::point_jacobian;
 pub use geometry_checks::{principal_spreads, MIN_POINTS};
 pub use horn::{horn_fit, RigidTransform};
 pub use multi_stop::{
-    concatenate, heading_spread_deg, joint_point_jacobian, solve_stops, DatumEstimate,
-    DatumNotEstimated, DatumOptions, MultiStopFit, MultiStopOptions, StopPairs, StopSummary, JOINT,
+    concatenate, heading_spread_deg, joint_point_jacobian, solve_stops, stops_pos_covariance,
+    DatumEstimate, DatumNotEstimated, DatumOptions, MultiStopFit, MultiStopOptions, StopPairs,
+    StopSummary, JOINT,
 };
 pub use stats::{chi2_cdf, chi2_quantile, f_cdf, f_quantile};
 pub use types::{

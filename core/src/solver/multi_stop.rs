@@ -51,7 +51,7 @@ use super::covariance::{
 };
 use super::error::SolverError;
 use super::gauss_newton::{condition_number, point_jacobian, Observation, MOUNTING};
-use super::geometry_checks::rms_radius;
+use super::geometry_checks::{rms_radius, scaled_normal};
 use super::types::{Fit, PointPair, SolverOptions};
 
 /// Parameters of the joint adjustment: `[lever arm (m); phi (rad); d_north, d_east (m)]`.
@@ -275,6 +275,20 @@ pub fn concatenate(stops: &[StopPairs]) -> Vec<PointPair> {
     stops.iter().flat_map(|s| s.pairs.iter().cloned()).collect()
 }
 
+/// Covariance of the concatenated `x_v` points ([`concatenate`], 3 rows each, frame v of each
+/// stop, m^2) from the POS errors: each stop's [`pos_error_covariance`], independent between
+/// stops ([`block_diagonal`]).
+pub fn stops_pos_covariance(stops: &[StopPairs]) -> DMatrix<f64> {
+    let blocks: Vec<DMatrix<f64>> = stops
+        .iter()
+        .map(|s| {
+            let x_v: Vec<Vector3<f64>> = s.pairs.iter().map(|p| p.x_v).collect();
+            pos_error_covariance(&x_v, &s.pos)
+        })
+        .collect();
+    block_diagonal(&blocks)
+}
+
 /// Largest pairwise difference of `headings_rad`, wrapped to 0..180 deg.
 pub fn heading_spread_deg(headings_rad: &[f64]) -> f64 {
     let mut spread: f64 = 0.0;
@@ -333,14 +347,7 @@ pub fn solve_stops(
 
     // The random per-stop POS errors and the common vertical datum prior, as covariances of
     // the concatenated x_v points (3 rows each).
-    let blocks: Vec<DMatrix<f64>> = stops
-        .iter()
-        .map(|s| {
-            let x_v: Vec<Vector3<f64>> = s.pairs.iter().map(|p| p.x_v).collect();
-            pos_error_covariance(&x_v, &s.pos)
-        })
-        .collect();
-    let c_pos = block_diagonal(&blocks);
+    let c_pos = stops_pos_covariance(stops);
     let g = DMatrix::from_fn(3 * pairs.len(), 1, |row, _| {
         -r_v_from_n[stop_of[row / 3]][(row % 3, 2)] * d.vertical_prior_sigma_m
     });
@@ -594,18 +601,7 @@ fn sym<const P: usize>(m: SMatrix<f64, P, P>) -> SMatrix<f64, P, P> {
 /// (with the POS errors, the inverse of their marginal covariance) with the rotations scaled
 /// to metres at `length_m` (as the weak-parameter warning scales the 6x6 one).
 fn scaled_condition(normal: &SMatrix<f64, JOINT, JOINT>, length_m: f64) -> f64 {
-    let l = if length_m > 0.0 { length_m } else { 1.0 };
-    let s = SMatrix::<f64, JOINT, JOINT>::from_diagonal(&nalgebra::SVector::from([
-        1.0,
-        1.0,
-        1.0,
-        1.0 / l,
-        1.0 / l,
-        1.0 / l,
-        1.0,
-        1.0,
-    ]));
-    condition_number(&(s * normal * s))
+    condition_number(&scaled_normal(normal, length_m))
 }
 
 fn mounting_covariance(rotvec: &Matrix6<f64>, fit: &Fit) -> PropagatedCovariance {
