@@ -75,6 +75,8 @@ fn paper_example(created: &str) -> CalibrationFile {
         tolerances: None,
         inputs: Default::default(),
         rejected_clusters: Vec::new(),
+        datum: None,
+        stops: Vec::new(),
     }
 }
 

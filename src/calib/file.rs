@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::exports::ExportParseError;
 pub use super::exports::{homogeneous, r_ros_from_v, ExportsSection};
+use super::joint::{DatumSection, StopRow};
 use super::provenance::{InputsSection, RejectedClusterRow, Tolerances};
 use crate::fsio;
 
@@ -171,6 +172,12 @@ pub struct CalibrationFile {
     /// `[[rejected_clusters]]`: clusters that are not targets, with the failed test.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rejected_clusters: Vec<RejectedClusterRow>,
+    /// `[datum]`: the site's datum offset of a joint multi-stop adjustment (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub datum: Option<DatumSection>,
+    /// `[[stops]]`: the session's stops (absent in older files).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stops: Vec<StopRow>,
 }
 
 /// Errors reading, checking or writing a calibration file.

@@ -3,6 +3,7 @@
 
 pub mod exports;
 pub mod file;
+pub mod joint;
 pub mod pipeline;
 pub mod pos_input;
 pub mod provenance;

@@ -145,6 +145,20 @@ pub struct PreparedStop {
     pub match_confidence: f64,
 }
 
+impl PreparedStop {
+    /// The stop's POS attitude and reported errors, for the adjustment's POS terms.
+    pub fn pos_errors(&self) -> PosStopErrors {
+        let rph = self.solution.roll_pitch_heading_rad;
+        PosStopErrors {
+            roll_rad: rph.x,
+            pitch_rad: rph.y,
+            heading_rad: rph.z,
+            sigma_position_ned_m: self.solution.reported.position_ned_m,
+            sigma_attitude_rad: self.solution.reported.attitude_rad,
+        }
+    }
+}
+
 /// One row of the per-target report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetReport {
@@ -462,16 +476,16 @@ impl Calibrator {
         })
     }
 
-    /// Adjusts one stop and propagates its POS errors.
-    fn solve_one(
-        &self,
-        s: usize,
-        stop: &PreparedStop,
-        options: &SolverOptions,
-    ) -> Result<StopFit, CalibrateError> {
+    /// The surveyed targets.
+    pub fn survey(&self) -> &[SurveyedTarget] {
+        &self.survey
+    }
+
+    /// The matched pairs of a stop (extracted centre in l, surveyed target in v, with their
+    /// covariances), in the order of its matches.
+    pub fn pairs_of(&self, stop: &PreparedStop) -> Vec<PointPair> {
         let centre = self.config.extract.centre;
-        let pairs: Vec<PointPair> = stop
-            .matches
+        stop.matches
             .iter()
             .map(|&(ti, si)| {
                 let t = &stop.extraction.targets[ti];
@@ -484,17 +498,20 @@ impl Calibrator {
                     cov_v_m2: Matrix3::identity() * sv.sigma_m.powi(2),
                 }
             })
-            .collect();
+            .collect()
+    }
+
+    /// Adjusts one stop and propagates its POS errors.
+    fn solve_one(
+        &self,
+        s: usize,
+        stop: &PreparedStop,
+        options: &SolverOptions,
+    ) -> Result<StopFit, CalibrateError> {
+        let pairs = self.pairs_of(stop);
         let fit = solver::solve(&pairs, options)
             .map_err(|source| CalibrateError::StopSolver { stop: s, source })?;
-        let rph = stop.solution.roll_pitch_heading_rad;
-        let errors = PosStopErrors {
-            roll_rad: rph.x,
-            pitch_rad: rph.y,
-            heading_rad: rph.z,
-            sigma_position_ned_m: stop.solution.reported.position_ned_m,
-            sigma_attitude_rad: stop.solution.reported.attitude_rad,
-        };
+        let errors = stop.pos_errors();
         let x_v: Vec<Vector3<f64>> = pairs.iter().map(|p| p.x_v).collect();
         let c_pos: DMatrix<f64> = pos_error_covariance(&x_v, &errors);
         let propagated = propagate_xv_covariance(&fit, &pairs, &c_pos)?;

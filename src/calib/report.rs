@@ -8,6 +8,7 @@ use super::file::{
     CalibrationFile, CalibrationHeader, ExportsSection, MountingSection, QualitySection, TargetRow,
     UncertaintySection,
 };
+use super::joint::StopRow;
 use super::pipeline::Calibration;
 use super::provenance::{InputsSection, RejectedClusterRow, StopInput, LISTED_CLUSTER_MIN_POINTS};
 
@@ -94,6 +95,8 @@ impl Calibration {
                         .map(move |r| RejectedClusterRow::new(i, r))
                 })
                 .collect(),
+            datum: None,
+            stops: StopRow::of_calibration(self),
         }
     }
 
