@@ -286,6 +286,9 @@ fn laz_holds_the_same_points_as_las_and_a_session_folder_reads_its_stops() {
         untimed_echoes: 0,
         buffer: Default::default(),
         calibration: Default::default(),
+        windows: Vec::new(),
+        stop_scan_s: None,
+        earlier: Vec::new(),
     };
     std::fs::write(
         session.join(StopReplay::file_name(3)),

@@ -4,6 +4,7 @@
 pub mod exports;
 pub mod file;
 pub mod fine;
+pub mod joint;
 pub mod pipeline;
 pub mod pos_input;
 pub mod provenance;
