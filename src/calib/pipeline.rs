@@ -230,6 +230,11 @@ pub struct Calibration {
     /// Scanning time of the stop, from the first scan command to the end of the last scan, s
     /// (set by the caller that knows it).
     pub stop_scan_s: Option<f64>,
+    /// The site's datum offset, when several stops were adjusted jointly
+    /// ([`Calibrator::solve_session`]).
+    pub datum: Option<super::joint::DatumSection>,
+    /// The stops' rows of a joint adjustment (empty: the per-stop rows are derived).
+    pub joint_stops: Vec<super::joint::StopRow>,
 }
 
 fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
@@ -517,6 +522,8 @@ impl Calibrator {
             stops: self.stops.clone(),
             targets,
             stop_scan_s: None,
+            datum: None,
+            joint_stops: Vec::new(),
         })
     }
 
@@ -543,6 +550,72 @@ impl Calibrator {
                 }
             })
             .collect()
+    }
+
+    /// Solves a calibration session: with one stop exactly [`Calibrator::solve`]; with several,
+    /// the joint adjustment of every stop with the site's datum offset
+    /// ([`super::joint::solve_joint`]): the mounting, its precision and accuracy (the POS's
+    /// per-stop errors and the vertical datum prior included), the targets' residuals against
+    /// `x_v = r_v_from_l x_l + lever_arm - r_v_from_n_k d` and the joint adjustment's outliers,
+    /// the `[datum]` and `[[stops]]` tables.
+    pub fn solve_session(
+        &self,
+        options: &onesite_core::solver::MultiStopOptions,
+    ) -> Result<Calibration, CalibrateError> {
+        let mut cal = self.solve()?;
+        if self.stops.len() < 2 {
+            return Ok(cal);
+        }
+        let joint = super::joint::solve_joint(self, options)?;
+        let fit = &joint.fit;
+        cal.r_v_from_l = fit.r_v_from_l;
+        cal.lever_arm_m = fit.lever_arm_m;
+        cal.angles_rad = fit.angles_rad;
+        let angles = |c: Option<Matrix6<f64>>| c.ok_or(CalibrateError::GimbalLock);
+        cal.precision_covariance = angles(joint.precision.angles)?;
+        let accuracy = angles(joint.accuracy_covariance())?;
+        cal.pos_covariance = accuracy - cal.precision_covariance;
+        cal.accuracy_covariance = accuracy;
+        cal.sigma0 = fit.sigma0;
+        cal.outliers = fit.outliers.len();
+        let d = joint.datum.offset_ned_m;
+        for t in &mut cal.targets {
+            let (Some(x_l), Some(x_v), Some(stop)) =
+                (t.scanner_xyz_m, t.vehicle_xyz_m, self.stops.get(t.stop))
+            else {
+                continue;
+            };
+            let r_v_from_n = stop.solution.r_n_from_v.inverse();
+            t.residual_m = Some(x_v - (fit.r_v_from_l * x_l + fit.lever_arm_m - r_v_from_n * d));
+            let first = joint.stops.get(t.stop).map_or(0, |s| s.first_pair);
+            if let Some(k) = self.survey.iter().position(|s| s.id == t.id).and_then(|si| {
+                stop.matches.iter().position(|&(_, i)| i == si)
+            }) {
+                let used = fit.points.get(first + k).is_some_and(|p| p.used);
+                if t.used && !used {
+                    t.reason = fit
+                        .outliers
+                        .iter()
+                        .find(|o| o.index == first + k)
+                        .map(|o| o.reason())
+                        .unwrap_or_else(|| "removed by the joint adjustment".into());
+                }
+                t.used = used;
+                if used {
+                    t.reason.clear();
+                }
+            }
+        }
+        let used: Vec<f64> = cal
+            .targets
+            .iter()
+            .filter(|t| t.used)
+            .filter_map(|t| t.residual_m.map(|v| v.norm_squared()))
+            .collect();
+        cal.residual_rms_m = (used.iter().sum::<f64>() / used.len().max(1) as f64).sqrt();
+        cal.datum = Some(super::joint::DatumSection::of(&joint));
+        cal.joint_stops = super::joint::StopRow::of(&joint, &self.stops);
+        Ok(cal)
     }
 
     /// Adjusts one stop and propagates its POS errors.

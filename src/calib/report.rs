@@ -98,8 +98,12 @@ impl Calibration {
                         .map(move |r| RejectedClusterRow::new(i, r))
                 })
                 .collect(),
-            datum: None,
-            stops: StopRow::of_calibration(self),
+            datum: self.datum.clone(),
+            stops: if self.joint_stops.is_empty() {
+                StopRow::of_calibration(self)
+            } else {
+                self.joint_stops.clone()
+            },
         }
     }
 

@@ -241,7 +241,7 @@ pub fn calibrate_recorded_stop(
             }
         }
     }
-    Ok(calibrator.solve()?)
+    Ok(calibrator.solve_session(&onesite_core::solver::MultiStopOptions::default())?)
 }
 
 /// One stop of a session, calibrated again.
