@@ -590,9 +590,12 @@ impl Calibrator {
             let r_v_from_n = stop.solution.r_n_from_v.inverse();
             t.residual_m = Some(x_v - (fit.r_v_from_l * x_l + fit.lever_arm_m - r_v_from_n * d));
             let first = joint.stops.get(t.stop).map_or(0, |s| s.first_pair);
-            if let Some(k) = self.survey.iter().position(|s| s.id == t.id).and_then(|si| {
-                stop.matches.iter().position(|&(_, i)| i == si)
-            }) {
+            if let Some(k) = self
+                .survey
+                .iter()
+                .position(|s| s.id == t.id)
+                .and_then(|si| stop.matches.iter().position(|&(_, i)| i == si))
+            {
                 if let Some(p) = fit.points.get(first + k) {
                     // The joint model's residual: the stop's POS errors e_k applied.
                     t.residual_m = Some(p.residual_m);

@@ -1,0 +1,114 @@
+//! A calibration session of three stops at headings 120 deg apart, over the real loopback
+//! sockets: the daemon keeps the first two stops and tells the operator where to stop next,
+//! adjusts all three with the site's datum offset after the third, and `calibrate --session`
+//! replays it to the same numbers.
+#![cfg(feature = "demo")]
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use onesite::calib::session_replay::replay_session;
+use onesite::daemon::clock::SystemClock;
+use onesite::daemon::run::{run, RunOptions};
+use onesite::demo::{daemon_config, demo_session, prepare_site};
+use onesite_acquisition::StopOutcome;
+use onesite_sim::scenario::Scenario;
+use tokio_util::sync::CancellationToken;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/three-stops.toml");
+    let sc = Scenario::from_file(&path).unwrap();
+    let (seed, speed) = (sc.seed, 12.0);
+    let dir = tempfile::tempdir().unwrap();
+    let site = prepare_site(&sc, seed, dir.path()).unwrap();
+    let sims = onesite_sim::servers::start_all(sc.clone(), seed, speed)
+        .await
+        .unwrap();
+    let mut config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
+    config.site.stops = 3;
+    let cancel = CancellationToken::new();
+    let stop = cancel.clone();
+    let watchdog = tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_secs(240)).await;
+        stop.cancel();
+    });
+    let options = RunOptions {
+        session_name: "s".into(),
+        session: demo_session(&sc),
+        ..RunOptions::default()
+    };
+    let outcome = run(config, Arc::new(SystemClock), options, cancel)
+        .await
+        .unwrap();
+    watchdog.abort();
+    sims.shutdown().await;
+
+    let outcomes: Vec<&StopOutcome> = outcome.stops.iter().map(|s| &s.outcome).collect();
+    assert_eq!(
+        outcomes,
+        [
+            &StopOutcome::Kept { kept: 1, of: 3 },
+            &StopOutcome::Kept { kept: 2, of: 3 },
+            &StopOutcome::Done
+        ],
+        "{:?}",
+        outcome.failures()
+    );
+    let (cal, _) = outcome.calibration.as_ref().expect("no calibration");
+    assert_eq!(cal.stops.len(), 3);
+    let events = std::fs::read_to_string(outcome.session.join("events.jsonl")).unwrap();
+    for k in 1..=2 {
+        let text = format!("stop {k} of 3 done: drive on and stop again inside the geofence");
+        assert!(events.contains(&text), "no guidance {k}: {events}");
+    }
+
+    // The datum offset: estimated horizontally, within 3 sigma of the simulator's.
+    let datum = cal.datum.as_ref().expect("no [datum]");
+    assert!(datum.estimated, "{datum:?}");
+    let truth = sc.pos.datum_offset_m;
+    for i in 0..2 {
+        let e = datum.offset_ned_m[i] - truth[i];
+        assert!(
+            e.abs() <= 3.0 * datum.offset_sigma_m[i],
+            "datum {i}: {e} m, {datum:?}"
+        );
+    }
+    // The mounting within 3 accuracy sigmas; the lever arm's z carries the vertical datum
+    // offset, which its sigma includes through the prior.
+    let sig = cal.accuracy_sigmas();
+    for i in 0..3 {
+        let e = cal.lever_arm_m[i] - sc.mounting.lever_arm_m[i];
+        assert!(
+            e.abs() <= 3.0 * sig[i],
+            "lever arm {i}: {e} m, sigma {}",
+            sig[i]
+        );
+        let mut a = cal.angles_rad[i].to_degrees() - sc.mounting.boresight_deg[i];
+        a = (a + 180.0).rem_euclid(360.0) - 180.0;
+        let s = sig[i + 3].to_degrees();
+        assert!(a.abs() <= 3.0 * s, "angle {i}: {a} deg, sigma {s}");
+    }
+    assert!(
+        sig[2] >= 0.02,
+        "the vertical prior is not in the z sigma: {}",
+        sig[2]
+    );
+    let file = cal.to_file("2026-12-17T00:00:00Z", "three stops");
+    assert_eq!(file.stops.len(), 3);
+    assert!(file.datum.is_some());
+
+    // Offline: the last stop's file holds the two earlier stops, and replays to the same numbers.
+    let replayed = replay_session(&outcome.session, |_, _| {}).unwrap();
+    assert_eq!(replayed.len(), 1);
+    assert_eq!(replayed[0].record.earlier.len(), 2);
+    let offline = replayed[0].result.as_ref().unwrap();
+    let dl = (offline.lever_arm_m - cal.lever_arm_m).abs().max();
+    let da = (offline.angles_rad - cal.angles_rad).abs().max();
+    assert!(
+        dl <= 1e-9 && da <= 1e-12,
+        "offline differs by {dl} m, {da} rad"
+    );
+    assert_eq!(offline.datum, cal.datum);
+}
