@@ -68,8 +68,8 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     let datum = cal.datum.as_ref().expect("no [datum]");
     assert!(datum.estimated, "{datum:?}");
     let truth = sc.pos.datum_offset_m;
-    for i in 0..2 {
-        let e = datum.offset_ned_m[i] - truth[i];
+    for (i, t) in truth.iter().take(2).enumerate() {
+        let e = datum.offset_ned_m[i] - t;
         assert!(
             e.abs() <= 3.0 * datum.offset_sigma_m[i],
             "datum {i}: {e} m, {datum:?}"
