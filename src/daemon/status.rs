@@ -219,7 +219,7 @@ mod tests {
         let line = s.to_string();
         assert_eq!(
             line,
-            "driving | POS up align 0 sync 2 | scanner DOWN no-data | GNSS absent | 2.14 m/s | rejected pos 0 rxp 0 nmea 0"
+            "driving | POS up full navigation, time synchronised | scanner DOWN no-data | GNSS absent | 2.14 m/s | rejected pos 0 rxp 0 nmea 0"
         );
         assert!(!line.contains('\n'));
         assert!(!s.all_synced());
