@@ -43,7 +43,8 @@ fn exact_pos_scenario() -> Scenario {
     sc.scanner.shot_encoding = ShotEncoding::Packed;
     for seg in &mut sc.vehicle.segments {
         if seg.calibration {
-            seg.duration_s = 60.0;
+            // The 0.05 deg panorama takes 124 s at a VZ-400's timing.
+            seg.duration_s = 140.0;
         }
     }
     sc
