@@ -12,14 +12,13 @@
 
 use nalgebra::Vector3;
 use onesite_acquisition::{CoarseDetection, CoarseResult, ScanPattern};
-use onesite_core::geodesy::{r_n_from_e, Geodetic};
 use onesite_core::solver::{match_points, MatchOptions};
 use serde::{Deserialize, Serialize};
 
-use super::pipeline::{CalibrateError, CalibrationConfig};
+use super::pipeline::{solution_over_scene, survey_in_vehicle, CalibrateError, CalibrationConfig};
 use super::scene::Scene;
 use super::site::SurveyedTarget;
-use super::stop::{solve_stop, PosRecords};
+use super::stop::PosRecords;
 use crate::extract::{
     euclidean_clusters, extract_targets, fit_plane, ExtractConfig, Extraction, RejectedCluster,
     ScenePoint,
@@ -134,21 +133,8 @@ pub fn find_targets(
     config: &CalibrationConfig,
     coarse: &ScanPattern,
 ) -> Result<CoarseResult, CalibrateError> {
-    let stats = &scene.stats;
-    let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
-        return Err(CalibrateError::EmptyScene { stop: 0 });
-    };
-    let solution = solve_stop(pos, (start, end), &config.stop)
-        .map_err(|source| CalibrateError::Stop { stop: 0, source })?;
-    let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
-        .to_ecef()
-        .0;
-    let r_v_from_e =
-        solution.r_n_from_v.matrix().transpose() * r_n_from_e(solution.lat_rad, solution.lon_rad);
-    let survey_v: Vec<Vector3<f64>> = survey
-        .iter()
-        .map(|t| r_v_from_e * (t.x_e_m - p_e_m))
-        .collect();
+    let solution = solution_over_scene(&scene.stats, pos, &config.stop, 0)?;
+    let (_, _, survey_v) = survey_in_vehicle(&solution, survey);
     // the lever arm is at most a few metres: the survey's ranges bound the targets' ranges
     let max_range = survey_v.iter().map(|x| x.norm()).fold(0.0, f64::max) + 5.0;
     let spacing = coarse_spacing_m(coarse, max_range);

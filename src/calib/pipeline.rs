@@ -315,18 +315,8 @@ impl Calibrator {
     ) -> Result<&PreparedStop, CalibrateError> {
         let stop = self.stops.len();
         let stats = &scene.stats;
-        let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
-            return Err(CalibrateError::EmptyScene { stop });
-        };
-        if stats.overflowed() {
-            return Err(CalibrateError::SceneOverflow {
-                stop,
-                dropped: stats.echoes_over_cap,
-                cap: stats.echoes_kept,
-            });
-        }
-        let solution = solve_stop(pos, (start, end), &self.config.stop)
-            .map_err(|source| CalibrateError::Stop { stop, source })?;
+        check_not_overflowed(stats, stop)?;
+        let solution = solution_over_scene(stats, pos, &self.config.stop, stop)?;
         let extraction = extract_targets(&scene.points, &self.config.extract);
         self.add_prepared(solution, extraction, stats.clone())
     }
@@ -344,18 +334,8 @@ impl Calibrator {
         let mut all: Vec<&SceneStats> = vec![&coarse.stats];
         all.extend(windows.iter().map(|(_, s)| &s.stats));
         let stats = SceneStats::merged(&all);
-        let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
-            return Err(CalibrateError::EmptyScene { stop });
-        };
-        if stats.overflowed() {
-            return Err(CalibrateError::SceneOverflow {
-                stop,
-                dropped: stats.echoes_over_cap,
-                cap: stats.echoes_kept,
-            });
-        }
-        let solution = solve_stop(pos, (start, end), &self.config.stop)
-            .map_err(|source| CalibrateError::Stop { stop, source })?;
+        check_not_overflowed(&stats, stop)?;
+        let solution = solution_over_scene(&stats, pos, &self.config.stop, stop)?;
         let (extraction, notes) = fine_extraction(coarse, windows, &self.config.extract);
         self.add_prepared(solution, extraction, stats)?;
         let prepared = &mut self.stops[stop];
@@ -381,17 +361,7 @@ impl Calibrator {
                 },
             });
         }
-        let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
-            .to_ecef()
-            .0;
-        let r_v_from_e = solution.r_n_from_v.matrix().transpose()
-            * r_n_from_e(solution.lat_rad, solution.lon_rad);
-        // Subtract first, in f64, then rotate (conventions.md).
-        let survey_v_m: Vec<Vector3<f64>> = self
-            .survey
-            .iter()
-            .map(|t| r_v_from_e * (t.x_e_m - p_e_m))
-            .collect();
+        let (p_e_m, r_v_from_e, survey_v_m) = survey_in_vehicle(&solution, &self.survey);
         let centre = self.config.extract.centre;
         let x_l: Vec<Vector3<f64>> = extraction
             .targets
@@ -752,6 +722,49 @@ impl Calibrator {
         }
         rows
     }
+}
+
+/// The POS solution over a scene's time window (first to last echo), or why not.
+pub(crate) fn solution_over_scene(
+    stats: &SceneStats,
+    pos: &PosRecords,
+    limits: &StopLimits,
+    stop: usize,
+) -> Result<StopSolution, CalibrateError> {
+    let (Some(start), Some(end)) = (stats.first_time, stats.last_time) else {
+        return Err(CalibrateError::EmptyScene { stop });
+    };
+    solve_stop(pos, (start, end), limits).map_err(|source| CalibrateError::Stop { stop, source })
+}
+
+/// Refuses a scene whose buffer dropped echoes above the threshold.
+fn check_not_overflowed(stats: &SceneStats, stop: usize) -> Result<(), CalibrateError> {
+    if stats.overflowed() {
+        return Err(CalibrateError::SceneOverflow {
+            stop,
+            dropped: stats.echoes_over_cap,
+            cap: stats.echoes_kept,
+        });
+    }
+    Ok(())
+}
+
+/// The POS reference point in ECEF (m), `r_v_from_e` at the stop, and every surveyed target
+/// in the stop's vehicle frame (m), subtracted first in f64, then rotated (conventions.md).
+pub(crate) fn survey_in_vehicle(
+    solution: &StopSolution,
+    survey: &[SurveyedTarget],
+) -> (Vector3<f64>, Matrix3<f64>, Vec<Vector3<f64>>) {
+    let p_e_m = Geodetic::new(solution.lat_rad, solution.lon_rad, solution.alt_m)
+        .to_ecef()
+        .0;
+    let r_v_from_e =
+        solution.r_n_from_v.matrix().transpose() * r_n_from_e(solution.lat_rad, solution.lon_rad);
+    let survey_v = survey
+        .iter()
+        .map(|t| r_v_from_e * (t.x_e_m - p_e_m))
+        .collect();
+    (p_e_m, r_v_from_e, survey_v)
 }
 
 /// One stop's adjustment with its covariances in `[lever arm; rotation vector]`.

@@ -123,7 +123,7 @@ fn quote_bare(body: &str) -> String {
     let v = value.trim();
     let string_key = matches!(key.trim(), "crs" | "height" | "geoid_grid");
     if string_key && !v.starts_with(['"', '\'']) && !v.is_empty() {
-        format!("{} = {:?}", key.trim(), v)
+        format!("{} = {}", key.trim(), toml::Value::String(v.to_string()))
     } else {
         body.to_string()
     }
