@@ -6,7 +6,9 @@ mod calibrate_support;
 use calibrate_support::world::{capture, survey, StopSetup, BORESIGHT_DEG, LEVER_ARM_M};
 use nalgebra::Vector3;
 use onesite::calib::file::CalibrationFile;
-use onesite::calib::joint::{solve_joint, stop_pairs, DatumSection, StopRow, StopStatus};
+use onesite::calib::joint::{
+    session_order, solve_joint, stop_pairs, DatumSection, MissedStop, StopRow, StopStatus,
+};
 use onesite::calib::{CalibrationConfig, Calibrator};
 use onesite_core::solver::{solve, MultiStopOptions};
 use rand::SeedableRng;
@@ -95,4 +97,82 @@ fn one_stop_is_the_plain_adjustment_and_says_why_the_datum_is_not_estimated() {
         .to_file("2026-12-17T04:00:00Z", "synthetic");
     assert_eq!(file.stops.len(), 1);
     assert_eq!(file.stops[0].status, StopStatus::Done);
+}
+
+/// A session's refused and abandoned stops are listed in `[[stops]]` among the adjusted ones,
+/// in the order the stops were made, and every stop index of the file counts them.
+#[test]
+fn missed_stops_are_listed_in_session_order_and_the_indexes_follow() {
+    let c = calibrator(6, &[0.6, 0.6 + 2.094]);
+    let mut cal = c.solve_session(&MultiStopOptions::default()).unwrap();
+    let plain = cal.to_file("2026-12-17T04:00:00Z", "synthetic");
+    // stops 1 (refused) and 3 (abandoned) between the adjusted stops 2 and 4
+    let missed = [
+        MissedStop {
+            stop: 1,
+            status: StopStatus::Refused,
+            reason: "the vehicle moved during the scan".into(),
+            gps_time: [10, 20],
+            heading_deg: 45.0,
+        },
+        MissedStop {
+            stop: 3,
+            status: StopStatus::Abandoned,
+            reason: "the scanner data link was lost".into(),
+            gps_time: [30, 40],
+            heading_deg: 200.0,
+        },
+    ];
+    cal.list_missed_stops(&[2, 4], &missed);
+    let file = cal.to_file("2026-12-17T04:00:00Z", "synthetic");
+    let summary: Vec<(u32, StopStatus)> = file.stops.iter().map(|s| (s.index, s.status)).collect();
+    assert_eq!(
+        summary,
+        [
+            (0, StopStatus::Refused),
+            (1, StopStatus::Done),
+            (2, StopStatus::Abandoned),
+            (3, StopStatus::Done),
+        ]
+    );
+    assert_eq!(
+        file.stops[2].reason.as_deref(),
+        Some("the scanner data link was lost")
+    );
+    assert_eq!(file.stops[2].gps_time, [30, 40]);
+    assert_eq!(file.stops[0].heading_deg, 45.0);
+    // the adjusted stops' rows are the plain file's, renumbered
+    for (plain_row, row) in plain.stops.iter().zip([&file.stops[1], &file.stops[3]]) {
+        assert_eq!(row.gps_time, plain_row.gps_time);
+        assert_eq!(row.targets_used, plain_row.targets_used);
+    }
+    // targets and inputs of adjusted stop k now name its session index
+    let index = [1u32, 3];
+    for (p, t) in plain.targets.iter().zip(&file.targets) {
+        assert_eq!(t.stop, index[p.stop as usize], "{}", t.id);
+    }
+    for (p, s) in plain.inputs.stops.iter().zip(&file.inputs.stops) {
+        assert_eq!(s.stop, index[p.stop as usize]);
+        assert_eq!(s.start_gps_ns, p.start_gps_ns);
+    }
+    assert_eq!(file.calibration.stops, 2);
+    let text = file.to_toml_string().unwrap();
+    let back = CalibrationFile::from_toml_str(&text, std::path::Path::new("c.toml")).unwrap();
+    assert_eq!(back, file);
+}
+
+#[test]
+fn session_order_sorts_by_stop_number() {
+    let m = |stop| MissedStop {
+        stop,
+        status: StopStatus::Refused,
+        reason: String::new(),
+        gps_time: [0, 0],
+        heading_deg: 0.0,
+    };
+    assert_eq!(session_order(&[5, 9], &[]), (vec![0, 1], vec![]));
+    assert_eq!(
+        session_order(&[5, 9], &[m(7), m(2), m(11)]),
+        (vec![1, 3], vec![2, 0, 4])
+    );
 }

@@ -30,7 +30,7 @@ pub use event::{
     CalibrationSummary, Event, ExternalError, Link, NavSample, ScannerClock, SceneReport,
 };
 pub use machine::{
-    farthest_heading_deg, Acquisition, Command, FineScan, NextStop, Notice, SessionStop,
+    farthest_heading_deg, Acquisition, Command, FineScan, MissedStop, NextStop, Notice, SessionStop,
 };
 pub use pattern::{PatternError, ScanPattern, ScannerLimits};
 pub use reason::{Abandonment, Refusal};

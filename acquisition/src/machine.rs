@@ -64,6 +64,9 @@ pub enum Command {
         /// The session's earlier stops, kept for this one adjustment (empty when a session is
         /// one stop).
         earlier: Vec<SessionStop>,
+        /// The session's stops that were refused or abandoned since its first, in the order
+        /// they ended (empty when a session is one stop): the calibration file lists them.
+        missed: Vec<MissedStop>,
     },
     /// Write the calibration of `stop` to the calibration file.
     WriteCalibration {
@@ -105,6 +108,24 @@ pub struct SessionStop {
     /// The vehicle's heading when the stop was declared, rad (NaN: unknown).
     pub heading_rad: f64,
 }
+
+/// A stop of a calibration session of several that was refused or abandoned: not in the
+/// adjustment, but listed with its reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissedStop {
+    /// The stop.
+    pub stop: StopId,
+    /// How it ended: [`StopOutcome::Refused`] or [`StopOutcome::Abandoned`].
+    pub outcome: StopOutcome,
+    /// From its first scan command (or its end, when it never scanned) to its end, GPS time
+    /// (absent before any navigation solution).
+    pub window: Option<(GpsTime, GpsTime)>,
+    /// The vehicle's heading at the stop, rad (NaN: unknown).
+    pub heading_rad: f64,
+}
+
+/// Most refused or abandoned stops a session lists (the oldest are dropped beyond).
+const MAX_MISSED_STOPS: usize = 64;
 
 /// What the operator is asked to do between the stops of a session.
 #[derive(Debug, Clone, PartialEq)]
@@ -259,6 +280,8 @@ pub struct Acquisition {
     progress: Option<StopProgress>,
     /// The session's stops kept for its one adjustment.
     kept: Vec<SessionStop>,
+    /// The session's stops refused or abandoned so far.
+    missed: Vec<MissedStop>,
     /// What the operator was last asked to do (cleared when the session calibrates).
     guidance: Option<NextStop>,
     stops_declared: u32,
@@ -287,6 +310,7 @@ impl Acquisition {
             armed: None,
             progress: None,
             kept: Vec::new(),
+            missed: Vec::new(),
             guidance: None,
             stops_declared: 0,
             scans_commanded: 0,
@@ -327,6 +351,11 @@ impl Acquisition {
     /// The session's stops kept so far for its adjustment.
     pub fn kept_stops(&self) -> &[SessionStop] {
         &self.kept
+    }
+
+    /// The session's stops refused or abandoned so far (a session of several stops).
+    pub fn missed_stops(&self) -> &[MissedStop] {
+        &self.missed
     }
 
     /// The scanner clock's last reported state.
@@ -756,6 +785,7 @@ impl Acquisition {
             return;
         }
         let earlier = std::mem::take(&mut self.kept);
+        let missed = std::mem::take(&mut self.missed);
         self.guidance = None;
         let deadline_ns = self
             .now_ns
@@ -772,6 +802,7 @@ impl Acquisition {
             window,
             fine,
             earlier,
+            missed,
         });
     }
 
@@ -941,7 +972,26 @@ impl Acquisition {
     }
 
     fn end_stop(&mut self, stop: StopId, scan: Option<ScanId>, outcome: StopOutcome) {
-        self.progress = None;
+        let progress = self.progress.take();
+        if self.config.session_stops > 1
+            && matches!(outcome, StopOutcome::Refused(_) | StopOutcome::Abandoned(_))
+        {
+            let end = self.last_nav.map(|n| n.time);
+            let start = progress.as_ref().map(|p| p.window_start).or(end);
+            if self.missed.len() == MAX_MISSED_STOPS {
+                self.missed.remove(0);
+            }
+            self.missed.push(MissedStop {
+                stop,
+                outcome: outcome.clone(),
+                window: start.zip(end).map(|(a, b)| (a, b.max(a))),
+                heading_rad: progress
+                    .as_ref()
+                    .map(|p| p.heading_rad)
+                    .or(self.last_nav.map(|n| n.heading_rad))
+                    .unwrap_or(f64::NAN),
+            });
+        }
         let record = StopRecord {
             stop,
             scan,

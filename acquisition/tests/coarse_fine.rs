@@ -309,18 +309,34 @@ fn a_session_of_three_stops_keeps_two_and_calibrates_from_all() {
         Some(StopOutcome::Abandoned(_))
     ));
     assert_eq!(h.core.kept_stops().len(), 2);
+    assert_eq!(h.core.missed_stops().len(), 1);
     h.drive(1.0, 3.0);
     h.heading_rad = 250f64.to_radians();
     let cmds = h.stop_and_scan();
     let scan = started(&cmds)[0].0;
     let cmds = scene(&mut h, scan);
-    let earlier = cmds
+    let (earlier, missed) = cmds
         .iter()
         .find_map(|c| match c {
-            Command::Calibrate { earlier, .. } => Some(earlier.clone()),
+            Command::Calibrate {
+                earlier, missed, ..
+            } => Some((earlier.clone(), missed.clone())),
             _ => None,
         })
         .expect("the session's last stop calibrates");
+    // the abandoned stop is listed with its reason, its heading and its time window
+    assert_eq!(missed.len(), 1, "{missed:?}");
+    let m = &missed[0];
+    assert!(
+        matches!(m.outcome, StopOutcome::Abandoned(_)),
+        "{:?}",
+        m.outcome
+    );
+    assert_eq!(m.stop, StopId(3));
+    assert!((m.heading_rad.to_degrees() - 200.0).abs() < 1e-9);
+    let (from, to) = m.window.expect("the abandoned stop had navigation");
+    assert!(from <= to);
+    assert!(h.core.missed_stops().is_empty());
     let scans: Vec<ScanId> = earlier.iter().map(|e| e.scan).collect();
     assert_eq!(scans, kept);
     let headings: Vec<f64> = earlier

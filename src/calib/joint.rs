@@ -2,10 +2,56 @@
 //! (`onesite_core::solver::solve_stops`) over a [`Calibrator`]'s prepared stops, and its
 //! tables in the calibration file: `[datum]` and `[[stops]]`.
 
-use onesite_core::solver::{solve_stops, MultiStopFit, MultiStopOptions, StopPairs};
+use onesite_core::solver::{solve_stops, DatumOptions, MultiStopFit, MultiStopOptions, StopPairs};
 use serde::{Deserialize, Serialize};
 
 use super::pipeline::{CalibrateError, Calibration, Calibrator, PreparedStop};
+
+/// How a session's joint adjustment treats the site's datum offset (the daemon's
+/// `[calibration.datum]`; recorded in each `stop-NNN.toml` so a replay adjusts alike).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatumSettings {
+    /// Estimate the horizontal offset at all (when separable).
+    pub estimate_horizontal: bool,
+    /// Least largest pairwise heading difference of the stops for the horizontal offset to be
+    /// estimated, deg (the daemon takes `[site] heading_spread_deg`).
+    pub min_heading_spread_deg: f64,
+    /// Largest condition number of the scaled joint information matrix of lever arm,
+    /// boresight and horizontal offset.
+    pub max_condition: f64,
+    /// Largest accuracy standard deviation of the horizontal offset, m.
+    pub max_sigma_m: f64,
+    /// Prior standard deviation of the vertical offset, m: not separable from the lever arm's
+    /// z by headings, it enters that sigma.
+    pub vertical_prior_sigma_m: f64,
+}
+
+impl Default for DatumSettings {
+    fn default() -> Self {
+        let d = DatumOptions::default();
+        Self {
+            estimate_horizontal: d.estimate_horizontal,
+            min_heading_spread_deg: d.min_heading_spread_deg,
+            max_condition: d.max_condition,
+            max_sigma_m: d.max_sigma_m,
+            vertical_prior_sigma_m: d.vertical_prior_sigma_m,
+        }
+    }
+}
+
+impl DatumSettings {
+    /// The solver's options.
+    pub fn options(&self) -> DatumOptions {
+        DatumOptions {
+            estimate_horizontal: self.estimate_horizontal,
+            min_heading_spread_deg: self.min_heading_spread_deg,
+            max_condition: self.max_condition,
+            max_sigma_m: self.max_sigma_m,
+            vertical_prior_sigma_m: self.vertical_prior_sigma_m,
+        }
+    }
+}
 
 /// `[datum]`: the site's datum offset (the POS's GNSS position minus the survey's), frame n of
 /// the site.
@@ -130,6 +176,104 @@ impl StopRow {
             status,
             reason: Some(reason.into()),
         }
+    }
+}
+
+/// A stop of a session of several that was refused or abandoned, as the session's last stop
+/// records it (`[[missed]]` of `stop-NNN.toml`): not adjusted, listed in `[[stops]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissedStop {
+    /// The stop's number (the acquisition core's stop id): orders it among the session's
+    /// stops.
+    pub stop: u32,
+    /// Refused or abandoned.
+    pub status: StopStatus,
+    /// Why, one sentence.
+    pub reason: String,
+    /// GPS time from its first scan command (or its end, when it never scanned) to its end, ns
+    /// since the GPS epoch (zero: no navigation yet).
+    pub gps_time: [i64; 2],
+    /// The vehicle's heading at the stop, deg in [0, 360) (0 when unknown).
+    pub heading_deg: f64,
+}
+
+/// Where each stop of a session goes in its `[[stops]]` table: the adjusted stops (their
+/// numbers `done`, in the adjustment's order) and the `missed` ones, ordered by stop number.
+/// Returns each adjusted stop's session index and each missed stop's.
+pub fn session_order(done: &[u32], missed: &[MissedStop]) -> (Vec<u32>, Vec<u32>) {
+    let mut all: Vec<(u32, bool, usize)> = done
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| (n, true, i))
+        .chain(missed.iter().enumerate().map(|(j, m)| (m.stop, false, j)))
+        .collect();
+    all.sort_by_key(|&(n, done_first, i)| (n, !done_first, i));
+    let mut done_index = vec![0; done.len()];
+    let mut missed_index = vec![0; missed.len()];
+    for (position, &(_, is_done, i)) in all.iter().enumerate() {
+        let position = position as u32;
+        if is_done {
+            done_index[i] = position;
+        } else {
+            missed_index[i] = position;
+        }
+    }
+    (done_index, missed_index)
+}
+
+impl Calibration {
+    /// Lists the session's refused and abandoned stops with the adjusted ones: `numbers` are
+    /// the adjusted stops' numbers in the order they were added, `missed` the others. Every
+    /// stop index in the file (`[[stops]]`, the targets, `[[inputs.stops]]`, the rejected
+    /// clusters) then counts the session's stops in the order they were made.
+    pub fn list_missed_stops(&mut self, numbers: &[u32], missed: &[MissedStop]) {
+        if missed.is_empty() || numbers.len() != self.stops.len() {
+            return;
+        }
+        self.session_numbers = numbers.to_vec();
+        self.missed = missed.to_vec();
+    }
+
+    /// Each adjusted stop's index in the session's `[[stops]]` table (the identity unless
+    /// [`Self::list_missed_stops`] listed other stops).
+    pub fn session_index(&self) -> Vec<u32> {
+        if self.missed.is_empty() {
+            return (0..self.stops.len() as u32).collect();
+        }
+        session_order(&self.session_numbers, &self.missed).0
+    }
+
+    /// The `[[stops]]` rows: the adjusted stops' and, ordered among them, the missed ones'.
+    pub fn stop_rows(&self) -> Vec<StopRow> {
+        let mut rows = if self.joint_stops.is_empty() {
+            StopRow::of_calibration(self)
+        } else {
+            self.joint_stops.clone()
+        };
+        if self.missed.is_empty() {
+            return rows;
+        }
+        let (done_index, missed_index) = session_order(&self.session_numbers, &self.missed);
+        for (row, &index) in rows.iter_mut().zip(&done_index) {
+            row.index = index;
+        }
+        rows.extend(
+            self.missed
+                .iter()
+                .zip(&missed_index)
+                .map(|(m, &index)| StopRow {
+                    index,
+                    gps_time: m.gps_time,
+                    heading_deg: m.heading_deg,
+                    targets_used: 0,
+                    residual_rms_m: 0.0,
+                    status: m.status,
+                    reason: Some(m.reason.clone()),
+                }),
+        );
+        rows.sort_by_key(|r| r.index);
+        rows
     }
 }
 

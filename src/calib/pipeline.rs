@@ -38,6 +38,21 @@ pub struct CalibrationConfig {
     /// time (holdover, or no GPS time at all: such echoes are not in the scene, so the
     /// calibration cannot see that part of it); a scene with none timed is refused.
     pub max_unlocked_fraction: f64,
+    /// The site datum offset of a session of several stops.
+    pub datum: super::joint::DatumSettings,
+}
+
+impl CalibrationConfig {
+    /// The options of a session's joint adjustment ([`Calibrator::solve_session`]).
+    pub fn multi_stop_options(&self) -> onesite_core::solver::MultiStopOptions {
+        onesite_core::solver::MultiStopOptions {
+            solver: SolverOptions {
+                alpha: self.outlier_alpha,
+                ..SolverOptions::default()
+            },
+            datum: self.datum.options(),
+        }
+    }
 }
 
 impl Default for CalibrationConfig {
@@ -49,6 +64,7 @@ impl Default for CalibrationConfig {
             min_matches: 4,
             outlier_alpha: 0.001,
             max_unlocked_fraction: 0.0,
+            datum: super::joint::DatumSettings::default(),
         }
     }
 }
@@ -235,6 +251,11 @@ pub struct Calibration {
     pub datum: Option<super::joint::DatumSection>,
     /// The stops' rows of a joint adjustment (empty: the per-stop rows are derived).
     pub joint_stops: Vec<super::joint::StopRow>,
+    /// The session's refused and abandoned stops, listed in `[[stops]]`
+    /// ([`Calibration::list_missed_stops`]).
+    pub missed: Vec<super::joint::MissedStop>,
+    /// The adjusted stops' numbers, in the order of `stops` (set with `missed`).
+    pub session_numbers: Vec<u32>,
 }
 
 fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
@@ -494,6 +515,8 @@ impl Calibrator {
             stop_scan_s: None,
             datum: None,
             joint_stops: Vec::new(),
+            missed: Vec::new(),
+            session_numbers: Vec::new(),
         })
     }
 

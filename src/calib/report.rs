@@ -8,7 +8,6 @@ use super::file::{
     CalibrationFile, CalibrationHeader, ExportsSection, MountingSection, QualitySection, TargetRow,
     UncertaintySection,
 };
-use super::joint::StopRow;
 use super::pipeline::Calibration;
 use super::provenance::{InputsSection, RejectedClusterRow, StopInput, LISTED_CLUSTER_MIN_POINTS};
 
@@ -27,6 +26,8 @@ impl Calibration {
         let pre = self.precision_sigmas();
         let used = self.targets.iter().filter(|t| t.used).count();
         let rejected = self.outliers;
+        let session_index = self.session_index();
+        let index_of = |stop: usize| session_index.get(stop).copied().unwrap_or(stop as u32);
         let alignment = self
             .stops
             .iter()
@@ -66,7 +67,7 @@ impl Calibration {
                 .iter()
                 .map(|t| TargetRow {
                     id: t.id.clone(),
-                    stop: t.stop as u32,
+                    stop: index_of(t.stop),
                     used: t.used,
                     reason: t.reason.clone(),
                     scanner_xyz_m: t.scanner_xyz_m.map(Into::into),
@@ -84,7 +85,14 @@ impl Calibration {
             inputs: InputsSection {
                 pos_identity: None,
                 files: Vec::new(),
-                stops: self.stop_inputs(),
+                stops: self
+                    .stop_inputs()
+                    .into_iter()
+                    .map(|s| StopInput {
+                        stop: index_of(s.stop as usize),
+                        ..s
+                    })
+                    .collect(),
             },
             rejected_clusters: self
                 .stops
@@ -95,15 +103,11 @@ impl Calibration {
                         .rejected
                         .iter()
                         .filter(|r| r.points >= LISTED_CLUSTER_MIN_POINTS)
-                        .map(move |r| RejectedClusterRow::new(i, r))
+                        .map(move |r| RejectedClusterRow::new(index_of(i) as usize, r))
                 })
                 .collect(),
             datum: self.datum.clone(),
-            stops: if self.joint_stops.is_empty() {
-                StopRow::of_calibration(self)
-            } else {
-                self.joint_stops.clone()
-            },
+            stops: self.stop_rows(),
         }
     }
 

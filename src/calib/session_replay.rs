@@ -18,6 +18,7 @@ use onesite_core::GpsTime;
 use serde::{Deserialize, Serialize};
 
 use super::fine::FineWindow;
+use super::joint::MissedStop;
 use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
 use super::pos_input::{pos_records_from_bytes, PosInputError};
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
@@ -67,6 +68,10 @@ pub struct StopReplay {
     /// when a session is one stop).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub earlier: Vec<EarlierStop>,
+    /// The session's refused and abandoned stops (a session of several), listed in the
+    /// calibration file's `[[stops]]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missed: Vec<MissedStop>,
 }
 
 /// An earlier stop of a session of several, as the session's last stop records it.
@@ -228,6 +233,7 @@ pub fn calibrate_recorded_stop(
     config: CalibrationConfig,
 ) -> Result<Calibration, StopCalibrationError> {
     let (records, _) = pos_records_from_bytes(pos_bytes, pos_week)?;
+    let options = config.multi_stop_options();
     let mut calibrator = Calibrator::new(config, survey);
     for scans in stops {
         match scans {
@@ -241,7 +247,7 @@ pub fn calibrate_recorded_stop(
             }
         }
     }
-    Ok(calibrator.solve_session(&onesite_core::solver::MultiStopOptions::default())?)
+    Ok(calibrator.solve_session(&options)?)
 }
 
 /// One stop of a session, calibrated again.
@@ -377,6 +383,13 @@ pub fn replay_session(
             calibrate_recorded_stop(&all, pos, record.pos_week, survey, record.calibration).map(
                 |mut c| {
                     c.stop_scan_s = stop_scan_s;
+                    let numbers: Vec<u32> = record
+                        .earlier
+                        .iter()
+                        .map(|e| e.stop)
+                        .chain([record.stop])
+                        .collect();
+                    c.list_missed_stops(&numbers, &record.missed);
                     c
                 },
             );

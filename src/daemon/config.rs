@@ -431,6 +431,36 @@ pub struct CalibrationSettings {
     /// Largest fraction of a scene's echoes allowed without a locked GPS time (holdover after
     /// a corrupted PPS record); default 1e-4.
     pub max_unlocked_fraction: Option<f64>,
+    /// `[calibration.datum]`: the site datum offset of a session of several stops.
+    #[serde(default)]
+    pub datum: DatumConfig,
+}
+
+/// `[calibration.datum]`: how a session's joint adjustment treats the offset between the
+/// survey's datum and the POS's (the minimum heading spread is `[site] heading_spread_deg`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, default)]
+pub struct DatumConfig {
+    /// Estimate the horizontal offset when the stops' headings make it separable.
+    pub estimate_horizontal: bool,
+    /// Prior standard deviation of the vertical offset, m (the lever arm's z sigma carries it).
+    pub vertical_prior_sigma_m: f64,
+    /// Largest condition number of the joint adjustment for the horizontal offset.
+    pub max_condition: f64,
+    /// Largest accuracy standard deviation of the horizontal offset, m.
+    pub max_sigma_m: f64,
+}
+
+impl Default for DatumConfig {
+    fn default() -> Self {
+        let d = crate::calib::joint::DatumSettings::default();
+        Self {
+            estimate_horizontal: d.estimate_horizontal,
+            vertical_prior_sigma_m: d.vertical_prior_sigma_m,
+            max_condition: d.max_condition,
+            max_sigma_m: d.max_sigma_m,
+        }
+    }
 }
 
 /// Output folders.
@@ -606,6 +636,33 @@ impl Config {
                     key,
                     source,
                 });
+            }
+        }
+        let datum = &self.calibration.datum;
+        for (key, v, max) in [
+            (
+                "calibration.datum.vertical_prior_sigma_m",
+                datum.vertical_prior_sigma_m,
+                10.0,
+            ),
+            ("calibration.datum.max_sigma_m", datum.max_sigma_m, 10.0),
+            ("calibration.datum.max_condition", datum.max_condition, 1e12),
+            (
+                "site.heading_spread_deg",
+                self.site.heading_spread_deg,
+                180.0,
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return Err(invalid(
+                    key,
+                    v.to_string(),
+                    match key {
+                        "site.heading_spread_deg" => "must be above 0 and at most 180 deg",
+                        "calibration.datum.max_condition" => "must be above 0 and at most 1e12",
+                        _ => "must be above 0 and at most 10 m",
+                    },
+                ));
             }
         }
         if self.sessions.keep == Some(0) {
@@ -872,6 +929,40 @@ calibration_file = "calibration.toml"
             ),
             "{err}"
         );
+    }
+
+    #[test]
+    fn the_datum_settings_parse_and_are_checked() {
+        let c = Config::parse(GOOD, Path::new("x.toml")).unwrap();
+        assert!(c.calibration.datum.estimate_horizontal);
+        assert_eq!(c.calibration.datum.vertical_prior_sigma_m, 0.02);
+        let text = format!(
+            "{GOOD}\n[calibration.datum]\nestimate_horizontal = false\nvertical_prior_sigma_m = 0.05\n"
+        );
+        let d = Config::parse(&text, Path::new("x.toml"))
+            .unwrap()
+            .calibration
+            .datum;
+        assert!(!d.estimate_horizontal);
+        assert_eq!(d.vertical_prior_sigma_m, 0.05);
+        for (key, line) in [
+            (
+                "calibration.datum.vertical_prior_sigma_m",
+                "[calibration.datum]\nvertical_prior_sigma_m = 0\n",
+            ),
+            (
+                "calibration.datum.max_condition",
+                "[calibration.datum]\nmax_condition = nan\n",
+            ),
+        ] {
+            let err = Config::parse(&format!("{GOOD}\n{line}"), Path::new("x.toml")).unwrap_err();
+            assert!(
+                matches!(&err, ConfigError::Invalid { key: k, .. } if *k == key),
+                "{err}"
+            );
+        }
+        let typo = format!("{GOOD}\n[calibration.datum]\nvertical_prior_m = 0.05\n");
+        assert!(Config::parse(&typo, Path::new("x.toml")).is_err());
     }
 
     #[test]

@@ -11,8 +11,8 @@ use std::time::Duration;
 use nalgebra::Vector3;
 use onesite_acquisition::{
     Acquisition, AcquisitionConfig, CalibrationSummary, Command, Event, ExternalError, FineScan,
-    Link, NavSample, Notice, ScanId, ScanPattern, ScannerClock, SceneReport, SessionPlan,
-    SessionStop, StopId, StopOutcome, StopRecord, StopThresholds,
+    Link, MissedStop, NavSample, Notice, ScanId, ScanPattern, ScannerClock, SceneReport,
+    SessionPlan, SessionStop, StopId, StopOutcome, StopRecord, StopThresholds,
 };
 use onesite_core::geodesy::Geodetic;
 use onesite_core::GpsTime;
@@ -40,7 +40,7 @@ use crate::calib::fine::{find_targets, FineWindow};
 use crate::calib::session_replay::{calibrate_recorded_stop, EarlierStop, StopReplay, StopScans};
 use crate::calib::site::SiteError;
 use crate::calib::{
-    Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
+    self, Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
 };
 use crate::extract::Threshold;
 use crate::scan::ScanConfig;
@@ -242,6 +242,14 @@ pub async fn run(
         ..CalibrationConfig::default()
     };
     calib_config.max_unlocked_fraction = config.calibration.max_unlocked_fraction.unwrap_or(1e-4);
+    let datum = config.calibration.datum;
+    calib_config.datum = crate::calib::joint::DatumSettings {
+        estimate_horizontal: datum.estimate_horizontal,
+        min_heading_spread_deg: config.site.heading_spread_deg,
+        max_condition: datum.max_condition,
+        max_sigma_m: datum.max_sigma_m,
+        vertical_prior_sigma_m: datum.vertical_prior_sigma_m,
+    };
     if let Some(db) = config.calibration.threshold_db {
         calib_config.extract.threshold = match calib_config.extract.threshold {
             Threshold::Amplitude { .. } => Threshold::Amplitude { min_db: db },
@@ -840,7 +848,8 @@ impl Hub {
                     window,
                     fine,
                     earlier,
-                } => self.calibrate(stop, scan, window, fine, earlier),
+                    missed,
+                } => self.calibrate(stop, scan, window, fine, earlier, &missed),
                 Command::WriteCalibration { stop } => self.write_calibration(stop),
                 Command::Log(notice) => self.notice(notice).await,
                 Command::SessionOver {
@@ -978,7 +987,9 @@ impl Hub {
         window: (GpsTime, GpsTime),
         fine: Vec<FineScan>,
         earlier: Vec<SessionStop>,
+        missed: &[MissedStop],
     ) {
+        let missed: Vec<calib::joint::MissedStop> = missed.iter().map(missed_row).collect();
         let scenes = std::mem::take(&mut self.scenes);
         let mut parts: Vec<StopPart> = earlier
             .iter()
@@ -1024,7 +1035,8 @@ impl Hub {
         let week = self.week;
         let survey = self.survey.clone();
         let config = self.calib_config;
-        self.record_stop(&parts, &scenes, &scan_s);
+        self.record_stop(&parts, &scenes, &scan_s, &missed);
+        let numbers: Vec<u32> = parts.iter().map(|p| p.stop.0).collect();
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
@@ -1057,6 +1069,7 @@ impl Hub {
                 calibrate_recorded_stop(&scans, &bytes, week, survey, config)
                     .map(|mut c| {
                         c.stop_scan_s = stop_scan_s;
+                        c.list_missed_stops(&numbers, &missed);
                         c
                     })
                     .map_err(|e| e.to_string())
@@ -1075,6 +1088,7 @@ impl Hub {
         parts: &[StopPart],
         scenes: &HashMap<ScanId, Scene>,
         scan_s: &[Option<f64>],
+        missed: &[calib::joint::MissedStop],
     ) {
         let Some((last, earlier_parts)) = parts.split_last() else {
             return;
@@ -1157,6 +1171,7 @@ impl Hub {
             windows: last.windows.iter().map(|(_, w)| w.clone()).collect(),
             stop_scan_s: scan_s.last().copied().flatten(),
             earlier,
+            missed: missed.to_vec(),
         };
         let text = match record.to_toml() {
             Ok(t) => t,
@@ -1540,4 +1555,24 @@ pub fn rfc3339(unix_ns: i64) -> String {
                 .ok()
         })
         .unwrap_or_else(|| "1970-01-01T00:00:00Z".into())
+}
+
+/// A refused or abandoned stop of the session as the calibration file lists it.
+fn missed_row(m: &MissedStop) -> calib::joint::MissedStop {
+    let (status, reason) = match &m.outcome {
+        StopOutcome::Abandoned(a) => (calib::joint::StopStatus::Abandoned, a.to_string()),
+        StopOutcome::Refused(r) => (calib::joint::StopStatus::Refused, r.to_string()),
+        other => (calib::joint::StopStatus::Refused, other.to_string()),
+    };
+    calib::joint::MissedStop {
+        stop: m.stop.0,
+        status,
+        reason,
+        gps_time: m.window.map_or([0, 0], |(a, b)| [a.ns(), b.ns()]),
+        heading_deg: if m.heading_rad.is_finite() {
+            m.heading_rad.to_degrees().rem_euclid(360.0)
+        } else {
+            0.0
+        },
+    }
 }
