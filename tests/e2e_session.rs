@@ -1,25 +1,52 @@
 //! A calibration session of three stops at headings 120 deg apart, over the real loopback
 //! sockets: the daemon keeps the first two stops and tells the operator where to stop next,
-//! adjusts all three with the site's datum offset after the third, and `calibrate --session`
-//! replays it to the same numbers.
+//! refuses a stop the vehicle drives off from without ending the session, adjusts all three
+//! with the site's datum offset after the third, lists the refused stop in `[[stops]]`, and
+//! `calibrate --session` replays it to the same numbers.
 #![cfg(feature = "demo")]
 
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
+use onesite::calib::joint::StopStatus;
 use onesite::calib::session_replay::replay_session;
 use onesite::daemon::clock::SystemClock;
 use onesite::daemon::run::{run, RunOptions};
-use onesite::demo::{daemon_config, demo_session, prepare_site};
+use onesite::demo::{daemon_config, prepare_site};
 use onesite_acquisition::StopOutcome;
-use onesite_sim::scenario::Scenario;
+use onesite_acquisition::{Refusal, SessionPlan};
+use onesite_sim::scenario::{Scenario, Segment, SegmentKind};
 use tokio_util::sync::CancellationToken;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/three-stops.toml");
-    let sc = Scenario::from_file(&path).unwrap();
+    let mut sc = Scenario::from_file(&path).unwrap();
+    // Halfway through the turn after the first stop, a stop of 10 s: the daemon settles,
+    // starts the coarse scan, and the vehicle drives off during it.
+    let first = sc
+        .vehicle
+        .segments
+        .iter()
+        .position(|s| s.calibration)
+        .unwrap();
+    let turn = sc.vehicle.segments[first + 1].clone();
+    assert!(matches!(turn.kind, SegmentKind::Drive) && turn.yaw_rate_deg_s != 0.0);
+    let half = Segment {
+        duration_s: turn.duration_s / 2.0,
+        ..turn
+    };
+    let short = Segment {
+        kind: SegmentKind::Stop,
+        duration_s: 10.0,
+        speed_mps: 0.0,
+        yaw_rate_deg_s: 0.0,
+        calibration: false,
+    };
+    sc.vehicle
+        .segments
+        .splice(first + 1..first + 2, [half.clone(), short, half]);
     let (seed, speed) = (sc.seed, 12.0);
     let dir = tempfile::tempdir().unwrap();
     let site = prepare_site(&sc, seed, dir.path()).unwrap();
@@ -36,7 +63,11 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     });
     let options = RunOptions {
         session_name: "s".into(),
-        session: demo_session(&sc),
+        // one calibration, whatever number of stops it takes
+        session: SessionPlan {
+            calibrations: Some(1),
+            stops: None,
+        },
         ..RunOptions::default()
     };
     let outcome = run(config, Arc::new(SystemClock), options, cancel)
@@ -46,14 +77,17 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     sims.shutdown().await;
 
     let outcomes: Vec<&StopOutcome> = outcome.stops.iter().map(|s| &s.outcome).collect();
-    assert_eq!(
-        outcomes,
-        [
-            &StopOutcome::Kept { kept: 1, of: 3 },
-            &StopOutcome::Kept { kept: 2, of: 3 },
-            &StopOutcome::Done
-        ],
-        "{:?}",
+    assert!(
+        matches!(
+            outcomes[..],
+            [
+                &StopOutcome::Kept { kept: 1, of: 3 },
+                &StopOutcome::Refused(Refusal::MovedDuringScan { .. }),
+                &StopOutcome::Kept { kept: 2, of: 3 },
+                &StopOutcome::Done
+            ]
+        ),
+        "{outcomes:?} {:?}",
         outcome.failures()
     );
     let (cal, _) = outcome.calibration.as_ref().expect("no calibration");
@@ -96,7 +130,25 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
         sig[2]
     );
     let file = cal.to_file("2026-12-17T00:00:00Z", "three stops");
-    assert_eq!(file.stops.len(), 3);
+    let statuses: Vec<StopStatus> = file.stops.iter().map(|s| s.status).collect();
+    assert_eq!(
+        statuses,
+        [
+            StopStatus::Done,
+            StopStatus::Refused,
+            StopStatus::Done,
+            StopStatus::Done
+        ]
+    );
+    let refused = &file.stops[1];
+    let reason = refused.reason.as_deref().unwrap_or_default();
+    assert!(reason.contains("moved"), "{reason}");
+    assert!((refused.heading_deg - 30.0).abs() < 5.0, "{refused:?}");
+    assert!(file.stops[0].gps_time[1] < refused.gps_time[0]);
+    assert!(refused.gps_time[1] < file.stops[2].gps_time[0]);
+    // the targets of the third stop name its session index
+    assert!(file.targets.iter().any(|t| t.stop == 3));
+    assert!(file.targets.iter().all(|t| t.stop != 1));
     assert!(file.datum.is_some());
 
     // Offline: the last stop's file holds the two earlier stops, and replays to the same numbers.
@@ -111,4 +163,7 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
         "offline differs by {dl} m, {da} rad"
     );
     assert_eq!(offline.datum, cal.datum);
+    let offline_file = offline.to_file("2026-12-17T00:00:00Z", "three stops");
+    assert_eq!(offline_file.stops, file.stops);
+    assert_eq!(offline_file.targets, file.targets);
 }
