@@ -1,7 +1,6 @@
 //! `onesite calibrate`: the one-site calibration from recorded captures, through the same
 //! library path as the daemon ([`crate::calib::Calibrator`]).
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -190,7 +189,24 @@ fn created_time(args: &CalibrateArgs) -> anyhow::Result<String> {
 /// the output in stop order as the daemon wrote them (earlier ones go to `history/`).
 fn run_session(dir: &Path, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let created = created_time(args)?;
-    let stops = replay_session(dir, |_, _| {})?;
+    let mut bar: Option<(PathBuf, super::progress::FileProgress)> = None;
+    let stops = replay_session(dir, |path, n| {
+        if bar.as_ref().is_none_or(|(p, _)| p != path) {
+            if let Some((_, old)) = bar.take() {
+                old.finish();
+            }
+            bar = Some((
+                path.to_owned(),
+                super::progress::FileProgress::of_file(path, true),
+            ));
+        }
+        if let Some((_, b)) = &bar {
+            b.set(n);
+        }
+    })?;
+    if let Some((_, b)) = bar {
+        b.finish();
+    }
     let mut written = 0;
     for stop in &stops {
         let r = &stop.record;
@@ -279,27 +295,10 @@ fn read_one_scene(
     buffer: SceneBufferConfig,
 ) -> anyhow::Result<crate::calib::Scene> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let bar = indicatif::ProgressBar::new(len);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{msg} [{bar:40}] {bytes}/{total_bytes} ({eta})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar.set_message(path.display().to_string());
-        bar
-    });
-    let (scene, errors) = read_scene(file, scan, buffer, |n| {
-        if let Some(b) = &bar {
-            b.set_position(n);
-        }
-    })
-    .with_context(|| format!("reading {}", path.display()))?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let bar = super::progress::FileProgress::of_file(path, true);
+    let (scene, errors) = read_scene(file, scan, buffer, |n| bar.set(n))
+        .with_context(|| format!("reading {}", path.display()))?;
+    bar.finish();
     if errors > 0 {
         eprintln!("{}: {errors} packets could not be decoded", path.display());
     }

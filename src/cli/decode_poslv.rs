@@ -54,11 +54,14 @@ pub fn run(args: DecodePoslvArgs) -> anyhow::Result<ExitCode> {
     let file = File::open(&args.file).with_context(|| format!("cannot open {name}"))?;
     let stdout = std::io::stdout();
     let mut out = Output::new(BufWriter::with_capacity(1 << 16, stdout.lock()));
+    let bar =
+        super::progress::FileProgress::of_file(&args.file, super::progress::stdout_redirected());
     let extra = if args.pcap {
         decode_pcap(file, &name, &mut out)?
     } else {
-        decode_raw(file, &name, &mut out)?
+        decode_raw(file, &name, &mut out, &bar)?
     };
+    bar.finish();
     out.flush()?;
     eprintln!("{}", out.summary(&name, &extra));
     if out.stats.frames == 0 {
@@ -70,7 +73,12 @@ pub fn run(args: DecodePoslvArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn decode_raw(mut file: File, name: &str, out: &mut Output<impl Write>) -> anyhow::Result<String> {
+fn decode_raw(
+    mut file: File,
+    name: &str,
+    out: &mut Output<impl Write>,
+    bar: &super::progress::FileProgress,
+) -> anyhow::Result<String> {
     let mut framer = Framer::new();
     let mut buf = BytesMut::with_capacity(1 << 16);
     let mut chunk = vec![0u8; 1 << 16];
@@ -83,6 +91,7 @@ fn decode_raw(mut file: File, name: &str, out: &mut Output<impl Write>) -> anyho
         if n == 0 {
             break;
         }
+        bar.add(n as u64);
         buf.extend_from_slice(&chunk[..n]);
         if !out.drain(None, || framer.decode(&mut buf))? {
             break;

@@ -128,10 +128,17 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         }
         pos
     };
+    // The bar shares the terminal only with the summary, not with the lines on stdout.
+    let bar = super::progress::FileProgress::of_file(
+        &args.file,
+        mode == Mode::Summary || super::progress::stdout_redirected(),
+    );
     let read = read_ahead(&mut file, READ_BUFFER, |piece| {
+        bar.add(piece.len() as u64);
         feeder.feed(piece, |data| decode(&mut run, data, false));
     });
     feeder.finish(|data| decode(&mut run, data, true));
+    bar.finish();
     let written = (|| -> std::io::Result<()> {
         if let Some(e) = failed {
             return Err(e);

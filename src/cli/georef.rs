@@ -9,7 +9,6 @@
 //! file, timed with the week of POS Group 3 (or `--week`). Point source id: the stop number
 //! (session) or the `--scene` index (0-based).
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -179,7 +178,7 @@ fn write_cloud(
         let input = std::fs::File::open(&job.scan)
             .with_context(|| format!("opening {}", job.scan.display()))?;
         let len = input.metadata().map(|m| m.len()).unwrap_or(0);
-        let bar = progress_bar(&job.scan, len);
+        let bar = super::progress::FileProgress::new(&job.scan, len, true);
         let mut sink = GeorefSink {
             mounting: *mounting,
             trajectory: &mut trajectories[job.trajectory],
@@ -191,15 +190,9 @@ fn write_cloud(
             stats: GeorefStats::default(),
             failed: None,
         };
-        let stats = georef_stream(input, job.config, &mut sink, |n| {
-            if let Some(b) = &bar {
-                b.set_position(n);
-            }
-        })
-        .with_context(|| format!("{}", job.scan.display()))?;
-        if let Some(b) = bar {
-            b.finish_and_clear();
-        }
+        let stats = georef_stream(input, job.config, &mut sink, |n| bar.set(n))
+            .with_context(|| format!("{}", job.scan.display()))?;
+        bar.finish();
         eprintln!("{}: {}", job.scan.display(), stats_line(&stats));
         total.add(&stats);
     }
@@ -231,20 +224,6 @@ fn stats_line(s: &GeorefStats) -> String {
         }
     }
     line
-}
-
-fn progress_bar(path: &Path, len: u64) -> Option<indicatif::ProgressBar> {
-    std::io::stderr().is_terminal().then(|| {
-        let bar = indicatif::ProgressBar::new(len);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{msg} [{bar:40}] {bytes}/{total_bytes} ({eta})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar.set_message(path.display().to_string());
-        bar
-    })
 }
 
 fn scene_jobs(args: &GeorefArgs) -> anyhow::Result<(Vec<Trajectory>, Vec<Job>)> {

@@ -11,6 +11,7 @@ pub mod decode_rxp;
 pub mod demo;
 pub mod fit;
 pub mod georef;
+pub mod progress;
 pub mod report;
 pub mod residual_table;
 pub mod run_daemon;
