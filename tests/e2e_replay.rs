@@ -174,4 +174,31 @@ async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session()
     assert_eq!(a.uncertainty, b.uncertainty);
     assert_eq!(a.quality, b.quality);
     assert_eq!(a.targets, b.targets);
+    // The live file names what it was calibrated from (recordings by their SHA-256 as
+    // written, the POS bytes decoded, the site's copy), the scanner's identity and the site's
+    // tolerances; the replay, hashing the session's files, lists the same.
+    let roles: Vec<&str> = a.inputs.files.iter().map(|f| f.role.as_str()).collect();
+    assert_eq!(roles[0], "scene 0", "{roles:?}");
+    assert!(
+        roles.iter().any(|r| r.starts_with("scene 0 fine window")),
+        "{roles:?}"
+    );
+    assert!(
+        roles.iter().any(|r| r.starts_with("pos (bytes ")),
+        "{roles:?}"
+    );
+    assert!(roles.contains(&"site"), "{roles:?}");
+    for f in &a.inputs.files {
+        assert_eq!(f.sha256.len(), 64, "{f:?}");
+        assert!(f.bytes > 0, "{f:?}");
+        if f.role.starts_with("scene") {
+            let on_disk = std::fs::metadata(session.join(&f.path)).unwrap().len();
+            assert_eq!(f.bytes, on_disk, "{f:?}");
+        }
+    }
+    let scanner = a.inputs.stops[0].scanner.as_deref().unwrap_or_default();
+    assert!(scanner.contains("VZ-400"), "{scanner:?}");
+    assert!(a.tolerances.is_some());
+    assert_eq!(a.inputs, b.inputs);
+    assert_eq!(a.tolerances, b.tolerances);
 }

@@ -256,6 +256,10 @@ pub struct Calibration {
     pub missed: Vec<super::joint::MissedStop>,
     /// The adjusted stops' numbers, in the order of `stops` (set with `missed`).
     pub session_numbers: Vec<u32>,
+    /// The files calibrated from, when the caller recorded them (`[[inputs.files]]`).
+    pub inputs: Vec<super::provenance::InputFile>,
+    /// Each stop's scanner identity from its stream's `header`, when the caller read it.
+    pub scanner_identity: Vec<Option<String>>,
 }
 
 fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
@@ -517,6 +521,8 @@ impl Calibrator {
             joint_stops: Vec::new(),
             missed: Vec::new(),
             session_numbers: Vec::new(),
+            inputs: Vec::new(),
+            scanner_identity: Vec::new(),
         })
     }
 

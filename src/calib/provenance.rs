@@ -151,7 +151,12 @@ impl RejectedClusterRow {
 }
 
 /// Bytes of a scene's start searched for its `header` packet (it is the first packet).
-const HEADER_SEARCH_BYTES: usize = 1 << 20;
+pub(crate) const HEADER_SEARCH_BYTES: usize = 1 << 20;
+
+/// Lowercase hex of a digest.
+pub fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
 
 /// Size and SHA-256 of a file, and its first bytes (up to [`HEADER_SEARCH_BYTES`]).
 fn digest(path: &Path) -> io::Result<(u64, String, Vec<u8>)> {
@@ -174,18 +179,23 @@ fn digest(path: &Path) -> io::Result<(u64, String, Vec<u8>)> {
         }
         total += n as u64;
     }
-    let hex = hasher
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    Ok((total, hex, head))
+    Ok((total, hex(&hasher.finalize()), head))
 }
 
 impl InputFile {
     /// Reads the file to record its size and SHA-256.
     pub fn read(role: &str, path: &Path) -> io::Result<Self> {
         Ok(Self::read_with_head(role, path)?.0)
+    }
+
+    /// A row for bytes held in memory (`path` names where they came from).
+    pub fn of_bytes(role: &str, path: &str, bytes: &[u8]) -> Self {
+        Self {
+            role: role.to_owned(),
+            path: path.to_owned(),
+            bytes: bytes.len() as u64,
+            sha256: hex(&Sha256::digest(bytes)),
+        }
     }
 
     /// [`InputFile::read`], also returning the file's first bytes.

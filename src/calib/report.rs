@@ -84,12 +84,17 @@ impl Calibration {
             tolerances: None,
             inputs: InputsSection {
                 pos_identity: None,
-                files: Vec::new(),
+                files: self.inputs.clone(),
                 stops: self
                     .stop_inputs()
                     .into_iter()
                     .map(|s| StopInput {
                         stop: index_of(s.stop as usize),
+                        scanner: self
+                            .scanner_identity
+                            .get(s.stop as usize)
+                            .cloned()
+                            .flatten(),
                         ..s
                     })
                     .collect(),

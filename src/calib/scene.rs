@@ -307,12 +307,38 @@ pub struct Scene {
 /// Writes the raw RXP bytes of a scene to disk as they arrive. The bytes go to
 /// `<path>.partial`, renamed to `path` by [`RawSceneRecorder::finish`] after an fsync, so a
 /// file at `path` is always a whole scene.
-#[derive(Debug)]
 pub struct RawSceneRecorder {
     out: BufWriter<File>,
     partial: PathBuf,
     path: PathBuf,
     bytes: u64,
+    /// SHA-256 of the bytes so far: the calibration file names its inputs by their hash, and
+    /// hashing as the bytes pass costs nothing after the scan.
+    hasher: sha2::Sha256,
+    /// The first bytes, where the scanner's `header` packet is.
+    head: Vec<u8>,
+}
+
+impl std::fmt::Debug for RawSceneRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RawSceneRecorder")
+            .field("path", &self.path)
+            .field("bytes", &self.bytes)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A recording renamed into place.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedRecording {
+    /// Where it is.
+    pub path: PathBuf,
+    /// Its size, bytes.
+    pub bytes: u64,
+    /// SHA-256 of the whole file, lowercase hex.
+    pub sha256: String,
+    /// The scanner's identity from the stream's `header` packet (type, serial), if it had one.
+    pub scanner: Option<String>,
 }
 
 impl RawSceneRecorder {
@@ -331,6 +357,8 @@ impl RawSceneRecorder {
             partial,
             path: path.to_owned(),
             bytes: 0,
+            hasher: sha2::Digest::new(),
+            head: Vec::new(),
         })
     }
 
@@ -338,6 +366,9 @@ impl RawSceneRecorder {
     pub fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.out.write_all(bytes)?;
         self.bytes += bytes.len() as u64;
+        sha2::Digest::update(&mut self.hasher, bytes);
+        let room = super::provenance::HEADER_SEARCH_BYTES.saturating_sub(self.head.len());
+        self.head.extend_from_slice(&bytes[..bytes.len().min(room)]);
         Ok(())
     }
 
@@ -346,13 +377,19 @@ impl RawSceneRecorder {
         self.bytes
     }
 
-    /// Flushes, syncs and renames the file into place; returns its path and size.
-    pub fn finish(self) -> io::Result<(PathBuf, u64)> {
+    /// Flushes, syncs and renames the file into place; returns its path, size, hash and the
+    /// scanner's identity.
+    pub fn finish(self) -> io::Result<FinishedRecording> {
         let file = self.out.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
         drop(file);
         std::fs::rename(&self.partial, &self.path)?;
-        Ok((self.path, self.bytes))
+        Ok(FinishedRecording {
+            path: self.path,
+            bytes: self.bytes,
+            sha256: super::provenance::hex(&sha2::Digest::finalize(self.hasher)),
+            scanner: super::provenance::rxp_identity(&self.head),
+        })
     }
 }
 
@@ -429,7 +466,11 @@ mod tests {
         rec.write(b"\xff\xff\xff\xfeabc").unwrap();
         rec.write(b"def").unwrap();
         assert!(!path.exists());
-        let (p, n) = rec.finish().unwrap();
+        let done = rec.finish().unwrap();
+        let (p, n) = (done.path.clone(), done.bytes);
+        let on_disk = std::fs::read(&p).unwrap();
+        let want = super::super::provenance::hex(&sha2::Digest::digest(&on_disk));
+        assert_eq!(done.sha256, want);
         assert_eq!((p.as_path(), n), (path.as_path(), 10));
         assert_eq!(std::fs::read(&path).unwrap(), b"\xff\xff\xff\xfeabcdef");
         assert!(!dir.path().join("stop.rxp.partial").exists());

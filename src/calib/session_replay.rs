@@ -21,6 +21,7 @@ use super::fine::FineWindow;
 use super::joint::MissedStop;
 use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
 use super::pos_input::{pos_records_from_bytes, PosInputError};
+use super::provenance::InputFile;
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
 use super::scene_rxp::{read_scene_gated, FrameGate};
 use super::site::{SiteError, SiteFile, SurveyedTarget};
@@ -250,6 +251,77 @@ pub fn calibrate_recorded_stop(
     Ok(calibrator.solve_session(&options)?)
 }
 
+/// The POS bytes a session's calibration decoded, as `[[inputs.files]]` lists them.
+pub fn pos_input(pos_name: &str, range: [u64; 2], bytes: &[u8]) -> InputFile {
+    InputFile::of_bytes(
+        &format!("pos (bytes {} to {} of {pos_name})", range[0], range[1]),
+        pos_name,
+        bytes,
+    )
+}
+
+/// The site file's copy in the session folder and its survey CSV's (relative to it), hashed,
+/// named by their paths in the folder.
+pub fn site_inputs(dir: &Path, site: &str, survey_csv: Option<&Path>) -> Vec<InputFile> {
+    let csv = survey_csv
+        .filter(|p| p.is_relative())
+        .map(|p| p.display().to_string());
+    [("site", Some(site.to_owned())), ("survey csv (site)", csv)]
+        .into_iter()
+        .filter_map(|(role, name)| {
+            let name = name?;
+            match InputFile::read(role, &dir.join(&name)) {
+                Ok(row) => Some(InputFile { path: name, ..row }),
+                Err(e) => {
+                    tracing::warn!(file = %name, error = %e, "cannot hash an input");
+                    None
+                }
+            }
+        })
+        .collect()
+}
+
+/// The role of a stop's recording in `[[inputs.files]]`: its panorama or coarse panorama, or
+/// the fine window of a target.
+pub fn scene_role(stop: usize, window: Option<&FineWindow>) -> String {
+    match window {
+        None => format!("scene {stop}"),
+        Some(w) => format!("scene {stop} fine window {}", w.target),
+    }
+}
+
+/// The recordings of the stops of `record` (its earlier stops first), hashed, and each stop's
+/// scanner identity (its first recording's `header`).
+fn recorded_inputs(dir: &Path, record: &StopReplay) -> (Vec<InputFile>, Vec<Option<String>>) {
+    let stops = record
+        .earlier
+        .iter()
+        .map(|e| (&e.scans, &e.windows))
+        .chain([(&record.scans, &record.windows)]);
+    let mut files = Vec::new();
+    let mut scanners = Vec::new();
+    for (k, (scans, windows)) in stops.enumerate() {
+        let mut identity = None;
+        for (j, name) in scans.iter().enumerate() {
+            let window = j.checked_sub(1).and_then(|w| windows.get(w));
+            match InputFile::read_with_head(&scene_role(k, window), &dir.join(name)) {
+                Ok((row, head)) => {
+                    if j == 0 {
+                        identity = super::provenance::rxp_identity(&head);
+                    }
+                    files.push(InputFile {
+                        path: name.clone(),
+                        ..row
+                    });
+                }
+                Err(e) => tracing::warn!(file = %name, error = %e, "cannot hash an input"),
+            }
+        }
+        scanners.push(identity);
+    }
+    (files, scanners)
+}
+
 /// One stop of a session, calibrated again.
 #[derive(Debug)]
 pub struct ReplayedStop {
@@ -257,6 +329,8 @@ pub struct ReplayedStop {
     pub record: StopReplay,
     /// The site's name.
     pub site_name: String,
+    /// The site file's `[tolerances]` (the defaults when it has none).
+    pub tolerances: super::provenance::Tolerances,
     /// The statistics of each scene read.
     pub scenes: Vec<SceneStats>,
     /// Packets of the recordings that could not be decoded.
@@ -390,12 +464,18 @@ pub fn replay_session(
                         .chain([record.stop])
                         .collect();
                     c.list_missed_stops(&numbers, &record.missed);
+                    let (mut files, scanners) = recorded_inputs(dir, &record);
+                    files.push(pos_input(&record.pos, record.pos_bytes, pos));
+                    files.extend(site_inputs(dir, &record.site, site.survey_csv.as_deref()));
+                    c.inputs = files;
+                    c.scanner_identity = scanners;
                     c
                 },
             );
         drop(all);
         out.push(ReplayedStop {
             site_name: site.name.clone(),
+            tolerances: site.tolerances.unwrap_or_default(),
             scenes: scenes.into_iter().map(|s| s.stats).collect(),
             decode_errors,
             window_matches,

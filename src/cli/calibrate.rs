@@ -237,7 +237,8 @@ fn run_session(dir: &Path, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
                 continue;
             }
         };
-        let file = calibration.to_file(&created, &stop.site_name);
+        let mut file = calibration.to_file(&created, &stop.site_name);
+        file.tolerances = Some(stop.tolerances);
         let previous = file
             .write_atomic(&args.output)
             .with_context(|| format!("writing {}", args.output.display()))?;

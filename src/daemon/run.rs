@@ -37,7 +37,12 @@ use super::session::{Event as LogEvent, EventLine, Session, SessionError};
 use super::status::Status;
 use super::writer::{FileHandle, WriteFailure, Writer};
 use crate::calib::fine::{find_targets, FineWindow};
-use crate::calib::session_replay::{calibrate_recorded_stop, EarlierStop, StopReplay, StopScans};
+use crate::calib::provenance::InputFile;
+use crate::calib::scene::FinishedRecording;
+use crate::calib::session_replay::{
+    calibrate_recorded_stop, pos_input, scene_role, site_inputs as session_site_inputs,
+    EarlierStop, StopReplay, StopScans,
+};
 use crate::calib::site::SiteError;
 use crate::calib::{
     self, Calibration, CalibrationConfig, Scene, SceneBufferConfig, SiteFile, SurveyedTarget,
@@ -159,6 +164,12 @@ struct Hub {
     site_copy: Option<String>,
     /// How each finished recording replays: (file name, replay).
     replays: HashMap<ScanId, (String, ReplayInfo)>,
+    /// Each finished recording's size, hash and scanner identity.
+    recorded: HashMap<ScanId, FinishedRecording>,
+    /// The session folder, the site file's copy there and its survey CSV (relative to it).
+    site_inputs: (PathBuf, String, Option<PathBuf>),
+    /// The site file's `[tolerances]` (the defaults when it has none).
+    tolerances: crate::calib::provenance::Tolerances,
     core: Acquisition,
     status: Status,
     site_name: String,
@@ -348,6 +359,12 @@ pub async fn run(
         },
         ..Status::default()
     };
+    let site_inputs = (
+        session.folder().to_owned(),
+        site_copy.clone().unwrap_or_default(),
+        site.survey_csv.clone(),
+    );
+
     let mut hub = Hub {
         phase_started_ns: clock.now_ns(),
         gnss_model: config
@@ -369,8 +386,11 @@ pub async fn run(
         nmea_capture,
         pos_ring: Vec::new(),
         pos_bytes: 0,
+        site_inputs,
+        tolerances: site.tolerances.unwrap_or_default(),
         site_copy,
         replays: HashMap::new(),
+        recorded: HashMap::new(),
         status,
         site_name: site.name.clone(),
         site_origin,
@@ -726,16 +746,22 @@ impl Hub {
             ScannerEvent::SceneComplete {
                 scan,
                 scene,
-                raw_path,
-                raw_bytes,
+                recorded,
                 replay,
             } => {
-                tracing::info!(%scan, path = %raw_path.display(), raw_bytes, "scene complete");
-                let name = raw_path
+                tracing::info!(
+                    %scan,
+                    path = %recorded.path.display(),
+                    raw_bytes = recorded.bytes,
+                    "scene complete"
+                );
+                let name = recorded
+                    .path
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
                 self.replays.insert(scan, (name, replay));
+                self.recorded.insert(scan, recorded);
                 let s = &scene.stats;
                 let report = SceneReport {
                     echoes_timed: s.echoes_timed(),
@@ -1037,6 +1063,12 @@ impl Hub {
         let config = self.calib_config;
         self.record_stop(&parts, &scenes, &scan_s, &missed);
         let numbers: Vec<u32> = parts.iter().map(|p| p.stop.0).collect();
+        let (recordings, scanners) = self.recorded_inputs(&parts);
+        let site_inputs = self.site_inputs.clone();
+        let pos_range = [
+            self.pos_bytes.saturating_sub(self.pos_ring.len() as u64),
+            self.pos_bytes,
+        ];
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
@@ -1070,6 +1102,12 @@ impl Hub {
                     .map(|mut c| {
                         c.stop_scan_s = stop_scan_s;
                         c.list_missed_stops(&numbers, &missed);
+                        c.inputs = recordings;
+                        c.inputs.push(pos_input("pos.bin", pos_range, &bytes));
+                        let (folder, site, csv) = &site_inputs;
+                        c.inputs
+                            .extend(session_site_inputs(folder, site, csv.as_deref()));
+                        c.scanner_identity = scanners;
                         c
                     })
                     .map_err(|e| e.to_string())
@@ -1078,6 +1116,33 @@ impl Hub {
             .unwrap_or_else(|e| Err(format!("the calibration task failed: {e}")));
             let _ = tx.send(Completion::Calibrated { stop, result }).await;
         });
+    }
+
+    /// The recordings of `parts` as the calibration file lists them (in the session folder,
+    /// by file name), and each stop's scanner identity (its first recording's `header`).
+    fn recorded_inputs(&self, parts: &[StopPart]) -> (Vec<InputFile>, Vec<Option<String>>) {
+        let mut files = Vec::new();
+        let mut scanners = Vec::new();
+        for (k, p) in parts.iter().enumerate() {
+            let scans = std::iter::once((p.scan, scene_role(k, None)))
+                .chain(p.windows.iter().map(|(s, w)| (*s, scene_role(k, Some(w)))));
+            for (scan, role) in scans {
+                if let Some(r) = self.recorded.get(&scan) {
+                    files.push(InputFile {
+                        role,
+                        path: r
+                            .path
+                            .file_name()
+                            .map(|n| n.to_string_lossy().into_owned())
+                            .unwrap_or_default(),
+                        bytes: r.bytes,
+                        sha256: r.sha256.clone(),
+                    });
+                }
+            }
+            scanners.push(self.recorded.get(&p.scan).and_then(|r| r.scanner.clone()));
+        }
+        (files, scanners)
     }
 
     /// Writes `stop-NNN.toml` ([`StopReplay`]) of the session's last stop (with its earlier
@@ -1208,7 +1273,8 @@ impl Hub {
             });
             return;
         };
-        let file = cal.to_file(&rfc3339(self.clock.now_ns()), &self.site_name);
+        let mut file = cal.to_file(&rfc3339(self.clock.now_ns()), &self.site_name);
+        file.tolerances = Some(self.tolerances);
         let path = self.config.output.calibration_file.clone();
         let writer = self.writer.clone();
         let tx = self.done_tx.clone();

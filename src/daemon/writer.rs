@@ -16,6 +16,7 @@ use bytes::Bytes;
 use tokio::sync::{mpsc, oneshot};
 
 use super::session::{Capture, SessionError};
+use crate::calib::scene::FinishedRecording;
 use crate::calib::RawSceneRecorder;
 use crate::fsio;
 
@@ -37,7 +38,7 @@ enum Job {
     },
     FinishRecording {
         id: u64,
-        reply: oneshot::Sender<io::Result<(PathBuf, u64)>>,
+        reply: oneshot::Sender<io::Result<FinishedRecording>>,
     },
     Close {
         id: u64,
@@ -194,8 +195,8 @@ impl FileHandle {
         self.writer.send(Job::Append { id: self.id, bytes }).await
     }
 
-    /// Finishes a recording: flush, fsync, rename into place; its path and size.
-    pub async fn finish_recording(self) -> io::Result<(PathBuf, u64)> {
+    /// Finishes a recording: flush, fsync, rename into place; its path, size and hash.
+    pub async fn finish_recording(self) -> io::Result<FinishedRecording> {
         let (reply, wait) = oneshot::channel();
         self.writer
             .send(Job::FinishRecording { id: self.id, reply })
@@ -316,7 +317,8 @@ mod tests {
         let rec = w.recording(&dir.path().join("scan-001.rxp")).await.unwrap();
         rec.append(Bytes::from_static(b"abc")).await.unwrap();
         assert!(dir.path().join("scan-001.rxp.partial").exists());
-        let (path, n) = rec.finish_recording().await.unwrap();
+        let done = rec.finish_recording().await.unwrap();
+        let (path, n) = (done.path, done.bytes);
         assert_eq!(
             (path.file_name().unwrap().to_str().unwrap(), n),
             ("scan-001.rxp", 3)

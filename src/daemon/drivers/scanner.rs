@@ -16,6 +16,7 @@ use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
 use super::{LinkChange, ValidSpan};
+use crate::calib::scene::FinishedRecording;
 use crate::calib::scene_rxp::{push_echo_record, FrameGate};
 use crate::calib::{Scene, SceneBuffer, SceneBufferConfig};
 use crate::daemon::backoff::Backoff;
@@ -70,10 +71,8 @@ pub enum ScannerEvent {
         scan: ScanId,
         /// The buffered scene.
         scene: Box<Scene>,
-        /// The raw file.
-        raw_path: PathBuf,
-        /// Raw bytes written.
-        raw_bytes: u64,
+        /// The raw file: path, size, hash, the scanner's identity.
+        recorded: FinishedRecording,
         /// What decoding the file needs to give the live times.
         replay: ReplayInfo,
     },
@@ -516,13 +515,12 @@ async fn finish_recording(r: Recording, tx: &mpsc::Sender<ScannerEvent>) {
     let scan = r.scan;
     let replay = r.replay;
     match r.file.finish_recording().await {
-        Ok((raw_path, raw_bytes)) => {
+        Ok(recorded) => {
             let _ = tx
                 .send(ScannerEvent::SceneComplete {
                     scan,
                     scene: Box::new(scene),
-                    raw_path,
-                    raw_bytes,
+                    recorded,
                     replay,
                 })
                 .await;
