@@ -307,6 +307,37 @@ fn text_is_escaped_and_missing_records_are_said() {
 }
 
 #[test]
+fn a_coarse_fine_stop_shows_each_targets_fine_step_and_coarse_points() {
+    let f = fixture();
+    let mut file = CalibrationFile::read(&f.cal).unwrap();
+    let table_of = |html: &str| {
+        let t = &html[html.find("<table class=\"targets\">").unwrap()..];
+        t[..t.find("</table>").unwrap()].to_owned()
+    };
+    // a panorama stop: no such columns
+    let table = table_of(&render(&Report::new(&file, "cal.toml")));
+    assert!(!table.contains("fine step"), "{table}");
+    file.targets[0].fine_step_deg = Some(0.0123);
+    file.targets[0].coarse_points = Some(5);
+    let table = table_of(&render(&Report::new(&file, "cal.toml")));
+    assert!(
+        table.contains("<th>fine step (deg)</th><th>coarse points</th>"),
+        "{table}"
+    );
+    let row = &table[table.find("<tbody>").unwrap()..];
+    let row = &row[..row.find("</tr>").unwrap()];
+    assert!(
+        row.contains("<td class=\"n\">0.0123</td><td class=\"n\">5</td>"),
+        "{row}"
+    );
+    // every row has as many cells as the header
+    let header_cells = count(&table[..table.find("</thead>").unwrap()], "<th>");
+    for r in table.split("<tr>").skip(2) {
+        assert_eq!(count(r, "<td"), header_cells, "{r}");
+    }
+}
+
+#[test]
 fn the_change_is_in_mm_and_degrees() {
     let f = fixture();
     let file = CalibrationFile::read(&f.cal).unwrap();

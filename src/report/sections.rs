@@ -155,6 +155,7 @@ pub fn targets(r: &Report<'_>) -> String {
         return section("targets", "Targets", &para("No target rows in the file."));
     }
     let mut rows = Vec::new();
+    let fine = f.targets.iter().any(|t| t.fine_step_deg.is_some());
     for t in &f.targets {
         let id = if t.id.is_empty() {
             Cell::muted("(unmatched)")
@@ -205,7 +206,7 @@ pub fn targets(r: &Report<'_>) -> String {
         } else {
             Cell::text(t.reason.clone())
         };
-        rows.push(vec![
+        let mut row = vec![
             id,
             Cell::Num(t.stop.to_string()),
             angle(theta_phi.0),
@@ -213,37 +214,47 @@ pub fn targets(r: &Report<'_>) -> String {
             measured(t.range_m, 3),
             measured(t.incidence_deg, 1),
             measured(t.points as f64, 0),
-            measured(1e3 * t.radius_m, 1),
-            rx,
-            ry,
-            rz,
-            rn,
-            status,
-        ]);
+        ];
+        if fine {
+            row.push(
+                t.fine_step_deg
+                    .map_or(Cell::muted("-"), |v| Cell::num(v, 4)),
+            );
+            row.push(
+                t.coarse_points
+                    .map_or(Cell::muted("-"), |n| Cell::Num(n.to_string())),
+            );
+        }
+        row.extend([measured(1e3 * t.radius_m, 1), rx, ry, rz, rn, status]);
+        rows.push(row);
     }
-    let tab = table(
-        "targets",
-        &[
-            "id",
-            "stop",
-            "theta (deg)",
-            "phi (deg)",
-            "range (m)",
-            "incidence (deg)",
-            "points",
-            "radius (mm)",
-            "residual x (mm)",
-            "residual y (mm)",
-            "residual z (mm)",
-            "|residual| (mm)",
-            "used, or why not",
-        ],
-        &rows,
-    );
+    let mut header = vec![
+        "id",
+        "stop",
+        "theta (deg)",
+        "phi (deg)",
+        "range (m)",
+        "incidence (deg)",
+        "points",
+    ];
+    if fine {
+        header.extend(["fine step (deg)", "coarse points"]);
+    }
+    header.extend([
+        "radius (mm)",
+        "residual x (mm)",
+        "residual y (mm)",
+        "residual z (mm)",
+        "|residual| (mm)",
+        "used, or why not",
+    ]);
+    let tab = table("targets", &header, &rows);
     let explain = note(
         "theta, phi: direction in the scanner frame l (theta from +z, phi from +x towards +y); \
          grey angles are where the survey and the solution put a target that was not detected. \
-         Residual: surveyed minus transformed extracted centre, in the vehicle frame v.",
+         Residual: surveyed minus transformed extracted centre, in the vehicle frame v. \
+         Fine step: the zenith step of the target's fine window; coarse points: its points in \
+         the coarse panorama (a stop scanned coarse + fine).",
     );
     section("targets", "Targets", &format!("{tab}{explain}"))
 }
