@@ -290,6 +290,7 @@ fn laz_holds_the_same_points_as_las_and_a_session_folder_reads_its_stops() {
         windows: Vec::new(),
         stop_scan_s: None,
         earlier: Vec::new(),
+        missed: Vec::new(),
     };
     std::fs::write(
         session.join(StopReplay::file_name(3)),

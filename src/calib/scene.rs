@@ -469,7 +469,7 @@ mod tests {
         let done = rec.finish().unwrap();
         let (p, n) = (done.path.clone(), done.bytes);
         let on_disk = std::fs::read(&p).unwrap();
-        let want = super::super::provenance::hex(&sha2::Digest::digest(&on_disk));
+        let want = super::super::provenance::hex(&<sha2::Sha256 as sha2::Digest>::digest(&on_disk));
         assert_eq!(done.sha256, want);
         assert_eq!((p.as_path(), n), (path.as_path(), 10));
         assert_eq!(std::fs::read(&path).unwrap(), b"\xff\xff\xff\xfeabcdef");
