@@ -90,7 +90,7 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
         "{outcomes:?} {:?}",
         outcome.failures()
     );
-    let (cal, _) = outcome.calibration.as_ref().expect("no calibration");
+    let (cal, cal_path) = outcome.calibration.as_ref().expect("no calibration");
     assert_eq!(cal.stops.len(), 3);
     let events = std::fs::read_to_string(outcome.session.join("events.jsonl")).unwrap();
     for k in 1..=2 {
@@ -166,4 +166,35 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     let offline_file = offline.to_file("2026-12-17T00:00:00Z", "three stops");
     assert_eq!(offline_file.stops, file.stops);
     assert_eq!(offline_file.targets, file.targets);
+
+    // `georef --session` georeferences every adjusted stop's recordings, each point tagged
+    // with its stop's number; the refused stop (2) recorded nothing that is read.
+    let cloud = outcome.session.join("cloud.las");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_onesite"))
+        .arg("georef")
+        .arg("--session")
+        .arg(&outcome.session)
+        .arg("--calibration")
+        .arg(cal_path)
+        .arg("-o")
+        .arg(&cloud)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut reader = las::Reader::from_path(&cloud).unwrap();
+    let mut sources = std::collections::BTreeSet::new();
+    for p in reader.read_all().unwrap().points() {
+        sources.insert(p.unwrap().point_source_id);
+    }
+    let numbers: Vec<u16> = outcome
+        .stops
+        .iter()
+        .filter(|s| !matches!(s.outcome, StopOutcome::Refused(_)))
+        .map(|s| s.stop.0 as u16)
+        .collect();
+    assert_eq!(sources.into_iter().collect::<Vec<_>>(), numbers);
 }

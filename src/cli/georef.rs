@@ -285,14 +285,23 @@ fn session_jobs(dir: &Path, max_gap_s: f64) -> anyhow::Result<(Vec<Trajectory>, 
         let trajectory = Trajectory::from_nav(&pos.nav, max_gap_s)
             .with_context(|| format!("{}, stop {}", pos_path.display(), record.stop))?;
         trajectories.push(trajectory);
-        for scan in &record.scans {
-            jobs.push(Job {
-                scan: dir.join(scan),
-                config: record.scan_config(),
-                gate: FrameGate::first_frame(),
-                source_id: u16::try_from(record.stop).unwrap_or(u16::MAX),
-                trajectory: trajectories.len() - 1,
-            });
+        // A session of several stops: the last stop's record holds the earlier ones, whose
+        // POS records lie in the same bytes.
+        let stops = record
+            .earlier
+            .iter()
+            .map(|e| (e.stop, &e.scans))
+            .chain([(record.stop, &record.scans)]);
+        for (stop, scans) in stops {
+            for scan in scans {
+                jobs.push(Job {
+                    scan: dir.join(scan),
+                    config: record.scan_config(),
+                    gate: FrameGate::first_frame(),
+                    source_id: u16::try_from(stop).unwrap_or(u16::MAX),
+                    trajectory: trajectories.len() - 1,
+                });
+            }
         }
     }
     Ok((trajectories, jobs))
