@@ -584,3 +584,133 @@ fn wrong_inputs_are_named() {
     }
     assert!(!out.exists());
 }
+
+/// laspy (with lazrs for LAZ) reading both clouds and measuring the target discs on its own.
+const LASPY_SCRIPT: &str = r#"
+import json, sys
+import laspy
+import numpy as np
+req = json.loads(sys.argv[1])
+out = {}
+for path in req["files"]:
+    las = laspy.read(path)
+    x, y, z = np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)
+    t = np.asarray(las.gps_time)
+    i = np.asarray(las.intensity)
+    discs = {}
+    for tg in req["targets"]:
+        c = np.array(tg["ecef_m"])
+        d = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2)
+        on = (d < 2.0 * tg["radius_m"]) & (i >= req["min_intensity"])
+        discs[tg["id"]] = [int(on.sum()), float(x[on].mean()), float(y[on].mean()), float(z[on].mean())] if on.any() else [0, 0.0, 0.0, 0.0]
+    out[path] = {
+        "version": str(las.header.version),
+        "point_format": int(las.header.point_format.id),
+        "count": int(las.header.point_count),
+        "mean": [float(x.mean()), float(y.mean()), float(z.mean()), float(t.mean())],
+        "first": [float(x[0]), float(y[0]), float(z[0]), float(t[0])],
+        "last": [float(x[-1]), float(y[-1]), float(z[-1]), float(t[-1])],
+        "intensity_sum": int(i.astype(np.int64).sum()),
+        "wkt": [getattr(v, "string", "") for v in las.header.vlrs if v.record_id == 2112],
+        "discs": discs,
+    }
+print(json.dumps(out))
+"#;
+
+/// Why laspy cannot be run here, if it cannot.
+fn laspy_missing() -> Option<String> {
+    match Command::new("python3")
+        .args(["-c", "import laspy, lazrs, numpy"])
+        .output()
+    {
+        Ok(o) if o.status.success() => None,
+        Ok(o) => Some(String::from_utf8_lossy(&o.stderr).trim().to_owned()),
+        Err(e) => Some(format!("no python3: {e}")),
+    }
+}
+
+#[test]
+fn laspy_reads_the_las_and_laz_clouds_and_their_discs_close_on_the_truth() {
+    if let Some(why) = laspy_missing() {
+        println!("skipped: laspy with lazrs cannot be imported ({why}); `.ci/run` installs them");
+        return;
+    }
+    let s = shared();
+    let (d, cal, truth) = (s.dir.as_path(), &s.cal, &s.truth);
+    let (las_path, laz_path) = (d.join("laspy.las"), d.join("laspy.laz"));
+    georef(d, cal, &las_path, &[]);
+    georef(d, cal, &laz_path, &[]);
+    let (_, ours) = read_all(&las_path);
+    let targets: Vec<serde_json::Value> = truth
+        .targets
+        .iter()
+        .filter(|t| !t.occluded)
+        .map(|t| serde_json::json!({"id": t.id, "ecef_m": t.ecef_m, "radius_m": t.radius_m}))
+        .collect();
+    let request = serde_json::json!({
+        "files": [las_path, laz_path],
+        "targets": targets,
+        "min_intensity": intensity_of(0.0),
+    });
+    let run = Command::new("python3")
+        .args(["-c", LASPY_SCRIPT, &request.to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let seen: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let n = ours.len() as f64;
+    let mean = [
+        ours.iter().map(|p| p.x).sum::<f64>() / n,
+        ours.iter().map(|p| p.y).sum::<f64>() / n,
+        ours.iter().map(|p| p.z).sum::<f64>() / n,
+        ours.iter().map(|p| p.gps_time.unwrap()).sum::<f64>() / n,
+    ];
+    let intensity: i64 = ours.iter().map(|p| i64::from(p.intensity)).sum();
+    for path in [&las_path, &laz_path] {
+        let f = &seen[path.to_str().unwrap()];
+        assert_eq!(f["version"], "1.4", "{f}");
+        assert_eq!(f["point_format"], 6, "{f}");
+        let wkt = f["wkt"][0].as_str().unwrap_or_default();
+        assert!(wkt.contains("AUTHORITY[\"EPSG\",\"4978\"]"), "{wkt}");
+        assert_eq!(f["count"].as_u64().unwrap(), ours.len() as u64);
+        assert_eq!(f["intensity_sum"].as_i64().unwrap(), intensity);
+        // the same values: the means to the summation's rounding, the ends exactly
+        for (k, m) in mean.iter().enumerate() {
+            let theirs = f["mean"][k].as_f64().unwrap();
+            assert!(
+                (theirs - m).abs() <= 1e-12 * m.abs(),
+                "mean {k}: laspy {theirs}, las {m}"
+            );
+        }
+        for (key, p) in [("first", &ours[0]), ("last", &ours[ours.len() - 1])] {
+            let want = [p.x, p.y, p.z, p.gps_time.unwrap()];
+            for (k, w) in want.iter().enumerate() {
+                assert_eq!(f[key][k].as_f64().unwrap(), *w, "{key} {k}");
+            }
+        }
+        let mut worst: f64 = 0.0;
+        for t in truth.targets.iter().filter(|t| !t.occluded) {
+            let disc = &f["discs"][t.id.as_str()];
+            assert!(disc[0].as_u64().unwrap() >= 5, "{}: {disc}", t.id);
+            let c = Vector3::new(
+                disc[1].as_f64().unwrap(),
+                disc[2].as_f64().unwrap(),
+                disc[3].as_f64().unwrap(),
+            );
+            worst = worst.max((c - Vector3::from(t.ecef_m)).norm());
+        }
+        println!(
+            "laspy, {}: {} points, worst disc centroid {:.2} mm from the true centre",
+            path.display(),
+            ours.len(),
+            worst * 1e3
+        );
+        assert!(worst < 0.005, "worst disc {:.2} mm", worst * 1e3);
+    }
+    std::fs::remove_file(&las_path).unwrap();
+    std::fs::remove_file(&laz_path).unwrap();
+}
