@@ -199,6 +199,8 @@ async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session()
     let scanner = a.inputs.stops[0].scanner.as_deref().unwrap_or_default();
     assert!(scanner.contains("VZ-400"), "{scanner:?}");
     assert!(a.tolerances.is_some());
+    let pos = a.inputs.pos_identity.as_deref().unwrap_or_default();
+    assert!(pos.starts_with("onesite-sim POS LV,V5,SIM0001"), "{pos:?}");
     assert_eq!(a.inputs, b.inputs);
     assert_eq!(a.tolerances, b.tolerances);
 }

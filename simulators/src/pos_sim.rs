@@ -15,7 +15,7 @@ use onesite_poslv::messages::{Acknowledge, DataPortControl};
 use onesite_poslv::{
     encode_group_into, encode_message_into, Frame, GeneralStatus, GnssChannel, Group, GroupId,
     Message, MessageId, NavPerformance, NavSolution, PpsTimeRecovery, PrimaryGnssStatus,
-    ProgramControl, ResponseCode, TimeDistance, TimeTag,
+    ProgramControl, ResponseCode, TimeDistance, TimeTag, Versions,
 };
 
 /// Transaction number of configuration echoes the POS outputs.
@@ -237,6 +237,19 @@ impl PosSim {
         })
     }
 
+    /// Group 99: the simulator's identity, in the field layout of a real POS LV's system
+    /// version (model, version, serial, hardware, software date, ICD, OS, IMU, GNSS, DMI).
+    fn versions() -> Group {
+        Group::Versions(Versions {
+            system_version: "onesite-sim POS LV,V5,SIM0001,HW0.0,SW00.00-sim,ICD04.27,OS0.0,\
+                             IMU34,PGPS16,SGPS0,DMI0,GIMBAL0"
+                .into(),
+            primary_gnss_version: "onesite-sim GNSS".into(),
+            secondary_gnss_version: String::new(),
+            ..Versions::default()
+        })
+    }
+
     fn pps_group(&self, t_s: f64) -> Group {
         Group::PpsTimeRecovery(PpsTimeRecovery {
             pps_count: Some(self.pps_count),
@@ -320,6 +333,7 @@ impl PosSim {
                     self.gnss_status(t),
                     self.pps_group(t),
                     self.general_status(t),
+                    Self::versions(),
                 ];
                 for g in &groups {
                     for (cfg, buf) in [

@@ -260,6 +260,8 @@ pub struct Calibration {
     pub inputs: Vec<super::provenance::InputFile>,
     /// Each stop's scanner identity from its stream's `header`, when the caller read it.
     pub scanner_identity: Vec<Option<String>>,
+    /// The POS's identity (Group 99 system version), when its recording had one.
+    pub pos_identity: Option<String>,
 }
 
 fn sigmas(c: &Matrix6<f64>) -> Vector6<f64> {
@@ -523,6 +525,7 @@ impl Calibrator {
             session_numbers: Vec::new(),
             inputs: Vec::new(),
             scanner_identity: Vec::new(),
+            pos_identity: None,
         })
     }
 

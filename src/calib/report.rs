@@ -83,7 +83,7 @@ impl Calibration {
                 .collect(),
             tolerances: None,
             inputs: InputsSection {
-                pos_identity: None,
+                pos_identity: self.pos_identity.clone(),
                 files: self.inputs.clone(),
                 stops: self
                     .stop_inputs()

@@ -233,7 +233,7 @@ pub fn calibrate_recorded_stop(
     survey: Vec<SurveyedTarget>,
     config: CalibrationConfig,
 ) -> Result<Calibration, StopCalibrationError> {
-    let (records, _) = pos_records_from_bytes(pos_bytes, pos_week)?;
+    let (records, pos_stats) = pos_records_from_bytes(pos_bytes, pos_week)?;
     let options = config.multi_stop_options();
     let mut calibrator = Calibrator::new(config, survey);
     for scans in stops {
@@ -248,7 +248,9 @@ pub fn calibrate_recorded_stop(
             }
         }
     }
-    Ok(calibrator.solve_session(&options)?)
+    let mut calibration = calibrator.solve_session(&options)?;
+    calibration.pos_identity = pos_stats.system_version;
+    Ok(calibration)
 }
 
 /// The POS bytes a session's calibration decoded, as `[[inputs.files]]` lists them.

@@ -175,7 +175,8 @@ fn default_pos_port() -> PosDataPort {
     PosDataPort::RealTime
 }
 fn default_groups() -> Vec<u16> {
-    vec![1, 2, 3, 7, 10]
+    // 99: the POS's identity (model, serial, software) for the calibration file's inputs.
+    vec![1, 2, 3, 7, 10, 99]
 }
 fn default_rate() -> u16 {
     50
@@ -805,7 +806,7 @@ calibration_file = "calibration.toml"
     #[test]
     fn minimal_config_parses_with_defaults() {
         let c = Config::parse(GOOD, Path::new("x.toml")).unwrap();
-        assert_eq!(c.pos.groups, vec![1, 2, 3, 7, 10]);
+        assert_eq!(c.pos.groups, vec![1, 2, 3, 7, 10, 99]);
         assert_eq!(c.pos.data_port, PosDataPort::RealTime);
         assert!(c.gnss.is_none());
     }

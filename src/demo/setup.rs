@@ -99,7 +99,7 @@ pub fn daemon_config(
             data: need(sims.pos_realtime, "the POS real-time port")?,
             data_port: PosDataPort::RealTime,
             display_listen: None,
-            groups: vec![1, 2, 3, 7, 10],
+            groups: vec![1, 2, 3, 7, 10, 99],
             rate_hz: 50,
             // The POS drops a controller silent for 30 s of its (simulated) time.
             keepalive_s: (10.0 / speed).clamp(0.1, 10.0),
