@@ -205,24 +205,19 @@ fn main() -> anyhow::Result<()> {
             worst
         );
     }
-    let horizontal = (runs
-        .iter()
-        .map(|r| r.error[0].powi(2) + r.error[1].powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    let datum = (runs
-        .iter()
-        .map(|r| r.error[6].powi(2) + r.error[7].powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    let boresight = (runs
-        .iter()
-        .map(|r| (r.error[3].powi(2) + r.error[4].powi(2) + r.error[5].powi(2)) / 3.0)
-        .sum::<f64>()
-        / n)
-        .sqrt();
+    // RMS over the seeds of the error's norm over `axes`, divided by `per` (1: the norm; the
+    // axis count: per axis).
+    let rms_of = |axes: &[usize], per: f64| {
+        (runs
+            .iter()
+            .map(|r| axes.iter().map(|&k| r.error[k].powi(2)).sum::<f64>() / per)
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    };
+    let horizontal = rms_of(&[0, 1], 1.0);
+    let datum = rms_of(&[6, 7], 1.0);
+    let boresight = rms_of(&[3, 4, 5], 3.0);
     println!(
         "horizontal lever arm {:.2} mm RMS, boresight {:.4} deg RMS (per axis), horizontal datum \
          {:.2} mm RMS",
