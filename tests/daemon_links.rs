@@ -49,6 +49,7 @@ async fn a_peer_that_accepts_and_closes_is_retried_ever_more_slowly() {
         Arc::new(SystemClock),
         tx,
         cancel.clone(),
+        Default::default(),
     ));
     let drain = tokio::spawn(async move {
         let mut links = 0;

@@ -53,7 +53,8 @@ pub struct GnssSim {
     start_offset_ns: i64,
     leap_s: i32,
     delay_s: f64,
-    pps_lost: Option<Window>,
+    /// Windows without PPS edges.
+    pps_lost: Vec<Window>,
     next_edge: i64,
     next_nmea: i64,
     t_s: f64,
@@ -72,7 +73,7 @@ impl GnssSim {
             start_offset_ns,
             leap_s: sc.gnss.leap_seconds,
             delay_s: sc.gnss.nmea_delay_s,
-            pps_lost: sc.faults.pps_lost.clone(),
+            pps_lost: sc.faults.pps_lost_windows(),
             next_edge: 0,
             next_nmea: 0,
             t_s: 0.0,
@@ -89,7 +90,7 @@ impl GnssSim {
     }
 
     fn lost(&self, t_s: f64) -> bool {
-        self.pps_lost.as_ref().is_some_and(|w| w.contains(t_s))
+        self.pps_lost.iter().any(|w| w.contains(t_s))
     }
 
     /// The receiver's fix at simulated time `t_s` (what its sentences and gpsd's `TPV` carry).

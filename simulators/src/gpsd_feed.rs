@@ -25,7 +25,7 @@ pub struct GpsdFeed {
     error_ns: i64,
     jitter: Normal<f64>,
     rng: ChaCha8Rng,
-    pps_lost: Option<Window>,
+    pps_lost: Vec<Window>,
 }
 
 impl GpsdFeed {
@@ -41,7 +41,7 @@ impl GpsdFeed {
                 Normal::new(0.0, 0.0).expect("a zero standard deviation is valid")
             }),
             rng: crate::rng::stream(seed, "gnss.gpsd.jitter"),
-            pps_lost: scenario.faults.pps_lost.clone(),
+            pps_lost: scenario.faults.pps_lost_windows(),
         }
     }
 
@@ -60,7 +60,7 @@ impl GpsdFeed {
 
     /// Whether PPS is lost at simulated time `t_s`.
     pub fn pps_lost(&self, t_s: f64) -> bool {
-        self.pps_lost.as_ref().is_some_and(|w| w.contains(t_s))
+        self.pps_lost.iter().any(|w| w.contains(t_s))
     }
 
     /// The `PPS` report of UTC second `utc_s` (draws one jitter sample).

@@ -19,6 +19,7 @@ pub mod rng;
 pub mod scanner;
 pub mod scenario;
 pub mod servers;
+pub mod soak;
 pub mod survey_out;
 pub mod trajectory;
 pub mod truth;

@@ -538,6 +538,204 @@ pub struct Faults {
     /// Targets hidden from the scanner (still surveyed).
     #[serde(default)]
     pub occluded_targets: Vec<String>,
+    /// Faults of a time window each (`[[faults.window]]`), on top of the switches above: any
+    /// number of each kind, each applied only in its window.
+    #[serde(default, rename = "window", skip_serializing_if = "Vec::is_empty")]
+    pub windows: Vec<FaultWindow>,
+}
+
+/// The kind of a windowed fault.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKind {
+    /// Data-stream bytes flipped at `rate` per byte.
+    Corrupt,
+    /// Data-port writes split at random offsets.
+    Split,
+    /// Every data stream stalls (nothing sent, data queued).
+    Stall,
+    /// The scanner's data stream stalls (the POS goes on).
+    StallScanner,
+    /// The scanner data connection drops at `fraction` of the first frame scan in the window.
+    Disconnect,
+    /// PPS edges missing.
+    PpsLost,
+    /// The vehicle creeps at `speed_mps` during every stop the window overlaps (the whole stop).
+    Creep,
+    /// `targets` hidden from the scanner (lines started in the window).
+    Occlude,
+}
+
+impl FaultKind {
+    /// The kind's name in files and logs (`stall_scanner`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::Corrupt => "corrupt",
+            FaultKind::Split => "split",
+            FaultKind::Stall => "stall",
+            FaultKind::StallScanner => "stall_scanner",
+            FaultKind::Disconnect => "disconnect",
+            FaultKind::PpsLost => "pps_lost",
+            FaultKind::Creep => "creep",
+            FaultKind::Occlude => "occlude",
+        }
+    }
+}
+
+/// One fault in one window of simulated time.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FaultWindow {
+    /// What goes wrong.
+    pub kind: FaultKind,
+    /// Start, s after the simulation start.
+    pub from_s: f64,
+    /// Length, s.
+    pub duration_s: f64,
+    /// `corrupt`: probability per byte, 0..1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
+    /// `disconnect`: fraction of the frame scan, 0..1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    /// `creep`: speed along the heading, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_mps: Option<f64>,
+    /// `occlude`: the hidden targets' ids.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets: Vec<String>,
+}
+
+impl FaultWindow {
+    /// A window of `kind` with no value (split, stall, stall_scanner, pps_lost).
+    pub fn new(kind: FaultKind, from_s: f64, duration_s: f64) -> Self {
+        FaultWindow {
+            kind,
+            from_s,
+            duration_s,
+            rate: None,
+            fraction: None,
+            speed_mps: None,
+            targets: Vec::new(),
+        }
+    }
+
+    /// The window as a [`Window`].
+    pub fn window(&self) -> Window {
+        Window {
+            from_s: self.from_s,
+            duration_s: self.duration_s,
+        }
+    }
+
+    /// Whether `t_s` lies in the window.
+    pub fn contains(&self, t_s: f64) -> bool {
+        self.window().contains(t_s)
+    }
+
+    /// Whether the window overlaps `[t0_s, t1_s)`.
+    pub fn overlaps(&self, t0_s: f64, t1_s: f64) -> bool {
+        self.from_s < t1_s && t0_s < self.from_s + self.duration_s
+    }
+}
+
+impl Faults {
+    fn windows_of(&self, kind: FaultKind) -> impl Iterator<Item = &FaultWindow> {
+        self.windows.iter().filter(move |w| w.kind == kind)
+    }
+
+    /// Byte corruption rate at `t_s`: the switch's, or the largest of the windows there.
+    pub fn corrupt_rate_at(&self, t_s: f64) -> f64 {
+        self.windows_of(FaultKind::Corrupt)
+            .filter(|w| w.contains(t_s))
+            .filter_map(|w| w.rate)
+            .fold(self.corrupt_byte_rate, f64::max)
+    }
+
+    /// Whether any corruption is configured at all.
+    pub fn any_corruption(&self) -> bool {
+        self.corrupt_byte_rate > 0.0 || self.windows_of(FaultKind::Corrupt).next().is_some()
+    }
+
+    /// Whether data-port writes are split at `t_s`.
+    pub fn split_at(&self, t_s: f64) -> bool {
+        self.split_writes || self.windows_of(FaultKind::Split).any(|w| w.contains(t_s))
+    }
+
+    /// Whether writes are split at some time of the run.
+    pub fn any_split(&self) -> bool {
+        self.split_writes || self.windows_of(FaultKind::Split).next().is_some()
+    }
+
+    /// Whether every data stream stalls at `t_s`.
+    pub fn stalled_at(&self, t_s: f64) -> bool {
+        self.stall.as_ref().is_some_and(|w| w.contains(t_s))
+            || self.windows_of(FaultKind::Stall).any(|w| w.contains(t_s))
+    }
+
+    /// Whether the scanner's data stream stalls at `t_s`.
+    pub fn scanner_stalled_at(&self, t_s: f64) -> bool {
+        self.stall_scanner.as_ref().is_some_and(|w| w.contains(t_s))
+            || self.windows_of(FaultKind::StallScanner).any(|w| w.contains(t_s))
+    }
+
+    /// The disconnect that applies at `t_s`: `(key, fraction)`, key 0 for the switch (once per
+    /// run) and `1 + index` for a window (once per window).
+    pub fn disconnect_at(&self, t_s: f64) -> Option<(usize, f64)> {
+        self.windows
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| w.kind == FaultKind::Disconnect && w.contains(t_s))
+            .find_map(|(i, w)| w.fraction.map(|f| (i + 1, f)))
+            .or(self.disconnect_scan_at_fraction.map(|f| (0, f)))
+    }
+
+    /// Every window in which PPS edges are missing.
+    pub fn pps_lost_windows(&self) -> Vec<Window> {
+        self.pps_lost
+            .iter()
+            .cloned()
+            .chain(self.windows_of(FaultKind::PpsLost).map(FaultWindow::window))
+            .collect()
+    }
+
+    /// Creep speed of a stop over `[t0_s, t1_s)`: the switch's, or the largest of the windows
+    /// overlapping it, m/s.
+    pub fn creep_for_stop(&self, t0_s: f64, t1_s: f64) -> f64 {
+        self.windows_of(FaultKind::Creep)
+            .filter(|w| w.overlaps(t0_s, t1_s))
+            .filter_map(|w| w.speed_mps)
+            .fold(self.creep_mps, f64::max)
+    }
+
+    /// The targets hidden at `t_s`: the switch's and those of the windows there, sorted.
+    pub fn occluded_at(&self, t_s: f64) -> Vec<String> {
+        let mut ids: Vec<String> = self
+            .occluded_targets
+            .iter()
+            .chain(
+                self.windows_of(FaultKind::Occlude)
+                    .filter(|w| w.contains(t_s))
+                    .flat_map(|w| w.targets.iter()),
+            )
+            .cloned()
+            .collect();
+        ids.sort();
+        ids.dedup();
+        ids
+    }
+
+    /// Every distinct set of hidden targets of the run (the switch's alone first).
+    pub fn occlusion_sets(&self) -> Vec<Vec<String>> {
+        let mut sets = vec![self.occluded_at(f64::NAN)];
+        for w in self.windows_of(FaultKind::Occlude) {
+            let set = self.occluded_at(w.from_s);
+            if !sets.contains(&set) {
+                sets.push(set);
+            }
+        }
+        sets
+    }
 }
 
 impl Scenario {
@@ -699,7 +897,59 @@ impl Scenario {
                 return Err(bad("faults.occluded_targets", "no such target", id));
             }
         }
+        for w in &f.windows {
+            self.validate_fault_window(w)?;
+        }
         Ok(())
+    }
+
+    fn validate_fault_window(&self, w: &FaultWindow) -> Result<(), ScenarioError> {
+        let bad = |field: &str, reason: &'static str, value: String| ScenarioError::Invalid {
+            field: format!("faults.window.{field}"),
+            reason,
+            value,
+        };
+        if !(w.from_s.is_finite() && w.duration_s.is_finite() && w.duration_s > 0.0) {
+            return Err(bad(
+                "duration_s",
+                "a window needs a finite start and a positive length",
+                format!("{} + {}", w.from_s, w.duration_s),
+            ));
+        }
+        let need = |v: Option<f64>, field: &str, ok: fn(f64) -> bool, reason: &'static str| {
+            match v {
+                Some(x) if ok(x) => Ok(()),
+                Some(x) => Err(bad(field, reason, x.to_string())),
+                None => Err(bad(field, reason, "missing".into())),
+            }
+        };
+        match w.kind {
+            FaultKind::Corrupt => need(w.rate, "rate", |x| (0.0..=1.0).contains(&x), "corrupt needs a rate in [0, 1]"),
+            FaultKind::Disconnect => need(
+                w.fraction,
+                "fraction",
+                |x| (0.0..1.0).contains(&x),
+                "disconnect needs a fraction in [0, 1)",
+            ),
+            FaultKind::Creep => need(
+                w.speed_mps,
+                "speed_mps",
+                |x| x.is_finite() && x >= 0.0,
+                "creep needs a speed >= 0 m/s",
+            ),
+            FaultKind::Occlude => {
+                if w.targets.is_empty() {
+                    return Err(bad("targets", "occlude needs target ids", String::new()));
+                }
+                match w.targets.iter().find(|id| !self.site.targets.iter().any(|t| &t.id == *id)) {
+                    Some(id) => Err(bad("targets", "no such target", id.clone())),
+                    None => Ok(()),
+                }
+            }
+            FaultKind::Split | FaultKind::Stall | FaultKind::StallScanner | FaultKind::PpsLost => {
+                Ok(())
+            }
+        }
     }
 
     /// Checks the scanner's mechanical limits, and the frame scan against them (the control

@@ -82,7 +82,7 @@ fn advance(p0: Vector3<f64>, h0: f64, v: f64, w: f64, tau: f64) -> (Vector3<f64>
 }
 
 impl Trajectory {
-    /// Plans the trajectory of a scenario (`creep_mps` from the faults moves stopped vehicles).
+    /// Plans the trajectory of a scenario (creep from the faults moves stopped vehicles, for the whole stop).
     pub fn from_scenario(sc: &Scenario) -> Self {
         let v = &sc.vehicle;
         let mut p = Vector3::new(v.start_m[0], v.start_m[1], v.start_m[2]);
@@ -92,7 +92,7 @@ impl Trajectory {
         for s in &v.segments {
             let stopped = s.kind == SegmentKind::Stop;
             let (speed, w) = if stopped {
-                (sc.faults.creep_mps, 0.0)
+                (sc.faults.creep_for_stop(t, t + s.duration_s), 0.0)
             } else {
                 (s.speed_mps, s.yaw_rate_deg_s.to_radians())
             };

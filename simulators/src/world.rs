@@ -154,8 +154,13 @@ fn unit_or_z(a: [f64; 3]) -> Vector3<f64> {
 }
 
 impl World {
-    /// Builds the world of a (validated) scenario.
+    /// Builds the world of a (validated) scenario, with the targets its fault switches hide.
     pub fn from_scenario(sc: &Scenario) -> Self {
+        Self::with_occluded(sc, &sc.faults.occluded_targets)
+    }
+
+    /// Builds the world of a (validated) scenario with the targets `occluded` hidden.
+    pub fn with_occluded(sc: &Scenario, occluded: &[String]) -> Self {
         let site = LocalLevel::at(Geodetic::from_deg(
             sc.site.origin_lat_deg,
             sc.site.origin_lon_deg,
@@ -187,7 +192,7 @@ impl World {
         for t in &sc.site.targets {
             let normal = unit_or_z(t.normal);
             let u = in_plane_axis(&normal, &Vector3::z());
-            let occluded = sc.faults.occluded_targets.contains(&t.id);
+            let hidden = occluded.contains(&t.id);
             let center = v3(t.center_m);
             targets.push(TargetTruth {
                 id: t.id.clone(),
@@ -195,9 +200,9 @@ impl World {
                 center_e: site.ecef_of_enu(&center).0,
                 normal_s: normal,
                 radius_m: t.radius_m,
-                occluded,
+                occluded: hidden,
             });
-            if occluded {
+            if hidden {
                 continue;
             }
             primitives.push(Primitive {

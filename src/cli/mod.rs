@@ -14,6 +14,8 @@ pub mod georef;
 pub mod report;
 pub mod residual_table;
 pub mod run_daemon;
+#[cfg(feature = "demo")]
+pub mod soak;
 pub mod status;
 pub mod survey;
 
@@ -49,6 +51,10 @@ pub enum Command {
     /// The whole pipeline against the simulators on loopback, ending in a calibration file.
     #[cfg(feature = "demo")]
     Demo(demo::DemoArgs),
+    /// Many calibration stops in one daemon run against the simulators, with random faults,
+    /// and the reliability checks.
+    #[cfg(feature = "demo")]
+    Soak(soak::SoakArgs),
 }
 
 /// `onesite decode ...`
@@ -76,6 +82,8 @@ pub fn run() -> ExitCode {
         Command::Status(args) => status::run(args),
         #[cfg(feature = "demo")]
         Command::Demo(args) => demo::run(args),
+        #[cfg(feature = "demo")]
+        Command::Soak(args) => soak::run(args),
     };
     match result {
         Ok(code) => code,

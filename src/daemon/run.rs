@@ -29,6 +29,7 @@ use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
 use super::drivers::gpsd::{self, GpsdEvent};
 use super::drivers::pos::{self, PosEvent};
 use super::drivers::scanner::{self, DataTask, ReplayInfo, ScannerCommand, ScannerEvent};
+use super::drivers::meter::{ByteBalance, LinkMeter};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
 use super::drivers::LinkChange;
 use super::pps::PpsEdge;
@@ -61,6 +62,8 @@ pub struct RunOptions {
     pub disk: DiskGauge,
     /// The configuration file the daemon was started with: copied into the session folder.
     pub config_file: Option<PathBuf>,
+    /// Receives every stop's record as it ends (a soak samples the process there).
+    pub stop_ended: Option<mpsc::UnboundedSender<StopRecord>>,
 }
 
 /// What a run did.
@@ -78,6 +81,9 @@ pub struct RunOutcome {
     pub phases: Vec<(String, f64)>,
     /// The last status.
     pub status: Status,
+    /// Each data link's byte balance over the run (`pos.data`, `scanner.data`), counted
+    /// after its driver ended.
+    pub link_bytes: Vec<(&'static str, ByteBalance)>,
 }
 
 impl RunOutcome {
@@ -274,6 +280,8 @@ pub async fn run(
     let (done_tx, mut done_rx) = mpsc::channel::<Completion>(8);
     let (week_tx, week_rx) = watch::channel(None);
     let tasks = CancellationToken::new();
+    let pos_meter = LinkMeter::default();
+    let scanner_meter = LinkMeter::default();
     let mut handles = vec![
         tokio::spawn(pos::run_data(
             config.pos.clone(),
@@ -281,6 +289,7 @@ pub async fn run(
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
+            pos_meter.clone(),
         )),
         tokio::spawn(pos::run_control(
             config.pos.clone(),
@@ -297,6 +306,7 @@ pub async fn run(
                 week: week_rx,
                 clock: clock.clone(),
                 writer: writer.clone(),
+                meter: scanner_meter.clone(),
             },
             cmd_rx,
             scan_tx,
@@ -431,6 +441,10 @@ pub async fn run(
     // Everything queued before this has reached the disk's cache.
     let _ = hub.writer.run(|| ()).await;
     hub.outcome.status = hub.status.clone();
+    hub.outcome.link_bytes = vec![
+        ("pos.data", pos_meter.total()),
+        ("scanner.data", scanner_meter.total()),
+    ];
     Ok(hub.outcome)
 }
 
@@ -1298,6 +1312,9 @@ impl Hub {
                     reason,
                 })
                 .await;
+                if let Some(tx) = &self.options.stop_ended {
+                    let _ = tx.send(record.clone());
+                }
                 self.outcome.stops.push(record);
                 self.prune_sessions().await;
             }

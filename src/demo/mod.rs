@@ -4,6 +4,7 @@
 pub mod extraction_truth;
 pub mod faults;
 pub mod setup;
+pub mod soak;
 pub mod summary;
 
 pub use faults::apply_faults;

@@ -164,6 +164,20 @@ pub struct FramerStats {
     pub unresolved_short_ids: u64,
     /// 1..=3 bytes at the end of the stream that did not make a whole word.
     pub truncated_tail_bytes: u64,
+    /// Bytes of the packets handed out (markers, ids, escaped payloads) and of the preamble.
+    pub packet_bytes: u64,
+    /// Bytes dropped without a packet besides garbage, bad escapes and tails: the marker of
+    /// an oversized packet or of a bad long id, and packets of an unresolved short id.
+    pub skipped_bytes: u64,
+}
+
+impl FramerStats {
+    /// Every byte consumed that is not in [`FramerStats::packet_bytes`]: garbage, bad-escape
+    /// packets, skipped markers and packets, truncated tails. With `packet_bytes` it sums to
+    /// [`RxpFramer::stream_offset`].
+    pub fn discarded_bytes(&self) -> u64 {
+        self.garbage_bytes + self.bad_escape_bytes + self.skipped_bytes + self.truncated_tail_bytes
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -329,6 +343,7 @@ impl RxpFramer {
         let offset = self.consumed;
         let mut raw = buf.split_to(span.len);
         self.consumed += span.len as u64;
+        self.stats.packet_bytes += span.len as u64;
         Buf::advance(&mut raw, span.header_len);
         if span.tail > 0 {
             self.consume(buf, span.tail);
@@ -351,6 +366,7 @@ impl RxpFramer {
         let raw = &data[*pos + span.header_len..*pos + span.len];
         *pos += span.len + span.tail;
         self.consumed += (span.len + span.tail) as u64;
+        self.stats.packet_bytes += span.len as u64;
         if span.escapes > 0 {
             self.scratch.clear();
             self.scratch.extend_from_slice(raw);
@@ -456,6 +472,7 @@ impl RxpFramer {
                     } else {
                         self.consume(buf, PREAMBLE.len());
                         self.stats.preamble = true;
+                        self.stats.packet_bytes += PREAMBLE.len() as u64;
                         self.state = State::Hunting { synced: false };
                     }
                 }
@@ -604,6 +621,7 @@ impl RxpFramer {
                 if word & ESCAPE_WORD == ESCAPE_WORD {
                     let offset = self.consumed;
                     self.stats.bad_long_ids += 1;
+                    self.stats.skipped_bytes += 4;
                     self.consume(buf, 4);
                     self.state = State::Hunting { synced: false };
                     return Err(FrameError::BadLongId { offset, word });
@@ -682,6 +700,7 @@ impl RxpFramer {
                 let offset = self.consumed;
                 let id = p.id;
                 self.stats.oversized += 1;
+                self.stats.skipped_bytes += 4;
                 // Skip only the marker: the rest may hold misaligned packets.
                 self.consume(buf, 4);
                 self.state = State::Hunting { synced: false };
@@ -697,6 +716,7 @@ impl RxpFramer {
     /// The scanned packet as a span; an unresolved short id is consumed and counted instead.
     fn complete<I: Input>(&mut self, buf: &mut I, p: &Pending) -> Option<Span> {
         let Some(id) = p.id else {
+            self.stats.skipped_bytes += p.scan as u64;
             self.consume(buf, p.scan);
             self.stats.escapes += p.escapes as u64;
             self.stats.unresolved_short_ids += 1;

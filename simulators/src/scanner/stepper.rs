@@ -117,6 +117,8 @@ impl Run {
 
 struct LineState {
     phi_raw: i64,
+    /// Index of the world (occlusion set) the caster was built on.
+    world: usize,
     caster: Caster,
     cands: Candidates,
     origin_s: Vector3<f64>,
@@ -127,6 +129,10 @@ struct LineState {
 /// The scanner stepper.
 pub struct ScannerSim {
     world: World,
+    /// The world of each distinct set of hidden targets of the faults (the first is `world`'s),
+    /// with the set.
+    worlds: Vec<(Vec<String>, World)>,
+    faults: crate::scenario::Faults,
     traj: Trajectory,
     mount: MountingTruth,
     clock: ScannerClock,
@@ -139,7 +145,7 @@ pub struct ScannerSim {
     min_range_m: f64,
     max_range_m: f64,
     pps_delay_s: f64,
-    pps_lost: Option<Window>,
+    pps_lost: Vec<Window>,
     encoding: ShotEncoding,
     line_fov: FieldOfView,
     fov: FieldOfView,
@@ -191,6 +197,16 @@ impl ScannerSim {
         let s = &sc.scanner;
         ScannerSim {
             world: World::from_scenario(sc),
+            worlds: sc
+                .faults
+                .occlusion_sets()
+                .into_iter()
+                .map(|set| {
+                    let w = World::with_occluded(sc, &set);
+                    (set, w)
+                })
+                .collect(),
+            faults: sc.faults.clone(),
             traj: Trajectory::from_scenario(sc),
             mount: MountingTruth::from_scenario(sc),
             clock: ScannerClock::new(s.clock_offset_s, s.clock_drift_ppm, s.pps_jitter_ns, seed),
@@ -206,7 +222,7 @@ impl ScannerSim {
             min_range_m: s.min_range_m,
             max_range_m: s.max_range_m,
             pps_delay_s: s.pps_report_delay_s,
-            pps_lost: sc.faults.pps_lost.clone(),
+            pps_lost: sc.faults.pps_lost_windows(),
             encoding: s.shot_encoding,
             line_fov: s.line_scan.clone(),
             fov: s.line_scan.clone(),
@@ -523,7 +539,7 @@ impl ScannerSim {
         self.next_pps_edge += 1;
         let edge_s = edge as f64;
         let systime = self.clock.latch_pps(edge_s);
-        if self.pps_lost.as_ref().is_some_and(|w| w.contains(edge_s)) {
+        if self.pps_lost.iter().any(|w| w.contains(edge_s)) {
             return;
         }
         let (_, sow) = self.gps_sow_at(edge_s);
@@ -637,18 +653,27 @@ impl ScannerSim {
         self.run.as_ref().map(|r| r.next_event_s(self.in_line))
     }
 
+    /// Index in `worlds` of the world with the targets hidden at `t_s`.
+    fn world_at(&self, t_s: f64) -> usize {
+        if self.worlds.len() == 1 {
+            return 0;
+        }
+        let set = self.faults.occluded_at(t_s);
+        self.worlds.iter().position(|(s, _)| *s == set).unwrap_or(0)
+    }
+
     fn begin_line(&mut self, phi_deg: f64, t_s: f64) {
         let phi_raw = raw_angle(phi_deg.to_radians(), FRAME_CIRCLE_COUNT);
         let st = self.traj.state_at(t_s);
         let moving = st.velocity_s.norm() > 0.0 || st.yaw_rate_rad_s != 0.0;
         let (origin_s, r_s_from_l) = self.mount.scanner_pose(&st);
-        let reuse = self
-            .line
-            .take()
-            .filter(|l| !moving && !l.moving && (l.origin_s - origin_s).norm() < 1e-9);
+        let world = self.world_at(t_s);
+        let reuse = self.line.take().filter(|l| {
+            !moving && !l.moving && l.world == world && (l.origin_s - origin_s).norm() < 1e-9
+        });
         let caster = match reuse {
             Some(l) => l.caster,
-            None => Caster::new(&self.world, &origin_s, self.beam),
+            None => Caster::new(&self.worlds[world].1, &origin_s, self.beam),
         };
         let phi = phi_raw as f64 / f64::from(FRAME_CIRCLE_COUNT) * TAU;
         let cands = if moving {
@@ -660,6 +685,7 @@ impl ScannerSim {
         self.in_line = true;
         self.line = Some(LineState {
             phi_raw,
+            world,
             caster,
             cands,
             origin_s,

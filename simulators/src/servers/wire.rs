@@ -2,13 +2,14 @@
 //! split writes).
 
 use crate::rng;
+use crate::scenario::Faults;
 use bytes::Bytes;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::{Arc, Mutex};
 use tokio::io::AsyncWriteExt;
 use tokio::net::TcpListener;
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, watch};
 
 /// Chunks queued per data client before the world starts dropping (a slow client).
 pub const CLIENT_QUEUE: usize = 4096;
@@ -31,6 +32,11 @@ impl Corrupter {
         }
     }
 
+    /// Changes the rate (the random stream goes on).
+    pub fn set_rate(&mut self, rate: f64) {
+        self.rate = rate;
+    }
+
     /// Applies the fault to `bytes` (returned unchanged when the rate is 0).
     pub fn apply(&mut self, bytes: Bytes) -> Bytes {
         if self.rate <= 0.0 || bytes.is_empty() {
@@ -46,6 +52,18 @@ impl Corrupter {
     }
 }
 
+/// The split-writes fault of one data port: its random stream and when it applies.
+pub struct Split {
+    /// Scenario seed.
+    pub seed: u64,
+    /// Label of the port's random stream.
+    pub label: String,
+    /// The faults (the switch, or its windows in simulated time).
+    pub faults: Arc<Faults>,
+    /// Simulated time, s after the start.
+    pub time: watch::Receiver<f64>,
+}
+
 /// Serves one client at a time on `listener`: each accepted connection replaces the previous
 /// one in `slot`; `on_connect` gives the first bytes (e.g. the RXP header), taken under the
 /// same lock so that nothing is lost or duplicated between them and the live data.
@@ -53,7 +71,7 @@ pub async fn serve_data_port<F>(
     listener: TcpListener,
     slot: Slot,
     on_connect: F,
-    split: Option<(u64, String)>,
+    split: Option<Split>,
 ) where
     F: Fn() -> Option<Bytes> + Send + Sync + 'static,
 {
@@ -73,14 +91,20 @@ pub async fn serve_data_port<F>(
             }
             *g = Some(tx);
         }
-        let mut splitter = split
-            .as_ref()
-            .map(|(seed, label)| rng::stream(*seed, &format!("{label}.{n}")));
+        let mut splitter = split.as_ref().map(|s| {
+            (
+                rng::stream(s.seed, &format!("{}.{n}", s.label)),
+                s.faults.clone(),
+                s.time.clone(),
+            )
+        });
         tokio::spawn(async move {
             while let Some(chunk) = rx.recv().await {
                 let ok = match splitter.as_mut() {
-                    None => sock.write_all(&chunk).await.is_ok(),
-                    Some(r) => write_split(&mut sock, &chunk, r).await,
+                    Some((r, faults, time)) if faults.split_at(*time.borrow()) => {
+                        write_split(&mut sock, &chunk, r).await
+                    }
+                    _ => sock.write_all(&chunk).await.is_ok(),
                 };
                 if !ok {
                     return;

@@ -6,7 +6,7 @@ use crate::gnss::{GnssEvent, GnssSim};
 use crate::gpsd_feed::GpsdFeed;
 use crate::pos_sim::PosSim;
 use crate::scanner::ScannerSim;
-use crate::scenario::{FieldOfView, Scenario, Window};
+use crate::scenario::{FieldOfView, Scenario};
 use bytes::Bytes;
 use onesite_core::GpsTime;
 use serialport::SerialPort;
@@ -38,8 +38,9 @@ pub(crate) struct ScannerCtl {
     pub pending_fov: Option<FieldOfView>,
     pub props: BTreeMap<String, String>,
     pub program: u32,
-    /// The mid-scan disconnect already happened in the current frame.
-    pub disconnected: bool,
+    /// The mid-scan disconnects that already happened (0: the switch's, once per run;
+    /// `1 + i`: window `i`'s, once per window).
+    pub disconnected: std::collections::BTreeSet<usize>,
 }
 
 /// What the connection tasks share with the world task.
@@ -97,14 +98,14 @@ pub(crate) async fn start(
             pending_fov: None,
             props: BTreeMap::new(),
             program: 1,
-            disconnected: false,
+            disconnected: Default::default(),
         }),
     }));
     let (time_tx, time_rx) = watch::channel(0.0f64);
     let (shutdown_tx, shutdown_rx) = watch::channel(false);
     let (pps_tx, _) = broadcast::channel(64);
     let mut tasks = Vec::new();
-    let split = sc.faults.split_writes;
+    let split = sc.faults.any_split();
     let outputs = Outputs {
         rt: Arc::new(Mutex::new(None)),
         log: Arc::new(Mutex::new(None)),
@@ -129,7 +130,14 @@ pub(crate) async fn start(
         tasks: Vec::new(),
         _pty_slave: None,
     };
-    let split_of = |label: &str| split.then(|| (seed, format!("faults.split.{label}")));
+    let split_of = |label: &str| {
+        split.then(|| super::wire::Split {
+            seed,
+            label: format!("faults.split.{label}"),
+            faults: Arc::new(sc.faults.clone()),
+            time: time_rx.clone(),
+        })
+    };
     if which.pos() {
         let ctl = bind("pos.control").await?;
         let rt = bind("pos.realtime").await?;
@@ -268,8 +276,7 @@ async fn run_world(
             "faults.corrupt.scanner.data",
         ),
     ];
-    let stall: Option<Window> = faults.stall.clone();
-    let stall_scanner: Option<Window> = faults.stall_scanner.clone();
+    let windowed_corruption = !faults.windows.is_empty() && faults.any_corruption();
     let mut held = Held::default();
     let mut k: u64 = 0;
     loop {
@@ -293,21 +300,27 @@ async fn run_world(
             let mut data = Vec::new();
             if let Some(sc) = s.scanner.as_mut() {
                 data = sc.sim.advance_to(t).to_vec();
-                match (sc.sim.frame_progress(), faults.disconnect_scan_at_fraction) {
-                    (Some(p), Some(x)) if p >= x && !sc.disconnected => {
-                        sc.disconnected = true;
+                match (sc.sim.frame_progress(), faults.disconnect_at(t)) {
+                    (Some(p), Some((key, x))) if p >= x && !sc.disconnected.contains(&key) => {
+                        sc.disconnected.insert(key);
                         // The bytes up to the cut still go out; then the connection drops.
                         let _ = offer(&out.data, Bytes::from(std::mem::take(&mut data)));
                         *out.data.lock().unwrap_or_else(|e| e.into_inner()) = None;
                     }
-                    // Once per run: the scan after the reconnection goes through.
+                    // Once per run (or window): the scan after the reconnection goes through.
                     _ => {}
                 }
             }
             (rt, lg, display, data)
         };
-        let stalled = stall.as_ref().is_some_and(|w| w.contains(t));
-        let scanner_stalled = stall_scanner.as_ref().is_some_and(|w| w.contains(t));
+        let stalled = faults.stalled_at(t);
+        let scanner_stalled = faults.scanner_stalled_at(t);
+        if windowed_corruption {
+            let rate = faults.corrupt_rate_at(t);
+            for c in &mut corrupt {
+                c.set_rate(rate);
+            }
+        }
         held.rt.extend_from_slice(&rt);
         held.log.extend_from_slice(&lg);
         held.data.extend_from_slice(&data);

@@ -4,6 +4,7 @@
 
 pub mod gnss;
 pub mod gpsd;
+pub mod meter;
 pub mod pos;
 pub mod scanner;
 pub mod scanner_control;

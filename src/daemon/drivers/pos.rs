@@ -18,6 +18,7 @@ use tokio_util::codec::Framed;
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
+use super::meter::LinkMeter;
 use super::{Held, LinkChange, ValidSpan};
 use crate::codec::poslv::PoslvCodec;
 use crate::daemon::backoff::Backoff;
@@ -55,13 +56,14 @@ pub enum PosEvent {
     Link(LinkChange),
 }
 
-/// Reads the data port until cancelled, reconnecting with back-off.
+/// Reads the data port until cancelled, reconnecting with back-off; `meter` counts its bytes.
 pub async fn run_data(
     config: PosConfig,
     links: LinkConfig,
     clock: SharedClock,
     tx: mpsc::Sender<PosEvent>,
     cancel: CancellationToken,
+    meter: LinkMeter,
 ) {
     let span = tracing::info_span!("pos.data", addr = %config.data);
     supervise(
@@ -71,7 +73,7 @@ pub async fn run_data(
         &clock,
         &tx,
         &cancel,
-        |stream| read_data(stream, &clock, &tx, &cancel),
+        |stream| read_data(stream, &clock, &tx, &cancel, &meter),
     )
     .instrument(span)
     .await;
@@ -119,11 +121,18 @@ async fn read_data(
     clock: &SharedClock,
     tx: &mpsc::Sender<PosEvent>,
     cancel: &CancellationToken,
+    meter: &LinkMeter,
 ) -> Held {
     let mut framer = Framer::new();
     let mut buf = BytesMut::with_capacity(64 * 1024);
     let mut last_rejected = 0;
     let mut valid = ValidSpan::default();
+    let _connection = meter.connection();
+    let mut received = 0u64;
+    let count = |framer: &Framer, received: u64, buf: &BytesMut| {
+        let s = framer.stats();
+        meter.update(received, s.bytes_accepted, s.bytes_discarded, buf.len() as u64);
+    };
     loop {
         let n = tokio::select! {
             () = cancel.cancelled() => return valid.end("cancelled"),
@@ -133,6 +142,8 @@ async fn read_data(
         match n {
             Ok(0) => return valid.end("the POS closed the data connection"),
             Ok(n) => {
+                received += n as u64;
+                count(&framer, received, &buf);
                 let raw = Bytes::copy_from_slice(&buf[buf.len() - n..]);
                 if tx
                     .send(PosEvent::Raw {
@@ -162,7 +173,9 @@ async fn read_data(
                 Ok(None) => break,
                 Err(error) => tracing::debug!(%error, "frame rejected"),
             }
+            count(&framer, received, &buf);
         }
+        count(&framer, received, &buf);
         let rejected = framer.stats().rejected.total();
         if rejected != last_rejected {
             last_rejected = rejected;

@@ -15,6 +15,7 @@ use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
+use super::meter::LinkMeter;
 use super::{LinkChange, ValidSpan};
 use crate::calib::scene_rxp::{push_echo_record, FrameGate};
 use crate::calib::{Scene, SceneBuffer, SceneBufferConfig};
@@ -178,6 +179,8 @@ pub struct DataTask {
     pub clock: SharedClock,
     /// The session's file writer (recordings).
     pub writer: Writer,
+    /// Counts the link's bytes.
+    pub meter: LinkMeter,
 }
 
 /// Reads the RXP input until cancelled, reconnecting with back-off.
@@ -195,6 +198,7 @@ pub async fn run_data(
         mut week,
         clock,
         writer,
+        meter,
     } = task;
     async move {
         let mut backoff = Backoff::from_config(&links);
@@ -225,6 +229,7 @@ pub async fn run_data(
                         &clock,
                         &writer,
                         &mut valid,
+                        &meter,
                         &mut commands,
                         &tx,
                         &cancel,
@@ -270,6 +275,7 @@ async fn read_stream(
     clock: &SharedClock,
     writer: &Writer,
     valid: &mut ValidSpan,
+    meter: &LinkMeter,
     commands: &mut mpsc::Receiver<ScannerCommand>,
     tx: &mpsc::Sender<ScannerEvent>,
     cancel: &CancellationToken,
@@ -288,6 +294,17 @@ async fn read_stream(
     let mut rejected = 0u64;
     let mut reported_rejected = 0u64;
     let mut chunk = vec![0u8; 256 * 1024];
+    let _connection = meter.connection();
+    let mut received = 0u64;
+    let count = |decoder: &ScanDecoder, received: u64, pending: &BytesMut| {
+        let s = decoder.framer().stats();
+        meter.update(
+            received,
+            s.packet_bytes,
+            s.discarded_bytes(),
+            pending.len() as u64,
+        );
+    };
     let result = loop {
         let n = tokio::select! {
             () = cancel.cancelled() => break "cancelled".to_owned(),
@@ -320,6 +337,7 @@ async fn read_stream(
             Err(e) => break format!("RXP read failed: {e}"),
         };
         let host_ns = clock.now_ns();
+        received += n as u64;
         let bytes = &chunk[..n];
         // The window always follows the stream (from the current packet on): the prologue,
         // the start of a recording and the raw PPS packets are cut from it.
@@ -343,6 +361,7 @@ async fn read_stream(
             }
         }
         pending.extend_from_slice(bytes);
+        count(&decoder, received, &pending);
         loop {
             let event = match decoder.decode(&mut pending) {
                 Ok(Some(e)) => {
@@ -443,6 +462,7 @@ async fn read_stream(
                 }
             }
         }
+        count(&decoder, received, &pending);
         let stats = decoder.framer().stats();
         let now_rejected = rejected
             + stats.oversized

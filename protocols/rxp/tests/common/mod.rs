@@ -120,7 +120,9 @@ pub fn run_chunks_slice<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outco
             true
         }
     };
+    let mut total = 0u64;
     for chunk in chunks {
+        total += chunk.len() as u64;
         buf.extend_from_slice(chunk);
         let mut pos = 0;
         while record(framer.decode_slice(&buf, &mut pos), &mut out) {}
@@ -130,7 +132,18 @@ pub fn run_chunks_slice<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outco
     while record(framer.decode_slice_eof(&buf, &mut pos), &mut out) {}
     assert_eq!(pos, buf.len(), "decode_slice_eof left bytes");
     out.stats = framer.stats().clone();
+    assert_byte_balance(&out.stats, framer.stream_offset(), total);
     out
+}
+
+/// Every byte fed is in a packet handed out or counted as discarded, once.
+fn assert_byte_balance(stats: &FramerStats, consumed: u64, fed: u64) {
+    assert_eq!(consumed, fed, "the framer did not consume every byte at the end");
+    assert_eq!(
+        stats.packet_bytes + stats.discarded_bytes(),
+        fed,
+        "bytes in packets plus bytes discarded differ from the bytes fed: {stats:?}"
+    );
 }
 
 /// [`run_chunks`] through `decode` / `decode_eof` only.
@@ -150,13 +163,16 @@ pub fn run_chunks_bytes<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outco
             true
         }
     };
+    let mut total = 0u64;
     for chunk in chunks {
+        total += chunk.len() as u64;
         buf.extend_from_slice(chunk);
         while record(framer.decode(&mut buf), &mut out) {}
     }
     while record(framer.decode_eof(&mut buf), &mut out) {}
     assert!(buf.is_empty(), "decode_eof left {} bytes", buf.len());
     out.stats = framer.stats().clone();
+    assert_byte_balance(&out.stats, framer.stream_offset(), total);
     out
 }
 
