@@ -676,7 +676,9 @@ impl Faults {
     /// Whether the scanner's data stream stalls at `t_s`.
     pub fn scanner_stalled_at(&self, t_s: f64) -> bool {
         self.stall_scanner.as_ref().is_some_and(|w| w.contains(t_s))
-            || self.windows_of(FaultKind::StallScanner).any(|w| w.contains(t_s))
+            || self
+                .windows_of(FaultKind::StallScanner)
+                .any(|w| w.contains(t_s))
     }
 
     /// The disconnect that applies at `t_s`: `(key, fraction)`, key 0 for the switch (once per
@@ -916,15 +918,19 @@ impl Scenario {
                 format!("{} + {}", w.from_s, w.duration_s),
             ));
         }
-        let need = |v: Option<f64>, field: &str, ok: fn(f64) -> bool, reason: &'static str| {
-            match v {
-                Some(x) if ok(x) => Ok(()),
-                Some(x) => Err(bad(field, reason, x.to_string())),
-                None => Err(bad(field, reason, "missing".into())),
-            }
+        let need = |v: Option<f64>, field: &str, ok: fn(f64) -> bool, reason: &'static str| match v
+        {
+            Some(x) if ok(x) => Ok(()),
+            Some(x) => Err(bad(field, reason, x.to_string())),
+            None => Err(bad(field, reason, "missing".into())),
         };
         match w.kind {
-            FaultKind::Corrupt => need(w.rate, "rate", |x| (0.0..=1.0).contains(&x), "corrupt needs a rate in [0, 1]"),
+            FaultKind::Corrupt => need(
+                w.rate,
+                "rate",
+                |x| (0.0..=1.0).contains(&x),
+                "corrupt needs a rate in [0, 1]",
+            ),
             FaultKind::Disconnect => need(
                 w.fraction,
                 "fraction",
@@ -941,7 +947,11 @@ impl Scenario {
                 if w.targets.is_empty() {
                     return Err(bad("targets", "occlude needs target ids", String::new()));
                 }
-                match w.targets.iter().find(|id| !self.site.targets.iter().any(|t| &t.id == *id)) {
+                match w
+                    .targets
+                    .iter()
+                    .find(|id| !self.site.targets.iter().any(|t| &t.id == *id))
+                {
                     Some(id) => Err(bad("targets", "no such target", id.clone())),
                     None => Ok(()),
                 }

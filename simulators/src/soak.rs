@@ -4,7 +4,8 @@
 //!
 //! The loop is a full circle at [`LOOP_SPEED_M_S`] turning right at [`LOOP_YAW_RATE_DEG_S`]
 //! (radius 14.3 m): the vehicle passes about 29 m from the stop and comes back to the same
-//! pose, so every visit sees the same site from the same place.
+//! pose, so every visit sees the same site from the same place (after a stop with creep, a
+//! straight leg halfway round takes back the distance crept).
 
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -106,16 +107,34 @@ pub fn soak_scenario(
             faults,
         });
         t += stop_s;
-        // The loop back to the stop, or after the last stop straight out of the site (where
-        // the vehicle stays: no further stop is declared).
-        let last = index == stops;
-        sc.vehicle.segments.push(Segment {
+        let drive = |duration_s: f64, yaw_rate_deg_s: f64| Segment {
             kind: SegmentKind::Drive,
-            duration_s: LOOP_S,
+            duration_s,
             speed_mps: LOOP_SPEED_M_S,
-            yaw_rate_deg_s: if last { 0.0 } else { LOOP_YAW_RATE_DEG_S },
+            yaw_rate_deg_s,
             calibration: false,
-        });
+        };
+        if index == stops {
+            // Straight out of the site, where the vehicle stays: no further stop is declared.
+            sc.vehicle.segments.push(drive(LOOP_S, 0.0));
+            t += LOOP_S;
+            continue;
+        }
+        // The loop back to the stop: two half turns, with a straight leg between them that
+        // takes back what a creeping stop moved the vehicle forward.
+        let crept_m = plan.last().map_or(0.0, |s: &SoakStop| creep_mps(&s.faults)) * stop_s;
+        sc.vehicle
+            .segments
+            .push(drive(LOOP_S / 2.0, LOOP_YAW_RATE_DEG_S));
+        if crept_m > 0.0 {
+            sc.vehicle
+                .segments
+                .push(drive(crept_m / LOOP_SPEED_M_S, 0.0));
+            t += crept_m / LOOP_SPEED_M_S;
+        }
+        sc.vehicle
+            .segments
+            .push(drive(LOOP_S / 2.0, LOOP_YAW_RATE_DEG_S));
         t += LOOP_S;
     }
     Ok(SoakPlan {
@@ -124,14 +143,18 @@ pub fn soak_scenario(
     })
 }
 
+/// The creep speed of a stop's faults, m/s (0 without creep).
+fn creep_mps(faults: &[FaultWindow]) -> f64 {
+    faults
+        .iter()
+        .filter(|w| w.kind == FaultKind::Creep)
+        .filter_map(|w| w.speed_mps)
+        .fold(0.0, f64::max)
+}
+
 /// Draws a stop's faults: none (30 %), one (50 %) or two (20 %) kinds, each with its values
 /// and window relative to the stop starting at `t0_s` and lasting `len_s`.
-fn draw_faults(
-    rng: &mut impl Rng,
-    t0_s: f64,
-    len_s: f64,
-    targets: &[String],
-) -> Vec<FaultWindow> {
+fn draw_faults(rng: &mut impl Rng, t0_s: f64, len_s: f64, targets: &[String]) -> Vec<FaultWindow> {
     let count = match rng.gen_range(0..10) {
         0..=2 => 0,
         3..=7 => 1,
@@ -175,8 +198,7 @@ fn draw_faults(
             },
             FaultKind::Occlude => {
                 let n = rng.gen_range(1..=4usize).min(targets.len());
-                let mut hidden: Vec<String> =
-                    targets.choose_multiple(rng, n).cloned().collect();
+                let mut hidden: Vec<String> = targets.choose_multiple(rng, n).cloned().collect();
                 hidden.sort();
                 FaultWindow {
                     targets: hidden,
@@ -189,11 +211,7 @@ fn draw_faults(
 
 /// One line of a fault for a soak's report, e.g. `stall_scanner +12.3 s for 107.7 s`.
 pub fn describe(w: &FaultWindow, stop_from_s: f64) -> String {
-    let when = format!(
-        "+{:.1} s for {:.1} s",
-        w.from_s - stop_from_s,
-        w.duration_s
-    );
+    let when = format!("+{:.1} s for {:.1} s", w.from_s - stop_from_s, w.duration_s);
     match w.kind {
         FaultKind::Corrupt => format!("corrupt {:.1e}/byte", w.rate.unwrap_or(0.0)),
         FaultKind::Disconnect => format!(
@@ -221,15 +239,23 @@ mod tests {
 
     #[test]
     fn stops_repeat_at_the_same_pose_and_the_loop_leaves_the_geofence() {
-        let plan = soak_scenario(&small(), 3, 120.0, 7).unwrap();
+        // Seed 11 draws every kind of fault over 40 stops, creep among them.
+        let plan = soak_scenario(&small(), 40, 120.0, 11).unwrap();
         plan.scenario.validate().unwrap();
-        assert_eq!(plan.stops.len(), 3);
+        assert_eq!(plan.stops.len(), 40);
+        assert!(plan.stops[..39]
+            .iter()
+            .any(|s| s.faults.iter().any(|w| w.kind == FaultKind::Creep)));
         let traj = Trajectory::from_scenario(&plan.scenario);
         let at = |t: f64| traj.state_at(t).position_s;
-        let p1 = at(plan.stops[0].from_s + 1.0);
+        let p1 = at(plan.stops[0].from_s + 1e-9);
         for s in &plan.stops[1..] {
-            let p = at(s.from_s + 1.0);
-            assert!((p - p1).norm() < 1e-6, "stop {} at {p:?}, first at {p1:?}", s.index);
+            let p = at(s.from_s + 1e-9);
+            assert!(
+                (p - p1).norm() < 1e-6,
+                "stop {} at {p:?}, first at {p1:?}",
+                s.index
+            );
         }
         // Halfway round the loop the vehicle is a diameter away from the stop.
         let far = at(plan.stops[0].from_s + 120.0 + LOOP_S / 2.0);
@@ -238,6 +264,7 @@ mod tests {
         // After the last stop the vehicle leaves the site for good.
         let end = at(plan.scenario.trajectory_duration_s() + 100.0);
         assert!((end - p1).norm() > 80.0, "{end:?}");
+        assert_eq!(plan.scenario.trajectory_duration_s(), traj.duration_s());
     }
 
     #[test]
@@ -253,7 +280,10 @@ mod tests {
             for w in &s.faults {
                 kinds.insert(w.kind.name());
                 assert!(w.from_s >= s.from_s - 30.0, "{w:?}");
-                assert!(w.from_s + w.duration_s <= s.from_s + s.duration_s + 60.0, "{w:?}");
+                assert!(
+                    w.from_s + w.duration_s <= s.from_s + s.duration_s + 60.0,
+                    "{w:?}"
+                );
             }
         }
         assert_eq!(kinds.len(), SOAK_FAULTS.len(), "{kinds:?}");

@@ -81,11 +81,18 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     for (link, b) in &report.link_bytes {
         println!(
             "link {link}: {b}: {}",
-            if b.balanced() { "balanced" } else { "NOT balanced" }
+            if b.balanced() {
+                "balanced"
+            } else {
+                "NOT balanced"
+            }
         );
     }
     let at = |k: usize| report.lines.get(k.saturating_sub(1)).and_then(|l| l.memory);
-    if let (Some(a), Some(b)) = (at(opts.memory_from_stop), report.lines.last().and_then(|l| l.memory)) {
+    if let (Some(a), Some(b)) = (
+        at(opts.memory_from_stop),
+        report.lines.last().and_then(|l| l.memory),
+    ) {
         println!(
             "memory (this process, simulators included): end of stop {}: {a}; end of stop {}: {b}; peak growth {:.1} MiB (limit {:.0} MiB)",
             opts.memory_from_stop,

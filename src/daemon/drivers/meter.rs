@@ -21,7 +21,8 @@ pub struct ByteBalance {
 impl ByteBalance {
     /// Whether decoded + discarded + dropped = received.
     pub fn balanced(&self) -> bool {
-        self.decoded.checked_add(self.discarded)
+        self.decoded
+            .checked_add(self.discarded)
             .and_then(|s| s.checked_add(self.dropped))
             == Some(self.received)
     }

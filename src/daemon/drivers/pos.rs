@@ -131,7 +131,12 @@ async fn read_data(
     let mut received = 0u64;
     let count = |framer: &Framer, received: u64, buf: &BytesMut| {
         let s = framer.stats();
-        meter.update(received, s.bytes_accepted, s.bytes_discarded, buf.len() as u64);
+        meter.update(
+            received,
+            s.bytes_accepted,
+            s.bytes_discarded,
+            buf.len() as u64,
+        );
     };
     loop {
         let n = tokio::select! {

@@ -40,7 +40,9 @@ pub enum SoakFailure {
         count: usize,
     },
     /// `events.jsonl` does not log the stops as they ended.
-    #[error("events.jsonl logs {logged} stops with an outcome and reason where {ended} ended: {detail}")]
+    #[error(
+        "events.jsonl logs {logged} stops with an outcome and reason where {ended} ended: {detail}"
+    )]
     EventsDisagree {
         /// Stop lines logged in agreement.
         logged: usize,
@@ -152,9 +154,7 @@ pub fn reason_kind(o: &StopOutcome) -> &'static str {
 pub fn stops(lines: &[StopLine], failures: &mut Vec<SoakFailure>) {
     for l in lines {
         match l.daemon_stops {
-            0 => failures.push(SoakFailure::StopNeverEnded {
-                stop: l.plan.index,
-            }),
+            0 => failures.push(SoakFailure::StopNeverEnded { stop: l.plan.index }),
             1 => {}
             n => failures.push(SoakFailure::SeveralStops {
                 stop: l.plan.index,
@@ -183,9 +183,8 @@ pub fn events(path: &Path, ended: &[StopRecord], failures: &mut Vec<SoakFailure>
         let name = outcome_name(&record.outcome);
         let reason = v["reason"].as_str();
         let needs_reason = matches!(name, "refused" | "abandoned");
-        let debug_text = reason.is_some_and(|r| {
-            r.contains("Some(") || r.contains("None") || r.contains(" { ")
-        });
+        let debug_text =
+            reason.is_some_and(|r| r.contains("Some(") || r.contains("None") || r.contains(" { "));
         if v["stop"].as_u64() != Some(u64::from(record.stop.0))
             || v["outcome"].as_str() != Some(name)
             || (needs_reason && reason.is_none_or(|r| r.trim().is_empty()))

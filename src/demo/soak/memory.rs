@@ -28,7 +28,13 @@ pub fn parse_status(text: &str) -> Option<Memory> {
     let field = |name: &str| {
         text.lines()
             .find_map(|l| l.strip_prefix(name))
-            .and_then(|rest| rest.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .and_then(|rest| {
+                rest.trim()
+                    .trim_end_matches("kB")
+                    .trim()
+                    .parse::<u64>()
+                    .ok()
+            })
     };
     Some(Memory {
         rss_kib: field("VmRSS:")?,
@@ -50,7 +56,8 @@ mod tests {
 
     #[test]
     fn the_status_fields_are_read_in_kib() {
-        let text = "Name:\tonesite\nVmPeak:\t  900000 kB\nVmHWM:\t   123456 kB\nVmRSS:\t   100000 kB\n";
+        let text =
+            "Name:\tonesite\nVmPeak:\t  900000 kB\nVmHWM:\t   123456 kB\nVmRSS:\t   100000 kB\n";
         assert_eq!(
             parse_status(text),
             Some(Memory {

@@ -229,11 +229,7 @@ pub async fn run(
             let t = *sim_time.borrow_and_update();
             let memory = memory::current();
             // The visit it ended in: from the stop's start to the end of the loop after it.
-            let Some(line) = lines
-                .iter_mut()
-                .rev()
-                .find(|l| t >= l.plan.from_s - 10.0)
-            else {
+            let Some(line) = lines.iter_mut().rev().find(|l| t >= l.plan.from_s - 10.0) else {
                 continue;
             };
             line.daemon_stops += 1;
@@ -252,10 +248,15 @@ pub async fn run(
     let outcome = outcome?;
     let wall_s = started.elapsed().as_secs_f64();
     let panics = count_panics() - panics_before;
-    let start_ns = onesite_core::GpsTime::from_week_sow(scenario.start.gps_week, scenario.start.sow_s).ns();
+    let start_ns =
+        onesite_core::GpsTime::from_week_sow(scenario.start.gps_week, scenario.start.sow_s).ns();
     let mut failures = Vec::new();
     checks::stops(&lines, &mut failures);
-    checks::events(&outcome.session.join("events.jsonl"), &outcome.stops, &mut failures);
+    checks::events(
+        &outcome.session.join("events.jsonl"),
+        &outcome.stops,
+        &mut failures,
+    );
     checks::links(&outcome.link_bytes, &mut failures);
     checks::memory(&lines, opts.memory_from_stop, &mut failures);
     let calibration_files = checks::calibrations(

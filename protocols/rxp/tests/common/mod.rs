@@ -138,7 +138,10 @@ pub fn run_chunks_slice<'a>(chunks: impl IntoIterator<Item = &'a [u8]>) -> Outco
 
 /// Every byte fed is in a packet handed out or counted as discarded, once.
 fn assert_byte_balance(stats: &FramerStats, consumed: u64, fed: u64) {
-    assert_eq!(consumed, fed, "the framer did not consume every byte at the end");
+    assert_eq!(
+        consumed, fed,
+        "the framer did not consume every byte at the end"
+    );
     assert_eq!(
         stats.packet_bytes + stats.discarded_bytes(),
         fed,
