@@ -24,7 +24,7 @@ async fn five_stops_with_random_faults_pass_every_soak_check() {
         seed: 3,
         speed: 20.0,
         stop_s: 120.0,
-        scan_margin_s: 3.0,
+        scan_margin_sim_s: 40.0,
         memory_from_stop: 2,
         output: dir.path().join("soak"),
     };

@@ -28,9 +28,9 @@ pub struct SoakArgs {
     /// Length of each stop, simulated s.
     #[arg(long, default_value_t = 120.0)]
     pub stop_s: f64,
-    /// The scan deadline's margin, host s.
-    #[arg(long, default_value_t = 3.0)]
-    pub scan_margin_s: f64,
+    /// The scan deadline's margin, simulated s (host s times the speed).
+    #[arg(long, default_value_t = 40.0)]
+    pub scan_margin_sim_s: f64,
     /// The memory check compares the end of this stop with the end of the last one.
     #[arg(long, default_value_t = 5)]
     pub memory_from_stop: usize,
@@ -56,7 +56,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         speed: args.speed,
         stop_s: args.stop_s,
-        scan_margin_s: args.scan_margin_s,
+        scan_margin_sim_s: args.scan_margin_sim_s,
         memory_from_stop: args.memory_from_stop,
         output: args.output.clone(),
     };

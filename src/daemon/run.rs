@@ -130,6 +130,26 @@ pub enum DaemonError {
 /// `MAX_POS_RING` bytes), cut at a `$GRP` so the framer starts clean.
 const MAX_POS_RING: usize = 64 << 20;
 
+/// The POS bytes left in the ring when a stop ends and the session keeps no stop for a later
+/// adjustment: the next stop's scans come after the vehicle has driven off and come back, so
+/// the older bytes are never read again (the soak of issue 16 found the ring growing by every
+/// stop's POS bytes, and each calibration copying all of it).
+const POS_RING_AFTER_STOP: usize = 1 << 20;
+
+/// Drops the oldest bytes of `ring` so that at most `keep` remain, cut at a `$GRP` so that a
+/// framer reading it starts clean (everything goes when the tail holds no `$GRP`).
+fn trim_pos_ring(ring: &mut Vec<u8>, keep: usize) {
+    if ring.len() <= keep {
+        return;
+    }
+    let cut = ring.len() - keep;
+    let start = ring[cut..]
+        .windows(4)
+        .position(|w| w == b"$GRP")
+        .map_or(ring.len(), |p| cut + p);
+    ring.drain(..start);
+}
+
 /// Jobs queued to the file writer before senders wait.
 const WRITER_QUEUE: usize = 1024;
 
@@ -590,12 +610,7 @@ impl Hub {
                     }
                 }
                 if self.pos_ring.len() > MAX_POS_RING {
-                    let cut = self.pos_ring.len() - MAX_POS_RING / 2;
-                    let start = self.pos_ring[cut..]
-                        .windows(4)
-                        .position(|w| w == b"$GRP")
-                        .map_or(self.pos_ring.len(), |p| cut + p);
-                    self.pos_ring.drain(..start);
+                    trim_pos_ring(&mut self.pos_ring, MAX_POS_RING / 2);
                 }
             }
             PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame).await,
@@ -1292,6 +1307,10 @@ impl Hub {
                     .collect();
                 self.scenes.retain(|s, _| kept.contains(s));
                 self.replays.retain(|s, _| kept.contains(s));
+                if kept.is_empty() {
+                    trim_pos_ring(&mut self.pos_ring, POS_RING_AFTER_STOP);
+                    self.pos_ring.shrink_to(2 * POS_RING_AFTER_STOP);
+                }
                 if self.core.guidance().is_none() {
                     self.status.guidance = None;
                 }
@@ -1557,4 +1576,23 @@ pub fn rfc3339(unix_ns: i64) -> String {
                 .ok()
         })
         .unwrap_or_else(|| "1970-01-01T00:00:00Z".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trim_pos_ring;
+
+    #[test]
+    fn the_pos_ring_is_cut_at_a_group_start_within_the_tail() {
+        let mut ring = b"$GRP-one-$GRP-two-$GRP-three".to_vec();
+        trim_pos_ring(&mut ring, 12);
+        assert_eq!(ring, b"$GRP-three");
+        // Short enough already: untouched.
+        trim_pos_ring(&mut ring, 100);
+        assert_eq!(ring, b"$GRP-three");
+        // No group start in the tail: nothing a framer could use is kept.
+        let mut ring = b"$GRP-a-long-group-body".to_vec();
+        trim_pos_ring(&mut ring, 5);
+        assert!(ring.is_empty());
+    }
 }

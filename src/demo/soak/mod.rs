@@ -43,8 +43,9 @@ pub struct SoakOptions {
     pub speed: f64,
     /// Length of each stop, simulated s.
     pub stop_s: f64,
-    /// The scan deadline's margin, host s (the daemon's `deadlines.scan_margin_s`).
-    pub scan_margin_s: f64,
+    /// The scan deadline's margin, simulated s (the daemon's `deadlines.scan_margin_s` is
+    /// this divided by the speed).
+    pub scan_margin_sim_s: f64,
     /// The memory check runs from the end of this stop to the end of the last one (1-based).
     pub memory_from_stop: usize,
     /// Output folder (must be new or empty).
@@ -182,7 +183,7 @@ pub async fn run(
     let sims = onesite_sim::servers::start_all(scenario.clone(), opts.seed, opts.speed).await?;
     let mut config = daemon_config(&sims, &scenario, &site, &out, opts.speed)?;
     config.site.stops = 1;
-    config.deadlines.scan_margin_s = opts.scan_margin_s;
+    config.deadlines.scan_margin_s = opts.scan_margin_sim_s / opts.speed;
     let (stop_tx, mut stop_rx) = mpsc::unbounded_channel::<StopRecord>();
     let options = RunOptions {
         session_name: "soak".into(),
