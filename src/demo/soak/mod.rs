@@ -93,11 +93,8 @@ impl StopLine {
 impl std::fmt::Display for StopLine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "stop {:>3}: {:<9}", self.plan.index, self.outcome_name())?;
-        match &self.outcome {
-            Some(o @ (StopOutcome::Refused(_) | StopOutcome::Abandoned(_))) => {
-                write!(f, " [{}] {o}", checks::reason_kind(o))?
-            }
-            _ => {}
+        if let Some(o @ (StopOutcome::Refused(_) | StopOutcome::Abandoned(_))) = &self.outcome {
+            write!(f, " [{}] {o}", checks::reason_kind(o))?
         }
         write!(f, "; faults: {}", self.faults_text())?;
         if let Some(m) = self.memory {
