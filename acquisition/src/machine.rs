@@ -262,6 +262,8 @@ pub struct Acquisition {
     /// What the operator was last asked to do (cleared when the session calibrates).
     guidance: Option<NextStop>,
     stops_declared: u32,
+    /// GPS time the last stop was declared at.
+    declared: GpsTime,
     scans_commanded: u32,
     calibrated_this_visit: bool,
     stops: VecDeque<StopRecord>,
@@ -289,6 +291,7 @@ impl Acquisition {
             kept: Vec::new(),
             guidance: None,
             stops_declared: 0,
+            declared: GpsTime::from_ns(0),
             scans_commanded: 0,
             calibrated_this_visit: false,
             stops: VecDeque::new(),
@@ -607,6 +610,7 @@ impl Acquisition {
 
     fn start_scan(&mut self, nav: NavSample) {
         self.stops_declared += 1;
+        self.declared = nav.time;
         let stop = StopId(self.stops_declared);
         if !self.links.scanner_data {
             self.end_stop(
@@ -947,6 +951,7 @@ impl Acquisition {
             scan,
             outcome: outcome.clone(),
             ended_ns: self.now_ns,
+            declared: self.declared,
         };
         self.stops_ended += 1;
         let next = match outcome {

@@ -242,4 +242,7 @@ pub struct StopRecord {
     pub outcome: StopOutcome,
     /// Host time it ended, ns.
     pub ended_ns: i64,
+    /// GPS time of the navigation solution that declared it (the vehicle stood still for the
+    /// settle time).
+    pub declared: GpsTime,
 }

@@ -25,14 +25,14 @@ pub enum SoakFailure {
         /// Panics counted.
         count: usize,
     },
-    /// A planned stop's visit ended without any stop ending.
-    #[error("stop {stop}: the daemon ended no stop during its visit")]
+    /// No stop was declared in a planned stop, or none of its stops ended.
+    #[error("stop {stop}: the daemon declared no stop there, or it never ended")]
     StopNeverEnded {
         /// The planned stop (1-based).
         stop: usize,
     },
-    /// More than one stop ended during one visit.
-    #[error("stop {stop}: {count} stops ended during one visit")]
+    /// More than one stop was declared in one planned stop.
+    #[error("stop {stop}: the daemon declared {count} stops there")]
     SeveralStops {
         /// The planned stop.
         stop: usize,

@@ -59,7 +59,7 @@ pub struct StopLine {
     pub plan: SoakStop,
     /// How the daemon's stop in its visit ended (`None`: no stop ended there).
     pub outcome: Option<StopOutcome>,
-    /// Daemon stops that ended during this visit (1 when all is well).
+    /// Daemon stops declared in this planned stop that ended (1 when all is well).
     pub daemon_stops: usize,
     /// Memory at the end of the stop.
     pub memory: Option<Memory>,
@@ -221,13 +221,21 @@ pub async fn run(
             ended_sim_s: None,
         })
         .collect();
+    let start_ns =
+        onesite_core::GpsTime::from_week_sow(scenario.start.gps_week, scenario.start.sow_s).ns();
     let daemon = hub::run(config, Arc::new(SystemClock), options, cancel);
     let collect = async {
         while let Some(record) = stop_rx.recv().await {
             let t = *sim_time.borrow_and_update();
             let memory = memory::current();
-            // The visit it ended in: from the stop's start to the end of the loop after it.
-            let Some(line) = lines.iter_mut().rev().find(|l| t >= l.plan.from_s - 10.0) else {
+            // The planned stop it was declared in, by the GPS time of the navigation solution
+            // that declared it (the simulation's GPS time is its start plus simulated time).
+            let declared_s = (record.declared.ns() - start_ns) as f64 * 1e-9;
+            let Some(line) = lines
+                .iter_mut()
+                .rev()
+                .find(|l| declared_s >= l.plan.from_s - 5.0)
+            else {
                 continue;
             };
             line.daemon_stops += 1;
@@ -246,8 +254,6 @@ pub async fn run(
     let outcome = outcome?;
     let wall_s = started.elapsed().as_secs_f64();
     let panics = count_panics() - panics_before;
-    let start_ns =
-        onesite_core::GpsTime::from_week_sow(scenario.start.gps_week, scenario.start.sow_s).ns();
     let mut failures = Vec::new();
     checks::stops(&lines, &mut failures);
     checks::events(
