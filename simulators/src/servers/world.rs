@@ -77,6 +77,10 @@ struct Outputs {
     pps: broadcast::Sender<PpsEvent>,
 }
 
+/// Most bytes a stalled port holds back, like a device's send buffer: what comes beyond is
+/// lost (the client sees a gap in the stream). Bounds the simulator's memory in a long stall.
+pub const MAX_HELD_BYTES: usize = 4 << 20;
+
 /// Bytes held back during a stall, per port.
 #[derive(Default)]
 struct Held {
@@ -321,9 +325,15 @@ async fn run_world(
                 c.set_rate(rate);
             }
         }
-        held.rt.extend_from_slice(&rt);
-        held.log.extend_from_slice(&lg);
-        held.data.extend_from_slice(&data);
+        for (buf, new) in [
+            (&mut held.rt, &rt),
+            (&mut held.log, &lg),
+            (&mut held.data, &data),
+        ] {
+            if buf.len() + new.len() <= MAX_HELD_BYTES {
+                buf.extend_from_slice(new);
+            }
+        }
         if !stalled {
             for (i, (slot, buf)) in [
                 (&out.rt, &mut held.rt),
