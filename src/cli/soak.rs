@@ -22,8 +22,9 @@ pub struct SoakArgs {
     /// Seed of the simulators and of the faults drawn.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Simulated seconds per wall-clock second.
-    #[arg(long, default_value_t = 10.0)]
+    /// Simulated seconds per wall-clock second (30: the highest that ran reliably on the
+    /// 2-core machine of `RELIABILITY.md`).
+    #[arg(long, default_value_t = 30.0)]
     pub speed: f64,
     /// Length of each stop, simulated s.
     #[arg(long, default_value_t = 120.0)]
