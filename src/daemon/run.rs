@@ -27,6 +27,7 @@ use super::config::TimeSource;
 use super::disk::{self, DiskGauge};
 use super::drivers::gnss::{spawn_serial_reader, GnssEvent};
 use super::drivers::gpsd::{self, GpsdEvent};
+use super::drivers::meter::{ByteBalance, LinkMeter};
 use super::drivers::pos::{self, PosEvent};
 use super::drivers::scanner::{self, DataTask, ReplayInfo, ScannerCommand, ScannerEvent};
 use super::drivers::scanner_control::{self, ControlEvent, ScanOrder, ScannerControl};
@@ -66,6 +67,8 @@ pub struct RunOptions {
     pub disk: DiskGauge,
     /// The configuration file the daemon was started with: copied into the session folder.
     pub config_file: Option<PathBuf>,
+    /// Receives every stop's record as it ends (a soak samples the process there).
+    pub stop_ended: Option<mpsc::UnboundedSender<StopRecord>>,
 }
 
 /// What a run did.
@@ -83,6 +86,9 @@ pub struct RunOutcome {
     pub phases: Vec<(String, f64)>,
     /// The last status.
     pub status: Status,
+    /// Each data link's byte balance over the run (`pos.data`, `scanner.data`), counted
+    /// after its driver ended.
+    pub link_bytes: Vec<(&'static str, ByteBalance)>,
 }
 
 impl RunOutcome {
@@ -128,6 +134,26 @@ pub enum DaemonError {
 /// The records of the POS data-port bytes kept in memory for calibration (the newest
 /// `MAX_POS_RING` bytes), cut at a `$GRP` so the framer starts clean.
 const MAX_POS_RING: usize = 64 << 20;
+
+/// The POS bytes left in the ring when a stop ends and the session keeps no stop for a later
+/// adjustment: the next stop's scans come after the vehicle has driven off and come back, so
+/// the older bytes are never read again (the soak of issue 16 found the ring growing by every
+/// stop's POS bytes, and each calibration copying all of it).
+const POS_RING_AFTER_STOP: usize = 1 << 20;
+
+/// Drops the oldest bytes of `ring` so that at most `keep` remain, cut at a `$GRP` so that a
+/// framer reading it starts clean (everything goes when the tail holds no `$GRP`).
+fn trim_pos_ring(ring: &mut Vec<u8>, keep: usize) {
+    if ring.len() <= keep {
+        return;
+    }
+    let cut = ring.len() - keep;
+    let start = ring[cut..]
+        .windows(4)
+        .position(|w| w == b"$GRP")
+        .map_or(ring.len(), |p| cut + p);
+    ring.drain(..start);
+}
 
 /// Jobs queued to the file writer before senders wait.
 const WRITER_QUEUE: usize = 1024;
@@ -293,6 +319,8 @@ pub async fn run(
     let (done_tx, mut done_rx) = mpsc::channel::<Completion>(8);
     let (week_tx, week_rx) = watch::channel(None);
     let tasks = CancellationToken::new();
+    let pos_meter = LinkMeter::default();
+    let scanner_meter = LinkMeter::default();
     let mut handles = vec![
         tokio::spawn(pos::run_data(
             config.pos.clone(),
@@ -300,6 +328,7 @@ pub async fn run(
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
+            pos_meter.clone(),
         )),
         tokio::spawn(pos::run_control(
             config.pos.clone(),
@@ -316,6 +345,7 @@ pub async fn run(
                 week: week_rx,
                 clock: clock.clone(),
                 writer: writer.clone(),
+                meter: scanner_meter.clone(),
             },
             cmd_rx,
             scan_tx,
@@ -459,6 +489,10 @@ pub async fn run(
     // Everything queued before this has reached the disk's cache.
     let _ = hub.writer.run(|| ()).await;
     hub.outcome.status = hub.status.clone();
+    hub.outcome.link_bytes = vec![
+        ("pos.data", pos_meter.total()),
+        ("scanner.data", scanner_meter.total()),
+    ];
     Ok(hub.outcome)
 }
 
@@ -604,12 +638,7 @@ impl Hub {
                     }
                 }
                 if self.pos_ring.len() > MAX_POS_RING {
-                    let cut = self.pos_ring.len() - MAX_POS_RING / 2;
-                    let start = self.pos_ring[cut..]
-                        .windows(4)
-                        .position(|w| w == b"$GRP")
-                        .map_or(self.pos_ring.len(), |p| cut + p);
-                    self.pos_ring.drain(..start);
+                    trim_pos_ring(&mut self.pos_ring, MAX_POS_RING / 2);
                 }
             }
             PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame).await,
@@ -1359,6 +1388,11 @@ impl Hub {
                     .collect();
                 self.scenes.retain(|s, _| kept.contains(s));
                 self.replays.retain(|s, _| kept.contains(s));
+                self.recorded.retain(|s, _| kept.contains(s));
+                if kept.is_empty() {
+                    trim_pos_ring(&mut self.pos_ring, POS_RING_AFTER_STOP);
+                    self.pos_ring.shrink_to(2 * POS_RING_AFTER_STOP);
+                }
                 if self.core.guidance().is_none() {
                     self.status.guidance = None;
                 }
@@ -1379,6 +1413,9 @@ impl Hub {
                     reason,
                 })
                 .await;
+                if let Some(tx) = &self.options.stop_ended {
+                    let _ = tx.send(record.clone());
+                }
                 self.outcome.stops.push(record);
                 self.prune_sessions().await;
             }
@@ -1640,5 +1677,24 @@ fn missed_row(m: &MissedStop) -> calib::joint::MissedStop {
         } else {
             0.0
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trim_pos_ring;
+
+    #[test]
+    fn the_pos_ring_is_cut_at_a_group_start_within_the_tail() {
+        let mut ring = b"$GRP-one-$GRP-two-$GRP-three".to_vec();
+        trim_pos_ring(&mut ring, 12);
+        assert_eq!(ring, b"$GRP-three");
+        // Short enough already: untouched.
+        trim_pos_ring(&mut ring, 100);
+        assert_eq!(ring, b"$GRP-three");
+        // No group start in the tail: nothing a framer could use is kept.
+        let mut ring = b"$GRP-a-long-group-body".to_vec();
+        trim_pos_ring(&mut ring, 5);
+        assert!(ring.is_empty());
     }
 }

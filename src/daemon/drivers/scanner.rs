@@ -15,6 +15,7 @@ use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
+use super::meter::LinkMeter;
 use super::{LinkChange, ValidSpan};
 use crate::calib::scene::FinishedRecording;
 use crate::calib::scene_rxp::{push_echo_record, FrameGate};
@@ -177,6 +178,8 @@ pub struct DataTask {
     pub clock: SharedClock,
     /// The session's file writer (recordings).
     pub writer: Writer,
+    /// Counts the link's bytes.
+    pub meter: LinkMeter,
 }
 
 /// Reads the RXP input until cancelled, reconnecting with back-off.
@@ -194,6 +197,7 @@ pub async fn run_data(
         mut week,
         clock,
         writer,
+        meter,
     } = task;
     async move {
         let mut backoff = Backoff::from_config(&links);
@@ -224,6 +228,7 @@ pub async fn run_data(
                         &clock,
                         &writer,
                         &mut valid,
+                        &meter,
                         &mut commands,
                         &tx,
                         &cancel,
@@ -269,6 +274,7 @@ async fn read_stream(
     clock: &SharedClock,
     writer: &Writer,
     valid: &mut ValidSpan,
+    meter: &LinkMeter,
     commands: &mut mpsc::Receiver<ScannerCommand>,
     tx: &mpsc::Sender<ScannerEvent>,
     cancel: &CancellationToken,
@@ -287,6 +293,17 @@ async fn read_stream(
     let mut rejected = 0u64;
     let mut reported_rejected = 0u64;
     let mut chunk = vec![0u8; 256 * 1024];
+    let _connection = meter.connection();
+    let mut received = 0u64;
+    let count = |decoder: &ScanDecoder, received: u64, pending: &BytesMut| {
+        let s = decoder.framer().stats();
+        meter.update(
+            received,
+            s.packet_bytes,
+            s.discarded_bytes(),
+            pending.len() as u64,
+        );
+    };
     let result = loop {
         let n = tokio::select! {
             () = cancel.cancelled() => break "cancelled".to_owned(),
@@ -319,6 +336,7 @@ async fn read_stream(
             Err(e) => break format!("RXP read failed: {e}"),
         };
         let host_ns = clock.now_ns();
+        received += n as u64;
         let bytes = &chunk[..n];
         // The window always follows the stream (from the current packet on): the prologue,
         // the start of a recording and the raw PPS packets are cut from it.
@@ -342,6 +360,7 @@ async fn read_stream(
             }
         }
         pending.extend_from_slice(bytes);
+        count(&decoder, received, &pending);
         loop {
             let event = match decoder.decode(&mut pending) {
                 Ok(Some(e)) => {
@@ -442,6 +461,7 @@ async fn read_stream(
                 }
             }
         }
+        count(&decoder, received, &pending);
         let stats = decoder.framer().stats();
         let now_rejected = rejected
             + stats.oversized
