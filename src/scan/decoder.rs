@@ -14,7 +14,8 @@ use std::collections::BTreeMap;
 use bytes::{Bytes, BytesMut};
 use onesite_rxp::packet::PpsSync;
 use onesite_rxp::{
-    Echo, Measurement, MeasurementAssembler, Packet, PacketId, RawPacket, RxpError, RxpFramer,
+    decode_hot, Echo, HotRun, HotSink, Measurement, MeasurementAssembler, Packet, PacketId,
+    RawPacket, RxpError, RxpFramer,
 };
 
 use crate::scan::counts::PacketCounts;
@@ -131,7 +132,11 @@ pub trait ScanSink {
     fn event(&mut self, _event: ScanEvent) {}
     /// A packet was rejected (the error `decode` would have returned); decoding goes on.
     fn error(&mut self, _error: RxpError, _decoder: &ScanDecoder) {}
-    /// Called after each packet with the decoder (stats, stream offset).
+    /// Called with the decoder (stats, stream offset) after each packet of the general path,
+    /// and after each run of shot and echo packets of the fused path
+    /// ([`onesite_rxp::fused`]): such a run skips no bytes and ends right after a packet that
+    /// raised the assembler's inconsistency counters, so a sink that reports those counters'
+    /// growth with the stream offset reports the same as after every packet.
     fn after_packet(&mut self, _decoder: &ScanDecoder) {}
 }
 
@@ -153,6 +158,8 @@ pub struct ScanDecoder {
     decode_errors: u64,
     gps_out_of_range: u64,
     finished: bool,
+    /// Whether [`ScanDecoder::decode_slice`] takes the fused path for shot and echo packets.
+    fused: bool,
 }
 
 impl ScanDecoder {
@@ -171,7 +178,15 @@ impl ScanDecoder {
             decode_errors: 0,
             gps_out_of_range: 0,
             finished: false,
+            fused: true,
         }
+    }
+
+    /// Turns the fused path of [`ScanDecoder::decode_slice`] on (the default) or off. Off,
+    /// every packet goes through the general path (framer, assembler queue, event drain): the
+    /// same output, slower; for comparisons (tests, benchmarks).
+    pub fn set_fused(&mut self, on: bool) {
+        self.fused = on;
     }
 
     /// The framer (stats, stream offset).
@@ -302,6 +317,12 @@ impl ScanDecoder {
     ) {
         self.drain_into(sink);
         loop {
+            if self.fused && !self.config.emit_packets {
+                let run = self.decode_hot(data, pos, sink);
+                if run.packets > 0 {
+                    sink.after_packet(self);
+                }
+            }
             let framed = if eof {
                 self.framer.decode_slice_eof(data, pos)
             } else {
@@ -358,6 +379,22 @@ impl ScanDecoder {
             self.drain_into(sink);
             sink.after_packet(self);
         }
+    }
+
+    /// The fused path: shot and echo packets framed, assembled and time-tagged in one loop,
+    /// their echoes straight into `sink`, up to the first other packet (or buffer end, escape,
+    /// error: see [`onesite_rxp::fused`]), which the general path then takes.
+    #[inline]
+    fn decode_hot<S: ScanSink>(&mut self, data: &[u8], pos: &mut usize, sink: &mut S) -> HotRun {
+        let mut hot = HotTagger {
+            counts: &mut self.counts,
+            tagger: &mut self.tagger,
+            before_pps: &self.before_pps,
+            beam: &self.beam,
+            gps_out_of_range: &mut self.gps_out_of_range,
+            sink,
+        };
+        decode_hot(&mut self.framer, &mut self.assembler, data, pos, &mut hot)
     }
 
     /// Hands the events ready so far to `sink`.
@@ -460,20 +497,12 @@ impl ScanDecoder {
     /// The time of an echo's shot (advances the counter unwrapper).
     #[inline]
     fn tag_of(&mut self, e: &Echo) -> TimeTag {
-        let ticks = if e.systime_hr {
-            self.tagger.counter_hr(e.systime)
-        } else {
-            self.tagger.counter(e.systime as u32)
-        };
-        let tagger = match &self.before_pps {
-            Some((offset, before)) if e.shot_offset < *offset => before,
-            _ => &self.tagger,
-        };
-        let tag = tagger.tag(ticks);
-        if tag.gps_error.is_some() {
-            self.gps_out_of_range += 1;
-        }
-        tag
+        tag_echo(
+            &mut self.tagger,
+            &self.before_pps,
+            &mut self.gps_out_of_range,
+            e,
+        )
     }
 
     fn tag_echo(&mut self, e: &Echo) -> EchoRecord {
@@ -484,5 +513,59 @@ impl ScanDecoder {
             beam: &self.beam,
         }
         .record()
+    }
+}
+
+/// The time of an echo's shot with `tagger` (advancing its counter unwrapper), or with the
+/// tagger as it was before the latest pulse when the shot's packet came before that pulse's;
+/// a label out of GPS time's range is counted in `gps_out_of_range`.
+#[inline]
+fn tag_echo(
+    tagger: &mut TimeTagger,
+    before_pps: &Option<(u64, TimeTagger)>,
+    gps_out_of_range: &mut u64,
+    e: &Echo,
+) -> TimeTag {
+    let ticks = if e.systime_hr {
+        tagger.counter_hr(e.systime)
+    } else {
+        tagger.counter(e.systime as u32)
+    };
+    let tagger = match before_pps {
+        Some((offset, before)) if e.shot_offset < *offset => before,
+        _ => tagger,
+    };
+    let tag = tagger.tag(ticks);
+    if tag.gps_error.is_some() {
+        *gps_out_of_range += 1;
+    }
+    tag
+}
+
+/// The decoder's state the fused path needs, as the [`HotSink`] of
+/// [`onesite_rxp::decode_hot`]: packets counted, echoes time-tagged into the [`ScanSink`].
+struct HotTagger<'a, S> {
+    counts: &'a mut PacketCounts,
+    tagger: &'a mut TimeTagger,
+    before_pps: &'a Option<(u64, TimeTagger)>,
+    beam: &'a BeamModel,
+    gps_out_of_range: &'a mut u64,
+    sink: &'a mut S,
+}
+
+impl<S: ScanSink> HotSink for HotTagger<'_, S> {
+    #[inline]
+    fn packet(&mut self, id: PacketId) {
+        self.counts.add(id);
+    }
+
+    #[inline]
+    fn echo(&mut self, echo: &Echo) {
+        let tag = tag_echo(self.tagger, self.before_pps, self.gps_out_of_range, echo);
+        self.sink.echo(&TaggedEcho {
+            echo,
+            tag,
+            beam: self.beam,
+        });
     }
 }

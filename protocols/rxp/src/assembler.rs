@@ -44,6 +44,98 @@ pub(crate) fn count_id(map: &mut BTreeMap<PacketId, u64>, other: &mut u64, id: P
 /// Events held behind an open plain shot before it is closed anyway.
 const MAX_DEFERRED: usize = 32;
 
+/// Where assembled echoes go: queued as events (the general path, [`Queued`]) or handed
+/// straight to a consumer (the fused path, [`crate::fused`]). The assembly code is the same for
+/// both.
+pub(crate) trait EchoOut {
+    /// One echo; `events` is the assembler's event queue, for an output that queues it.
+    fn echo(&mut self, events: &mut VecDeque<Measurement>, echo: &Echo);
+}
+
+/// The general path's output: each echo becomes a [`Measurement::Echo`] in the queue.
+pub(crate) struct Queued;
+
+impl EchoOut for Queued {
+    #[inline]
+    fn echo(&mut self, events: &mut VecDeque<Measurement>, echo: &Echo) {
+        events.push_back(Measurement::Echo(*echo));
+    }
+}
+
+/// A shot or echo packet read from its bytes, before it touches the assembler's state
+/// ([`hot_of`], [`MeasurementAssembler::apply_hot`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Hot {
+    /// `laser_shot_2angles*` 10/x (x >= 2) and `laser_shot_2angles_hr` 67/0.
+    PlainShot {
+        hr: bool,
+        systime: u64,
+        line: u32,
+        frame: u32,
+    },
+    /// `echo` 42/0.
+    Echo(RawEcho),
+    /// A packed shot key (45/0, 63/0).
+    KeyShot(PackedKeyShot),
+    /// A packed shot frame (46/0, 64/0) whose base step is there.
+    ShotFrame { hr: bool },
+    /// A packed echo key (47/0, 65/0).
+    KeyEcho(PackedKeyEcho),
+    /// A packed echo frame (48/0, 66/0).
+    EchoFrame { hr: bool },
+    /// A shot or echo packet too short for its fields whose layout decode still succeeded:
+    /// dropped, as before.
+    Nothing,
+}
+
+/// The shot and echo packets read straight from their bytes (all fields byte-aligned for the
+/// plain ones); `None` for every other id. Errors are those of [`Packet::decode`].
+#[inline]
+pub(crate) fn hot_of(id: PacketId, payload: &[u8]) -> Option<Result<Hot, DecodeError>> {
+    let r = BitReader::new(payload);
+    let hot = match id.main {
+        10 if id.sub >= 2 => match *payload {
+            [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => Ok(Hot::PlainShot {
+                hr: false,
+                systime: u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
+                line: u32::from_le_bytes([l0, l1, l2, l3]),
+                frame: u32::from_le_bytes([f0, f1, f2, f3]),
+            }),
+            _ => LaserShot2Angles::decode(&r).map(|_| Hot::Nothing),
+        },
+        67 => match *payload {
+            [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => {
+                Ok(Hot::PlainShot {
+                    hr: true,
+                    systime: u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
+                    line: u32::from_le_bytes([l0, l1, l2, 0]),
+                    frame: u32::from_le_bytes([f0, f1, f2, f3]),
+                })
+            }
+            _ => LaserShot2AnglesHr::decode(&r).map(|_| Hot::Nothing),
+        },
+        42 => match *payload {
+            [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => Ok(Hot::Echo(RawEcho {
+                range: i32::from_le_bytes([r0, r1, r2, r3]),
+                ampl: u16::from_le_bytes([a0, a1]),
+                refl: i16::from_le_bytes([e0, e1]),
+                flags: u16::from_le_bytes([f0, f1]),
+                dev: i16::from_le_bytes([d0, d1]),
+            })),
+            _ => EchoPacket::decode(&r).map(|_| Hot::Nothing),
+        },
+        45 | 63 => PackedKeyShot::decode(id.main == 63, &r).map(Hot::KeyShot),
+        46 | 64 => {
+            let hr = id.main == 64;
+            shot_frame_base(hr, payload).map(|_| Hot::ShotFrame { hr })
+        }
+        47 | 65 => PackedKeyEcho::decode(id.main == 65, &r).map(Hot::KeyEcho),
+        48 | 66 => Ok(Hot::EchoFrame { hr: id.main == 66 }),
+        _ => return None,
+    };
+    Some(hot)
+}
+
 /// What the assembler produced and what it could not place. All counters only grow.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct AssemblerStats {
@@ -67,6 +159,18 @@ pub struct AssemblerStats {
     pub unknown: BTreeMap<PacketId, u64>,
     /// Unknown packets whose id did not fit in `unknown` any more.
     pub unknown_other: u64,
+}
+
+impl AssemblerStats {
+    /// Shots and echoes that did not add up so far (damaged payloads show as these): echoes
+    /// without shot + missing echoes + orphan shot and echo frames.
+    #[inline]
+    pub fn inconsistencies(&self) -> u64 {
+        self.echoes_without_shot
+            + self.missing_echoes
+            + self.orphan_shot_frames
+            + self.orphan_echo_frames
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -183,46 +287,65 @@ impl MeasurementAssembler {
     /// End of stream: closes an open plain shot so its echoes (and the events held behind them)
     /// become available.
     pub fn finish(&mut self) {
-        self.close_group();
+        self.close_group(&mut Queued);
     }
 
     /// Processes one packet; `offset` is the stream byte offset of its marker.
     pub fn push(&mut self, packet: Packet, offset: u64) {
         match packet {
-            Packet::PackedKeyShot(key) => self.key_shot(&key, offset),
+            Packet::PackedKeyShot(key) => self.key_shot(&key, offset, &mut Queued),
             Packet::PackedShotFrame(frame) => {
                 self.attach_shot_frame(frame.hr, &frame.payload, offset)
             }
-            Packet::PackedKeyEcho(key) => self.key_echo(&key),
-            Packet::PackedEchoFrame(frame) => self.echo_frame(frame.hr, &frame.payload),
-            Packet::Echo(e) => self.take_echo(RawEcho {
-                range: e.range,
-                ampl: e.ampl,
-                refl: e.refl,
-                flags: e.flags,
-                dev: e.dev,
-            }),
-            Packet::LaserEcho(e) => self.take_echo(RawEcho {
-                range: e.range,
-                ampl: e.amplitude,
-                ..RawEcho::default()
-            }),
-            Packet::LaserEchoQual(e) => self.take_echo(RawEcho {
-                range: e.range,
-                ampl: e.amplitude,
-                flags: u16::from(e.flags),
-                ..RawEcho::default()
-            }),
-            Packet::LaserShot(s) => self.plain_shot(false, u64::from(s.systime), 0, 0, offset),
-            Packet::LaserShot1Angle(s) => {
-                self.plain_shot(false, u64::from(s.systime), s.line_angle, 0, offset)
+            Packet::PackedKeyEcho(key) => self.key_echo(&key, &mut Queued),
+            Packet::PackedEchoFrame(frame) => {
+                self.echo_frame(frame.hr, &frame.payload, &mut Queued)
             }
+            Packet::Echo(e) => self.take_echo(
+                RawEcho {
+                    range: e.range,
+                    ampl: e.ampl,
+                    refl: e.refl,
+                    flags: e.flags,
+                    dev: e.dev,
+                },
+                &mut Queued,
+            ),
+            Packet::LaserEcho(e) => self.take_echo(
+                RawEcho {
+                    range: e.range,
+                    ampl: e.amplitude,
+                    ..RawEcho::default()
+                },
+                &mut Queued,
+            ),
+            Packet::LaserEchoQual(e) => self.take_echo(
+                RawEcho {
+                    range: e.range,
+                    ampl: e.amplitude,
+                    flags: u16::from(e.flags),
+                    ..RawEcho::default()
+                },
+                &mut Queued,
+            ),
+            Packet::LaserShot(s) => {
+                self.plain_shot(false, u64::from(s.systime), 0, 0, offset, &mut Queued)
+            }
+            Packet::LaserShot1Angle(s) => self.plain_shot(
+                false,
+                u64::from(s.systime),
+                s.line_angle,
+                0,
+                offset,
+                &mut Queued,
+            ),
             Packet::LaserShot2Angles(s) => self.plain_shot(
                 false,
                 u64::from(s.systime),
                 s.line_angle,
                 s.frame_angle,
                 offset,
+                &mut Queued,
             ),
             Packet::LaserShot2AnglesRad(s) => self.plain_shot(
                 false,
@@ -230,33 +353,39 @@ impl MeasurementAssembler {
                 s.line_angle,
                 s.frame_angle,
                 offset,
+                &mut Queued,
             ),
-            Packet::LaserShot2AnglesHr(s) => {
-                self.plain_shot(true, s.systime, s.line_angle, s.frame_angle, offset)
-            }
+            Packet::LaserShot2AnglesHr(s) => self.plain_shot(
+                true,
+                s.systime,
+                s.line_angle,
+                s.frame_angle,
+                offset,
+                &mut Queued,
+            ),
             Packet::PpsSync(mut p) => {
                 p.stream_offset = offset;
                 self.emit(Measurement::Pps(p));
             }
             Packet::MeasStart => self.emit(Measurement::MeasStart),
             Packet::MeasStop => {
-                self.close_plain();
+                self.close_plain(&mut Queued);
                 self.emit(Measurement::MeasStop);
             }
             Packet::LineStart(d) => {
-                self.close_plain();
+                self.close_plain(&mut Queued);
                 self.emit(Measurement::LineStart(d));
             }
             Packet::LineStop => {
-                self.close_plain();
+                self.close_plain(&mut Queued);
                 self.emit(Measurement::LineStop);
             }
             Packet::FrameStart(d) => {
-                self.close_plain();
+                self.close_plain(&mut Queued);
                 self.emit(Measurement::FrameStart(d));
             }
             Packet::FrameStop => {
-                self.close_plain();
+                self.close_plain(&mut Queued);
                 self.emit(Measurement::FrameStop);
             }
             Packet::Inclination(p) => self.emit(Measurement::Inclination(p)),
@@ -274,7 +403,7 @@ impl MeasurementAssembler {
                 self.emit(Measurement::Metadata(Box::new(Packet::Units(u))));
             }
             Packet::Header(h) => {
-                self.close_group();
+                self.close_group(&mut Queued);
                 self.unwrap = Unwrap32::new();
                 self.emit(Measurement::Metadata(Box::new(Packet::Header(h))));
             }
@@ -293,57 +422,9 @@ impl MeasurementAssembler {
         payload: &[u8],
         offset: u64,
     ) -> Result<(), DecodeError> {
-        let r = BitReader::new(payload);
-        match id.main {
-            // The three packets of a plain stream, fields read straight from their bytes
-            // (all byte-aligned); a short payload goes through the layout's decode for its
-            // error.
-            10 if id.sub >= 2 => match *payload {
-                [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => self.plain_shot(
-                    false,
-                    u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
-                    u32::from_le_bytes([l0, l1, l2, l3]),
-                    u32::from_le_bytes([f0, f1, f2, f3]),
-                    offset,
-                ),
-                _ => {
-                    LaserShot2Angles::decode(&r)?;
-                }
-            },
-            67 => match *payload {
-                [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => self
-                    .plain_shot(
-                        true,
-                        u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
-                        u32::from_le_bytes([l0, l1, l2, 0]),
-                        u32::from_le_bytes([f0, f1, f2, f3]),
-                        offset,
-                    ),
-                _ => {
-                    LaserShot2AnglesHr::decode(&r)?;
-                }
-            },
-            42 => match *payload {
-                [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => self.take_echo(RawEcho {
-                    range: i32::from_le_bytes([r0, r1, r2, r3]),
-                    ampl: u16::from_le_bytes([a0, a1]),
-                    refl: i16::from_le_bytes([e0, e1]),
-                    flags: u16::from_le_bytes([f0, f1]),
-                    dev: i16::from_le_bytes([d0, d1]),
-                }),
-                _ => {
-                    EchoPacket::decode(&r)?;
-                }
-            },
-            45 | 63 => self.key_shot(&PackedKeyShot::decode(id.main == 63, &r)?, offset),
-            46 | 64 => {
-                let hr = id.main == 64;
-                shot_frame_base(hr, payload)?;
-                self.attach_shot_frame(hr, payload, offset);
-            }
-            47 | 65 => self.key_echo(&PackedKeyEcho::decode(id.main == 65, &r)?),
-            48 | 66 => self.echo_frame(id.main == 66, payload),
-            _ => self.push(
+        match hot_of(id, payload) {
+            Some(hot) => self.apply_hot(hot?, payload, offset, &mut Queued),
+            None => self.push(
                 Packet::decode(id, &Bytes::copy_from_slice(payload))?,
                 offset,
             ),
@@ -351,8 +432,41 @@ impl MeasurementAssembler {
         Ok(())
     }
 
-    fn key_shot(&mut self, key: &PackedKeyShot, offset: u64) {
-        self.close_group();
+    /// Whether no event is waiting to be drained or held behind an open plain shot: the
+    /// fused path ([`crate::fused`]), which emits echoes only, may run.
+    #[inline]
+    pub(crate) fn quiet(&self) -> bool {
+        self.events.is_empty() && self.deferred.is_empty()
+    }
+
+    /// Applies a shot or echo packet read by [`hot_of`] (`payload`: its bytes, for frames);
+    /// the echoes it completes go to `out`.
+    #[inline]
+    pub(crate) fn apply_hot<O: EchoOut>(
+        &mut self,
+        hot: Hot,
+        payload: &[u8],
+        offset: u64,
+        out: &mut O,
+    ) {
+        match hot {
+            Hot::PlainShot {
+                hr,
+                systime,
+                line,
+                frame,
+            } => self.plain_shot(hr, systime, line, frame, offset, out),
+            Hot::Echo(e) => self.take_echo(e, out),
+            Hot::KeyShot(key) => self.key_shot(&key, offset, out),
+            Hot::ShotFrame { hr } => self.attach_shot_frame(hr, payload, offset),
+            Hot::KeyEcho(key) => self.key_echo(&key, out),
+            Hot::EchoFrame { hr } => self.echo_frame(hr, payload, out),
+            Hot::Nothing => {}
+        }
+    }
+
+    fn key_shot<O: EchoOut>(&mut self, key: &PackedKeyShot, offset: u64, out: &mut O) {
+        self.close_group(out);
         let values = key.values();
         self.group = Group::Packed(PackedGroup {
             hr: key.hr,
@@ -365,9 +479,9 @@ impl MeasurementAssembler {
         });
     }
 
-    fn key_echo(&mut self, key: &PackedKeyEcho) {
+    fn key_echo<O: EchoOut>(&mut self, key: &PackedKeyEcho, out: &mut O) {
         self.chain = Some(key.echo);
-        self.take_echo(key.echo);
+        self.take_echo(key.echo, out);
     }
 
     fn emit(&mut self, m: Measurement) {
@@ -375,7 +489,7 @@ impl MeasurementAssembler {
             self.deferred.push_back(m);
             if self.deferred.len() > MAX_DEFERRED {
                 // A shot left open for long (no next shot): do not hold events back forever.
-                self.close_plain();
+                self.close_plain(&mut Queued);
             }
         } else {
             self.events.push_back(m);
@@ -400,7 +514,7 @@ impl MeasurementAssembler {
         }
     }
 
-    fn echo_frame(&mut self, hr: bool, payload: &[u8]) {
+    fn echo_frame<O: EchoOut>(&mut self, hr: bool, payload: &[u8], out: &mut O) {
         let Some(mut last) = self.chain.take() else {
             self.stats.orphan_echo_frames += 1;
             return;
@@ -409,11 +523,11 @@ impl MeasurementAssembler {
             let mut eight = [0u8; 8];
             eight.copy_from_slice(element);
             last = last.step(&echo_delta_of(hr, u64::from_le_bytes(eight)));
-            self.take_echo(last);
+            self.take_echo(last, out);
         }
     }
 
-    fn take_echo(&mut self, e: RawEcho) {
+    fn take_echo<O: EchoOut>(&mut self, e: RawEcho, out: &mut O) {
         match &mut self.group {
             Group::Plain if self.plain_echoes.len() < usize::from(u8::MAX) => {
                 self.plain_echoes.push(e)
@@ -421,7 +535,7 @@ impl MeasurementAssembler {
             Group::Plain => self.stats.echoes_without_shot += 1,
             Group::Packed(g) => {
                 g.dealing = true;
-                self.deal(e);
+                self.deal(e, out);
             }
             Group::None => self.stats.echoes_without_shot += 1,
         }
@@ -429,7 +543,7 @@ impl MeasurementAssembler {
 
     /// Gives `e` to the current shot of the packed group, advancing to the next shot with
     /// echoes left.
-    fn deal(&mut self, e: RawEcho) {
+    fn deal<O: EchoOut>(&mut self, e: RawEcho, out: &mut O) {
         loop {
             if let Some(c) = &self.cur {
                 if c.dealt < c.shot.num_echoes {
@@ -451,7 +565,7 @@ impl MeasurementAssembler {
         let Some(c) = self.cur.as_mut() else { return };
         c.dealt += 1;
         let c = *c;
-        self.push_echo(&c, &e, c.dealt, c.shot.num_echoes);
+        self.push_echo(&c, &e, c.dealt, c.shot.num_echoes, out);
     }
 
     fn begin_shot(&mut self, shot: ShotValues, hr: bool, offset: u64) {
@@ -475,7 +589,15 @@ impl MeasurementAssembler {
         self.stats.shots += 1;
     }
 
-    fn push_echo(&mut self, c: &CurrentShot, e: &RawEcho, number: u8, count: u8) {
+    #[inline]
+    fn push_echo<O: EchoOut>(
+        &mut self,
+        c: &CurrentShot,
+        e: &RawEcho,
+        number: u8,
+        count: u8,
+        out: &mut O,
+    ) {
         let Some(u) = &self.units else {
             self.stats.echoes_without_units += 1;
             return;
@@ -505,11 +627,19 @@ impl MeasurementAssembler {
             shot_offset: c.offset,
         };
         self.stats.echoes += 1;
-        self.events.push_back(Measurement::Echo(echo));
+        out.echo(&mut self.events, &echo);
     }
 
-    fn plain_shot(&mut self, hr: bool, systime: u64, line: u32, frame: u32, offset: u64) {
-        self.close_group();
+    fn plain_shot<O: EchoOut>(
+        &mut self,
+        hr: bool,
+        systime: u64,
+        line: u32,
+        frame: u32,
+        offset: u64,
+        out: &mut O,
+    ) {
+        self.close_group(out);
         let shot = ShotValues {
             systime,
             num_echoes: 0,
@@ -521,7 +651,7 @@ impl MeasurementAssembler {
     }
 
     /// Closes an open plain shot: emits its echoes, then the events held behind them.
-    fn close_plain(&mut self) {
+    fn close_plain<O: EchoOut>(&mut self, out: &mut O) {
         if !matches!(self.group, Group::Plain) {
             return;
         }
@@ -532,7 +662,7 @@ impl MeasurementAssembler {
             let echoes = std::mem::take(&mut self.plain_echoes);
             for (k, e) in echoes.iter().enumerate() {
                 let number = (k + 1).min(usize::from(u8::MAX)) as u8;
-                self.push_echo(&c, e, number, count);
+                self.push_echo(&c, e, number, count, out);
             }
             self.plain_echoes = echoes;
         }
@@ -543,11 +673,11 @@ impl MeasurementAssembler {
     }
 
     /// Closes the open group (plain or packed), accounting for announced echoes never seen.
-    fn close_group(&mut self) {
+    fn close_group<O: EchoOut>(&mut self, out: &mut O) {
         match std::mem::replace(&mut self.group, Group::None) {
             Group::Plain => {
                 self.group = Group::Plain;
-                self.close_plain();
+                self.close_plain(out);
             }
             Group::Packed(mut g) => {
                 if let Some(c) = self.cur.take() {

@@ -110,6 +110,19 @@ struct Span {
     tail: usize,
 }
 
+/// A packet the fused path frames in one step ([`RxpFramer::hot_front`]), not consumed yet.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct HotSpan {
+    /// Packet id.
+    pub(crate) id: PacketId,
+    /// Marker (+ long id word), bytes.
+    pub(crate) header_len: usize,
+    /// Marker + payload, bytes (the payload holds no escape).
+    pub(crate) len: usize,
+    /// Whether it ended at the next aligned marker (variable length).
+    pub(crate) at_marker: bool,
+}
+
 /// What the framer knows of a short id: the id and its payload limits (cached here so that a
 /// packet costs no table search).
 #[derive(Debug, Clone, Copy)]
@@ -441,6 +454,84 @@ impl RxpFramer {
             escapes: 0,
             tail: 0,
         })
+    }
+
+    /// The fused path's framing step ([`crate::fused`]): what [`RxpFramer::fixed_at_front`]
+    /// takes, and also a variable-length packet at a plausible marker at offset 0 whose payload
+    /// holds no escape and ends at an aligned marker within its cap, all in `b`. The state
+    /// machine gives the same packet for both (a variable-length packet is complete at the
+    /// next marker, and the framer is then synced). Changes nothing but the long-id cache:
+    /// [`RxpFramer::hot_commit`] consumes it.
+    #[inline]
+    pub(crate) fn hot_front(&mut self, b: &[u8]) -> Option<HotSpan> {
+        if !matches!(self.state, State::Hunting { .. }) {
+            return None;
+        }
+        let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
+            return None;
+        };
+        if m1 & m2 & m3 != 0xFF {
+            return None;
+        }
+        let (entry, header_len) = if m0 == MARKER_LONG_ID {
+            let word = u32::from_le_bytes([i0, i1, i2, i3]);
+            let (main, sub) = (word >> 16, word & 0xFFFF);
+            if word & ESCAPE_WORD == ESCAPE_WORD || main == 0 || main == 0xFFFF || sub >= 0xFF {
+                return None;
+            }
+            (self.long_entry(PacketId::from_word(word)), 8)
+        } else if m0 != 0 && m0 <= MAX_SHORT_ID {
+            (self.short_entry(m0)?, 4)
+        } else {
+            return None;
+        };
+        let rest = b.get(header_len..)?;
+        if let Some(words) = entry.fixed {
+            if 4 * words > self.max_payload_len {
+                return None;
+            }
+            let payload = rest.get(..4 * words)?;
+            // No marker-like word (`.. FF FF FF`) in the payload.
+            if payload.chunks_exact(4).any(|w| w[1] & w[2] & w[3] == 0xFF) {
+                return None;
+            }
+            return Some(HotSpan {
+                id: entry.id,
+                header_len,
+                len: header_len + 4 * words,
+                at_marker: false,
+            });
+        }
+        let max_len = entry
+            .max_words
+            .map_or(self.max_payload_len, |w| (4 * w).min(self.max_payload_len));
+        // The packet ends at the first marker-like word: a marker within the cap completes it;
+        // an escape, the cap or the end of `b` leave it to the state machine.
+        let scan = rest
+            .len()
+            .min((max_len / 4).saturating_add(1).saturating_mul(4));
+        let words = rest[..scan]
+            .chunks_exact(4)
+            .position(|w| w[1] & w[2] & w[3] == 0xFF)?;
+        if rest[4 * words] == 0 {
+            return None;
+        }
+        Some(HotSpan {
+            id: entry.id,
+            header_len,
+            len: header_len + 4 * words,
+            at_marker: true,
+        })
+    }
+
+    /// Consumes a packet [`RxpFramer::hot_front`] found (the statistics of handing it out).
+    #[inline]
+    pub(crate) fn hot_commit(&mut self, span: HotSpan) {
+        self.state = State::Hunting {
+            synced: span.at_marker,
+        };
+        self.consumed += span.len as u64;
+        self.stats.packets += 1;
     }
 
     fn frame_slow<I: Input>(&mut self, buf: &mut I) -> Result<Option<Span>, FrameError> {
