@@ -41,18 +41,27 @@ impl PacketCounts {
     /// Counts one packet of `id`.
     #[inline]
     pub fn add(&mut self, id: PacketId) {
+        self.add_n(id, 1);
+    }
+
+    /// Counts `n` packets of `id` (the same as `n` times [`PacketCounts::add`]).
+    #[inline]
+    pub fn add_n(&mut self, id: PacketId, n: u64) {
+        if n == 0 {
+            return;
+        }
         let slot = &mut self.slots[slot_of(id)];
         if slot.1 > 0 && slot.0 == id {
-            slot.1 += 1;
-        } else if let Some(n) = self.spill.get_mut(&id) {
-            *n += 1;
+            slot.1 += n;
+        } else if let Some(c) = self.spill.get_mut(&id) {
+            *c += n;
         } else if self.distinct >= MAX_COUNTED_IDS {
-            self.other += 1;
+            self.other += n;
         } else if slot.1 == 0 {
-            *slot = (id, 1);
+            *slot = (id, n);
             self.distinct += 1;
         } else {
-            self.spill.insert(id, 1);
+            self.spill.insert(id, n);
             self.distinct += 1;
         }
     }

@@ -555,8 +555,8 @@ struct HotTagger<'a, S> {
 
 impl<S: ScanSink> HotSink for HotTagger<'_, S> {
     #[inline]
-    fn packet(&mut self, id: PacketId) {
-        self.counts.add(id);
+    fn packets(&mut self, id: PacketId, n: u64) {
+        self.counts.add_n(id, n);
     }
 
     #[inline]

@@ -271,7 +271,7 @@ impl ClockModel {
         let rate = Self::rate(a, b);
         // Accepted labels are within ±MAX_LABEL_NS and the age within the holdover bound, so
         // this stays far inside i64; checked all the same (an absurd holdover setting).
-        let label = b.label_ns.checked_add((since * rate).round() as i64);
+        let label = b.label_ns.checked_add(round_to_i64(since * rate));
         match label {
             Some(l) if l.unsigned_abs() <= MAX_LABEL_NS as u64 => (Some(l), lock),
             _ => (None, LockState::Unlocked),
@@ -340,8 +340,64 @@ impl ClockModel {
     }
 }
 
+/// `x.round() as i64` (half away from zero, saturating, NaN to 0) without the software `round`
+/// a baseline x86-64 build calls (no SSE4.1): the fraction `x - trunc(x)` is exact in f64.
+#[inline]
+fn round_to_i64(x: f64) -> i64 {
+    // 2^52: from here on every f64 is an integer (and the cast saturates beyond i64).
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x as i64;
+    }
+    let t = x as i64;
+    let frac = x - t as f64;
+    if frac >= 0.5 {
+        t + 1
+    } else if frac <= -0.5 {
+        t - 1
+    } else {
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn round_to_i64_is_round_then_cast() {
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.499_999_999_999_999_94,
+            -0.499_999_999_999_999_94,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            9.3e18,
+            -9.3e18,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            values.push(f64::from_bits(x));
+            values.push((x >> 11) as f64 / 1024.0 - 4.0e12);
+            values.push(((x >> 40) as f64 + 0.5) * if x & 1 == 0 { 1.0 } else { -1.0 });
+        }
+        for v in values {
+            assert_eq!(round_to_i64(v), v.round() as i64, "{v:e}");
+        }
+    }
     use super::*;
     use onesite_core::time::NS_PER_WEEK;
 

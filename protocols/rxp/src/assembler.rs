@@ -92,38 +92,14 @@ pub(crate) enum Hot {
 /// plain ones); `None` for every other id. Errors are those of [`Packet::decode`].
 #[inline]
 pub(crate) fn hot_of(id: PacketId, payload: &[u8]) -> Option<Result<Hot, DecodeError>> {
+    if let Some(hot) = hot_whole(id, payload) {
+        return Some(Ok(hot));
+    }
     let r = BitReader::new(payload);
     let hot = match id.main {
-        10 if id.sub >= 2 => match *payload {
-            [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => Ok(Hot::PlainShot {
-                hr: false,
-                systime: u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
-                line: u32::from_le_bytes([l0, l1, l2, l3]),
-                frame: u32::from_le_bytes([f0, f1, f2, f3]),
-            }),
-            _ => LaserShot2Angles::decode(&r).map(|_| Hot::Nothing),
-        },
-        67 => match *payload {
-            [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => {
-                Ok(Hot::PlainShot {
-                    hr: true,
-                    systime: u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
-                    line: u32::from_le_bytes([l0, l1, l2, 0]),
-                    frame: u32::from_le_bytes([f0, f1, f2, f3]),
-                })
-            }
-            _ => LaserShot2AnglesHr::decode(&r).map(|_| Hot::Nothing),
-        },
-        42 => match *payload {
-            [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => Ok(Hot::Echo(RawEcho {
-                range: i32::from_le_bytes([r0, r1, r2, r3]),
-                ampl: u16::from_le_bytes([a0, a1]),
-                refl: i16::from_le_bytes([e0, e1]),
-                flags: u16::from_le_bytes([f0, f1]),
-                dev: i16::from_le_bytes([d0, d1]),
-            })),
-            _ => EchoPacket::decode(&r).map(|_| Hot::Nothing),
-        },
+        10 if id.sub >= 2 => LaserShot2Angles::decode(&r).map(|_| Hot::Nothing),
+        67 => LaserShot2AnglesHr::decode(&r).map(|_| Hot::Nothing),
+        42 => EchoPacket::decode(&r).map(|_| Hot::Nothing),
         45 | 63 => PackedKeyShot::decode(id.main == 63, &r).map(Hot::KeyShot),
         46 | 64 => {
             let hr = id.main == 64;
@@ -131,6 +107,56 @@ pub(crate) fn hot_of(id: PacketId, payload: &[u8]) -> Option<Result<Hot, DecodeE
         }
         47 | 65 => PackedKeyEcho::decode(id.main == 65, &r).map(Hot::KeyEcho),
         48 | 66 => Ok(Hot::EchoFrame { hr: id.main == 66 }),
+        _ => return None,
+    };
+    Some(hot)
+}
+
+/// [`hot_of`] for a payload that holds all its fields (what a well-formed stream has): the
+/// packet read; `None` for every other case, which [`hot_of`] then takes field by field.
+#[inline(always)]
+pub(crate) fn hot_whole(id: PacketId, payload: &[u8]) -> Option<Hot> {
+    let hot = match id.main {
+        10 if id.sub >= 2 => match *payload {
+            [t0, t1, t2, t3, l0, l1, l2, l3, f0, f1, f2, f3, ..] => Hot::PlainShot {
+                hr: false,
+                systime: u64::from(u32::from_le_bytes([t0, t1, t2, t3])),
+                line: u32::from_le_bytes([l0, l1, l2, l3]),
+                frame: u32::from_le_bytes([f0, f1, f2, f3]),
+            },
+            _ => return None,
+        },
+        67 => match *payload {
+            [t0, t1, t2, t3, t4, t5, t6, t7, _, l0, l1, l2, f0, f1, f2, f3, ..] => Hot::PlainShot {
+                hr: true,
+                systime: u64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
+                line: u32::from_le_bytes([l0, l1, l2, 0]),
+                frame: u32::from_le_bytes([f0, f1, f2, f3]),
+            },
+            _ => return None,
+        },
+        42 => match *payload {
+            [r0, r1, r2, r3, a0, a1, e0, e1, f0, f1, d0, d1, ..] => Hot::Echo(RawEcho {
+                range: i32::from_le_bytes([r0, r1, r2, r3]),
+                ampl: u16::from_le_bytes([a0, a1]),
+                refl: i16::from_le_bytes([e0, e1]),
+                flags: u16::from_le_bytes([f0, f1]),
+                dev: i16::from_le_bytes([d0, d1]),
+            }),
+            _ => return None,
+        },
+        45 | 63 => {
+            Hot::KeyShot(PackedKeyShot::decode(id.main == 63, &BitReader::new(payload)).ok()?)
+        }
+        46 | 64 => {
+            let hr = id.main == 64;
+            shot_frame_base(hr, payload).ok()?;
+            Hot::ShotFrame { hr }
+        }
+        47 | 65 => {
+            Hot::KeyEcho(PackedKeyEcho::decode(id.main == 65, &BitReader::new(payload)).ok()?)
+        }
+        48 | 66 => Hot::EchoFrame { hr: id.main == 66 },
         _ => return None,
     };
     Some(hot)
@@ -674,6 +700,13 @@ impl MeasurementAssembler {
 
     /// Closes the open group (plain or packed), accounting for announced echoes never seen.
     fn close_group<O: EchoOut>(&mut self, out: &mut O) {
+        if matches!(self.group, Group::Plain) {
+            // The plain stream's case, without moving the group out and back.
+            self.close_plain(out);
+            self.cur = None;
+            self.chain = None;
+            return;
+        }
         match std::mem::replace(&mut self.group, Group::None) {
             Group::Plain => {
                 self.group = Group::Plain;

@@ -14,15 +14,16 @@
 
 use std::collections::VecDeque;
 
-use crate::assembler::{hot_of, EchoOut, MeasurementAssembler};
-use crate::framer::RxpFramer;
+use crate::assembler::{hot_whole, EchoOut, MeasurementAssembler};
+use crate::framer::{HotSpan, RxpFramer};
 use crate::id::PacketId;
 use crate::measurement::{Echo, Measurement};
 
 /// Receives what [`decode_hot`] produces, in stream order.
 pub trait HotSink {
-    /// A packet of `id` was framed (before the echoes it completes).
-    fn packet(&mut self, id: PacketId);
+    /// `n` packets of `id` were framed. Counts of the run's fixed-length packets are handed
+    /// over at its end (before [`decode_hot`] returns), the others' before their echoes.
+    fn packets(&mut self, id: PacketId, n: u64);
     /// An assembled echo, as [`crate::Measurement::Echo`] would carry it.
     fn echo(&mut self, echo: &Echo);
 }
@@ -55,18 +56,41 @@ pub fn decode_hot<S: HotSink>(
     }
     let bad = assembler.stats().inconsistencies();
     let mut out = ToSink(sink);
+    let mut forms = Forms::default();
     while let Some(b) = data.get(*pos..) {
-        let Some(span) = framer.hot_front(b) else {
-            break;
+        let (span, slot) = match forms.find(b) {
+            Some(slot) => {
+                let span = forms.spans[slot];
+                // What `hot_front` checks of a fixed-length packet besides its first bytes.
+                let payload = b.get(span.header_len..span.len);
+                if !payload.is_some_and(holds_no_marker) {
+                    break;
+                }
+                (span, Some(slot))
+            }
+            None => {
+                let Some(span) = framer.hot_front(b) else {
+                    break;
+                };
+                if !span.at_marker {
+                    forms.learn(b, span);
+                }
+                // Counted at once: the first packet of each id in stream order, as the
+                // general path counts them (which ids a full count table still takes).
+                (span, None)
+            }
         };
         let payload = &b[span.header_len..span.len];
-        let Some(Ok(hot)) = hot_of(span.id, payload) else {
+        let Some(hot) = hot_whole(span.id, payload) else {
             break;
         };
         let offset = framer.stream_offset();
         framer.hot_commit(span);
         *pos += span.len;
-        out.0.packet(span.id);
+        match slot {
+            Some(slot) => forms.counts[slot] += 1,
+            None => out.0.packets(span.id, 1),
+        }
         assembler.apply_hot(hot, payload, offset, &mut out);
         run.packets += 1;
         if assembler.stats().inconsistencies() != bad {
@@ -74,7 +98,92 @@ pub fn decode_hot<S: HotSink>(
             break;
         }
     }
+    for (span, &n) in forms.spans.iter().zip(&forms.counts) {
+        if n > 0 {
+            out.0.packets(span.id, n);
+        }
+    }
     run
+}
+
+/// Whether no payload word is marker-like (`0xFFFFFFxx`: a marker or an escape).
+#[inline]
+fn holds_no_marker(payload: &[u8]) -> bool {
+    let mut any = false;
+    for w in payload.chunks_exact(4) {
+        any |= w[1] & w[2] & w[3] == 0xFF;
+    }
+    !any
+}
+
+/// Slots of [`Forms`] (a stream's hot fixed-length packets come in two to four forms).
+const FORMS: usize = 4;
+
+/// The fixed-length packet forms met in one [`decode_hot`] run: the first bytes of a packet
+/// (marker, and the id word of a long id) and the span the framer made of them. Within a run
+/// the framer resolves the same bytes to the same span (its short-id table changes only with
+/// a `header`, which ends the run), so a packet whose first bytes match a form is framed by
+/// checking its payload only. Packets of each form are counted here during the run.
+#[derive(Debug)]
+struct Forms {
+    /// First 8 bytes of each form, masked (an empty slot's key matches nothing).
+    keys: [u64; FORMS],
+    /// The bytes that count (the marker of a short id, marker + id word of a long one).
+    masks: [u64; FORMS],
+    spans: [HotSpan; FORMS],
+    counts: [u64; FORMS],
+    next: usize,
+}
+
+impl Default for Forms {
+    fn default() -> Self {
+        Self {
+            keys: [1; FORMS],
+            masks: [0; FORMS],
+            spans: [HotSpan {
+                id: PacketId::new(0, 0),
+                header_len: 0,
+                len: 0,
+                at_marker: false,
+            }; FORMS],
+            counts: [0; FORMS],
+            next: 0,
+        }
+    }
+}
+
+impl Forms {
+    #[inline]
+    fn head(b: &[u8]) -> Option<u64> {
+        let eight: [u8; 8] = b.get(..8)?.try_into().ok()?;
+        Some(u64::from_le_bytes(eight))
+    }
+
+    /// The slot whose form `b` starts with.
+    #[inline]
+    fn find(&self, b: &[u8]) -> Option<usize> {
+        let head = Self::head(b)?;
+        (0..FORMS).find(|&k| head & self.masks[k] == self.keys[k])
+    }
+
+    /// Takes `span`'s form, while a slot is free (slots are not reused within a run: their
+    /// counts are handed over at its end).
+    fn learn(&mut self, b: &[u8], span: HotSpan) {
+        let Some(head) = Self::head(b) else { return };
+        if self.next == FORMS {
+            return;
+        }
+        let mask = if span.header_len >= 8 {
+            u64::MAX
+        } else {
+            0xFFFF_FFFF
+        };
+        let slot = self.next;
+        self.keys[slot] = head & mask;
+        self.masks[slot] = mask;
+        self.spans[slot] = span;
+        self.next += 1;
+    }
 }
 
 /// The assembler's echoes straight into a [`HotSink`].
