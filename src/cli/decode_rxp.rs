@@ -192,6 +192,7 @@ struct Sink<'a, W: Write> {
 }
 
 impl<W: Write> ScanSink for Sink<'_, W> {
+    #[inline]
     fn echo(&mut self, echo: &TaggedEcho<'_>) {
         if self.failed.is_none() {
             if let Err(e) = self.run.echo(echo, self.out) {
@@ -260,6 +261,7 @@ impl Run {
 
     /// One echo: counted by lock state; in points mode written with its SOCS position (the
     /// summary never computes positions).
+    #[inline]
     fn echo(&mut self, e: &TaggedEcho<'_>, out: &mut impl Write) -> std::io::Result<()> {
         self.tally.echoes += 1;
         self.tally.by_lock[lock_index(e.tag.lock)] += 1;

@@ -153,6 +153,8 @@ pub struct ClockModel {
     last_label_raw: Option<i64>,
     older: Option<PpsPulse>,
     newest: Option<PpsPulse>,
+    /// `rate(older, newest)` once both are there (computed once per pulse, not per tag).
+    rate: f64,
     candidate: Option<PpsPulse>,
     last_seen: Option<PpsPulse>,
     stats: ClockStats,
@@ -170,6 +172,7 @@ impl ClockModel {
             last_label_raw: None,
             older: None,
             newest: None,
+            rate: f64::NAN,
             candidate: None,
             last_seen: None,
             stats: ClockStats::default(),
@@ -227,6 +230,7 @@ impl ClockModel {
             Ok(()) => {
                 self.older = Some(newest);
                 self.newest = Some(pulse);
+                self.rate = Self::rate(newest, pulse);
                 self.candidate = None;
                 self.stats.accepted += 1;
                 PpsVerdict::Accepted
@@ -236,6 +240,7 @@ impl ClockModel {
                     if self.check(c, pulse, None).is_ok() {
                         self.older = Some(c);
                         self.newest = Some(pulse);
+                        self.rate = Self::rate(c, pulse);
                         self.candidate = None;
                         self.stats.reanchored += 1;
                         return PpsVerdict::Reanchored;
@@ -268,7 +273,8 @@ impl ClockModel {
         } else {
             return (None, LockState::Unlocked);
         };
-        let rate = Self::rate(a, b);
+        debug_assert_eq!(self.rate.to_bits(), Self::rate(a, b).to_bits());
+        let rate = self.rate;
         // Accepted labels are within ±MAX_LABEL_NS and the age within the holdover bound, so
         // this stays far inside i64; checked all the same (an absurd holdover setting).
         let label = b.label_ns.checked_add(round_to_i64(since * rate));
