@@ -136,7 +136,7 @@ fn write(form: Form, items: &[Item]) -> Vec<u8> {
     });
     let mut out = Vec::new();
     let mut systime: u64 = 5_000_000;
-    let mut shot_values = |dt: u32, line: i64, frame: i64, n: usize, systime: &mut u64| {
+    let shot_values = |dt: u32, line: i64, frame: i64, n: usize, systime: &mut u64| {
         *systime = systime.wrapping_add(u64::from(dt));
         let t = if form.hr {
             *systime << 16
@@ -316,6 +316,15 @@ fn by_bytes_mut(bytes: &[u8], chunk: usize) -> (Vec<ScanEvent>, usize, String) {
     (events, errors, stats(&d))
 }
 
+/// Equal events; NaN fields (a metadata packet's float from random words) equal when their
+/// text is.
+fn same(a: &[ScanEvent], b: &[ScanEvent]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| x == y || format!("{x:?}") == format!("{y:?}"))
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
 
@@ -338,15 +347,15 @@ proptest! {
         prop_assert_eq!(&got.errors, &want.errors);
         prop_assert_eq!(&got.damage, &want.damage);
         prop_assert_eq!(got.events.len(), want.events.len());
-        prop_assert!(got.events == want.events, "events differ");
+        prop_assert!(same(&got.events, &want.events), "events differ");
         // In one piece, and against the `BytesMut` path.
         let (whole, whole_stats) = by_slice(&bytes, &[bytes.len().max(1)], true);
         prop_assert_eq!(&whole_stats, &want_stats);
-        prop_assert!(whole.events == want.events, "events differ in one piece");
+        prop_assert!(same(&whole.events, &want.events), "events differ in one piece");
         let (events, errors, bm_stats) = by_bytes_mut(&bytes, chunks[0]);
         prop_assert_eq!(errors, want.errors.len());
         prop_assert_eq!(&bm_stats, &want_stats);
-        prop_assert!(events == want.events, "events differ from the BytesMut path");
+        prop_assert!(same(&events, &want.events), "events differ from the BytesMut path");
     }
 }
 
