@@ -351,7 +351,7 @@ impl ClockModel {
 #[inline]
 fn round_to_i64(x: f64) -> i64 {
     // 2^52: from here on every f64 is an integer (and the cast saturates beyond i64).
-    if !(x.abs() < 4_503_599_627_370_496.0) {
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
         return x as i64;
     }
     let t = x as i64;
