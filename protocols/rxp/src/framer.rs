@@ -423,6 +423,32 @@ impl RxpFramer {
         self.frame_slow(buf)
     }
 
+    /// The marker at offset 0 of `b` that the hunt would accept (a plausible long id, or a
+    /// defined short id): its id's entry and the header length, bytes.
+    #[inline]
+    fn marker_at_front(&mut self, b: &[u8]) -> Option<(ShortEntry, usize)> {
+        // A marker word is the bytes `xx FF FF FF`.
+        let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
+            return None;
+        };
+        if m1 & m2 & m3 != 0xFF {
+            return None;
+        }
+        if m0 == MARKER_LONG_ID {
+            // `plausible_long_id`, inline.
+            let word = u32::from_le_bytes([i0, i1, i2, i3]);
+            let (main, sub) = (word >> 16, word & 0xFFFF);
+            if word & ESCAPE_WORD == ESCAPE_WORD || main == 0 || main == 0xFFFF || sub >= 0xFF {
+                return None;
+            }
+            Some((self.long_entry(PacketId::from_word(word)), 8))
+        } else if m0 != 0 && m0 <= MAX_SHORT_ID {
+            Some((self.short_entry(m0)?, 4))
+        } else {
+            None
+        }
+    }
+
     /// The common case in one step: at a packet boundary, a marker the hunt would accept at
     /// offset 0 (a plausible long id or a defined short id) of a fixed-length packet whose
     /// payload is all there and holds no marker-like word. The state machine of
@@ -432,26 +458,7 @@ impl RxpFramer {
         if !matches!(self.state, State::Hunting { .. }) {
             return None;
         }
-        // A marker word is the bytes `xx FF FF FF`.
-        let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
-            return None;
-        };
-        if m1 & m2 & m3 != 0xFF {
-            return None;
-        }
-        let (entry, header_len) = if m0 == MARKER_LONG_ID {
-            // `plausible_long_id`, inline.
-            let word = u32::from_le_bytes([i0, i1, i2, i3]);
-            let (main, sub) = (word >> 16, word & 0xFFFF);
-            if word & ESCAPE_WORD == ESCAPE_WORD || main == 0 || main == 0xFFFF || sub >= 0xFF {
-                return None;
-            }
-            (self.long_entry(PacketId::from_word(word)), 8)
-        } else if m0 != 0 && m0 <= MAX_SHORT_ID {
-            (self.short_entry(m0)?, 4)
-        } else {
-            return None;
-        };
+        let (entry, header_len) = self.marker_at_front(b)?;
         let words = entry.fixed?;
         let end = header_len + 4 * words;
         if 4 * words > self.max_payload_len {
@@ -483,24 +490,7 @@ impl RxpFramer {
         if !matches!(self.state, State::Hunting { .. }) {
             return None;
         }
-        let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
-            return None;
-        };
-        if m1 & m2 & m3 != 0xFF {
-            return None;
-        }
-        let (entry, header_len) = if m0 == MARKER_LONG_ID {
-            let word = u32::from_le_bytes([i0, i1, i2, i3]);
-            let (main, sub) = (word >> 16, word & 0xFFFF);
-            if word & ESCAPE_WORD == ESCAPE_WORD || main == 0 || main == 0xFFFF || sub >= 0xFF {
-                return None;
-            }
-            (self.long_entry(PacketId::from_word(word)), 8)
-        } else if m0 != 0 && m0 <= MAX_SHORT_ID {
-            (self.short_entry(m0)?, 4)
-        } else {
-            return None;
-        };
+        let (entry, header_len) = self.marker_at_front(b)?;
         let rest = b.get(header_len..)?;
         if let Some(words) = entry.fixed {
             if 4 * words > self.max_payload_len {
@@ -547,6 +537,7 @@ impl RxpFramer {
             synced: span.at_marker,
         };
         self.consumed += span.len as u64;
+        self.stats.packet_bytes += span.len as u64;
         self.stats.packets += 1;
     }
 
