@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # fuzz/run.sh SECONDS [TARGET...]: runs each fuzz target in turn (all when none is named) for
-# SECONDS of wall time, one at a time, and prints executions, executions per second and
-# findings (new files in fuzz/artifacts/<target>/) per target. Needs the nightly toolchain and
+# SECONDS of wall time or RUNS executions (default 10^7), whichever comes first, one at a time,
+# and prints executions, executions per second, CPU seconds and findings (new files in
+# fuzz/artifacts/<target>/) per target. `fuzz/run.sh 3600` is issue 16's campaign: 10^7
+# executions or one CPU-hour per target. Needs the nightly toolchain and
 # cargo-fuzz (`cargo install cargo-fuzz`). Builds the seed corpora first when absent
 # (fuzz/seed.sh). The corpus grows in fuzz/corpus/<target>/; logs in fuzz/logs/<target>.log.
 # Builds with -O and debug assertions (overflow checks on: an overflow is a finding).
@@ -11,12 +13,15 @@ secs=${1:?usage: fuzz/run.sh SECONDS [TARGET...]}
 shift
 if [ $# -gt 0 ]; then targets=("$@"); else mapfile -t targets < <(cargo +nightly fuzz list); fi
 [ -d seeds ] || ./seed.sh
-cargo +nightly fuzz build -O --debug-assertions >/dev/null 2>&1 || {
+# FUZZ_NO_BUILD=1 fuzzes the binaries already built (a campaign beside ongoing edits).
+[ -n "${FUZZ_NO_BUILD:-}" ] || cargo +nightly fuzz build -O --debug-assertions >/dev/null 2>&1 || {
     echo "fuzz build failed: cargo +nightly fuzz build -O --debug-assertions" >&2
     exit 2
 }
+bin_dir=target/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
 mkdir -p logs
-printf '%-20s %12s %9s %9s  %s\n' target executions exec/s findings artifacts
+runs=${RUNS:-10000000}
+printf '%-20s %12s %9s %9s %9s  %s\n' target executions exec/s cpu_s findings artifacts
 total_findings=0
 for t in "${targets[@]}"; do
     mkdir -p "corpus/$t" "artifacts/$t" "seeds/$t"
@@ -25,16 +30,20 @@ for t in "${targets[@]}"; do
         rxp_*|scan_*|poslv_stream|poslv_datagram|nmea_framer) max_len=16384 ;;
         *) max_len=8192 ;;
     esac
-    cargo +nightly fuzz run -O --debug-assertions "$t" "corpus/$t" "seeds/$t" -- \
-        -max_total_time="$secs" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 \
-        -print_final_stats=1 >"logs/$t.log" 2>&1
+    # The binary built above, run directly: `cargo fuzz run` would rebuild first whenever a
+    # source changed since, on the fuzzing core's time.
+    TIMEFORMAT='%U %S'
+    { time "$bin_dir/$t" -artifact_prefix="artifacts/$t/" "corpus/$t" "seeds/$t" \
+        -max_total_time="$secs" -runs="$runs" -max_len="$max_len" -timeout=10 \
+        -rss_limit_mb=2048 -print_final_stats=1 >"logs/$t.log" 2>&1; } 2>"logs/$t.time"
+    cpu=$(awk '{printf "%.0f", $1 + $2}' "logs/$t.time" 2>/dev/null)
     execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
     rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
     after=$(ls "artifacts/$t" | wc -l)
     found=$((after - before))
     total_findings=$((total_findings + found))
     new=$(ls -t "artifacts/$t" | head -n "$found" | tr '\n' ' ')
-    printf '%-20s %12s %9s %9s  %s\n' "$t" "${execs:-?}" "${rate:-?}" "$found" "$new"
+    printf '%-20s %12s %9s %9s %9s  %s\n' "$t" "${execs:-?}" "${rate:-?}" "${cpu:-?}" "$found" "$new"
 done
 echo "findings: $total_findings"
 [ "$total_findings" -eq 0 ]

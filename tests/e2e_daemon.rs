@@ -238,7 +238,7 @@ async fn a_clean_run_calibrates_within_its_accuracy() {
     let estimate = disk::expected_scan_bytes(shots);
     eprintln!("scan of {shots} shots: {recorded} B recorded, {estimate} B estimated");
     assert!(recorded <= estimate, "{recorded} B > {estimate} B");
-    let names: Vec<&str> = outcome.phases.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<&str> = outcome.phases.iter().map(|p| p.name.as_str()).collect();
     for state in [
         "waiting-for-pos",
         "driving",
@@ -406,7 +406,7 @@ async fn an_unaligned_pos_keeps_the_daemon_waiting_and_the_control_link_alive() 
     sc.pos.alignment_time_s = 1e6;
     let (outcome, _truth, dir) = run_scenario(sc, 9, 10.0, until_calibrated(), 12.0).await;
     assert!(outcome.calibration.is_none());
-    let names: Vec<&str> = outcome.phases.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<&str> = outcome.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, vec!["waiting-for-pos"]);
     assert!(outcome.stops.is_empty());
     assert_ne!(outcome.status.pos_alignment, Some(0), "{}", outcome.status);

@@ -14,6 +14,7 @@ use bytes::BytesMut;
 use onesite::daemon::clock::SystemClock;
 use onesite::daemon::config::LinkConfig;
 use onesite::daemon::drivers::gpsd::{self, GpsdEvent};
+use onesite::daemon::drivers::meter::LinkMeter;
 use onesite_gpsd::{encode_watch, FixMode, Report, ReportDecoder, Watch};
 use onesite_nmea::{TimeModel, TimeStatus};
 use onesite_sim::gnss::GnssSim;
@@ -44,6 +45,7 @@ async fn the_daemons_gpsd_source_locks_on_the_simulators_gpsd_and_measures_the_h
     let address = sims.gnss_gpsd.unwrap();
     let (tx, mut rx) = mpsc::channel(256);
     let cancel = CancellationToken::new();
+    let meter = LinkMeter::default();
     let client = tokio::spawn(gpsd::run(
         address,
         None,
@@ -51,6 +53,7 @@ async fn the_daemons_gpsd_source_locks_on_the_simulators_gpsd_and_measures_the_h
         Arc::new(SystemClock),
         tx,
         cancel.clone(),
+        meter.clone(),
     ));
     let mut model = TimeModel::new(Default::default());
     let (mut edges, mut fixes, mut link_up) = (0, 0, false);
@@ -91,6 +94,9 @@ async fn the_daemons_gpsd_source_locks_on_the_simulators_gpsd_and_measures_the_h
     let _ = client.await;
     sims.shutdown().await;
     assert!(link_up);
+    // Every byte from gpsd is in a report line or counted as discarded.
+    let bytes = meter.total();
+    assert!(bytes.received > 1000 && bytes.balanced(), "{bytes}");
     assert!(fixes >= 5, "{fixes} TPV reports");
     let TimeStatus::Locked(lock) = model.status(last_edge + 300_000_000) else {
         panic!("not locked: {:?}", model.status(last_edge))

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use onesite::demo::soak::{self, SoakOptions};
+use onesite::demo::Speed;
 use onesite_acquisition::StopOutcome;
 use onesite_sim::scenario::Scenario;
 
@@ -15,20 +16,25 @@ fn small_scenario() -> Scenario {
     Scenario::from_file(&path).unwrap()
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn five_stops_with_random_faults_pass_every_soak_check() {
+// Unpaced, as `onesite soak` runs by default: the simulators and the daemon on tokio's paused
+// clock, in the runtime `Speed::Max` builds (the CLI's own).
+#[test]
+fn five_stops_with_random_faults_pass_every_soak_check() {
     let dir = tempfile::tempdir().unwrap();
     let opts = SoakOptions {
         base: small_scenario(),
         stops: 5,
         seed: 3,
-        speed: 20.0,
+        speed: Speed::Max,
         stop_s: 120.0,
         scan_margin_sim_s: 40.0,
         memory_from_stop: 2,
         output: dir.path().join("soak"),
     };
-    let report = soak::run(&opts, |line| eprintln!("{line}")).await.unwrap();
+    let runtime = Speed::Max.runtime().unwrap();
+    let report = runtime
+        .block_on(soak::run(&opts, |line| eprintln!("{line}")))
+        .unwrap();
     for f in &report.failures {
         eprintln!("FAILED: {f}");
     }
@@ -49,7 +55,8 @@ async fn five_stops_with_random_faults_pass_every_soak_check() {
         .all(|l| matches!(l.outcome, Some(StopOutcome::Done)));
     assert!(clean_done, "a stop without faults did not calibrate");
     // Both data links carried bytes, and they add up.
-    assert_eq!(report.link_bytes.len(), 2);
+    // pos.data, scanner.data, pos.control, scanner.control, gnss.gpsd.
+    assert_eq!(report.link_bytes.len(), 5);
     for (link, b) in &report.link_bytes {
         assert!(b.received > 0 && b.decoded > 0, "{link}: {b}");
         assert!(b.balanced(), "{link}: {b}");

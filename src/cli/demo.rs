@@ -5,7 +5,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -13,9 +12,10 @@ use onesite_sim::scenario::Scenario;
 use tokio::sync::watch;
 use tokio_util::sync::CancellationToken;
 
-use crate::daemon::clock::SystemClock;
 use crate::daemon::run::{self as hub, RunOptions};
-use crate::demo::{apply_faults, daemon_config, demo_session, prepare_site, summarise, Truth};
+use crate::demo::{
+    apply_faults, daemon_config, demo_session, prepare_site, summarise, Speed, Truth,
+};
 
 /// The default scenario, built in so that the demo runs from anywhere.
 const DEFAULT_SCENARIO: &str = include_str!("../../config/sim/default.toml");
@@ -38,9 +38,10 @@ pub struct DemoArgs {
     /// Faults, e.g. `corrupt=1e-6,split,disconnect=0.4,pps-lost=60+20,creep=0.02,occlude=T03`.
     #[arg(long, default_value = "")]
     pub faults: String,
-    /// Simulated seconds per wall-clock second.
-    #[arg(long, default_value_t = 8.0)]
-    pub speed: f64,
+    /// Simulated seconds per wall-clock second, or `max`: unpaced, the simulators producing as
+    /// fast as the daemon consumes on one simulated clock (`demo::pace`).
+    #[arg(long, value_parser = Speed::parse, default_value = "8")]
+    pub speed: Speed,
     /// Output folder (`--out` is accepted as an old spelling).
     #[arg(short = 'o', long, alias = "out", default_value = "onesite-demo")]
     pub output: PathBuf,
@@ -109,50 +110,69 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let site = prepare_site(&scenario, seed, &out)?;
     eprintln!(
-        "demo: scenario \"{}\", seed {seed}, speed x{}; {} surveyed targets reduced to {}",
+        "demo: scenario \"{}\", seed {seed}, speed {}; {} surveyed targets reduced to {}",
         scenario.name,
         args.speed,
         site.targets,
         site.targets_csv.display()
     );
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let runtime = args
+        .speed
+        .runtime()
+        .context("cannot start the async runtime")?;
+    let speed = args.speed.factor();
     let outcome = runtime.block_on(async {
-        let sims = onesite_sim::servers::start_all(scenario.clone(), seed, args.speed).await?;
+        let clock = args.speed.clock();
+        let sims = onesite_sim::servers::start_all_with_clock(
+            scenario.clone(),
+            seed,
+            speed,
+            Speed::host_clock(&clock),
+        )
+        .await?;
         for (name, addr) in sims.endpoints() {
             eprintln!("demo: simulator {name} {addr}");
         }
-        let mut config = daemon_config(&sims, &scenario, &site, &out, args.speed)?;
+        let mut config = daemon_config(&sims, &scenario, &site, &out, speed)?;
         if args.procedure == DemoProcedure::Panorama {
             config.scanner.procedure = crate::daemon::config::ProcedureName::Panorama;
         }
         // Every calibration stop of the scenario is one stop of one calibration session.
         config.site.stops = calibration_stops(&scenario);
         let (phase_tx, mut phase_rx) = watch::channel(String::new());
+        let sim_time = sims.sim_time();
         let progress = tokio::spawn(async move {
             while phase_rx.changed().await.is_ok() {
                 let phase = phase_rx.borrow_and_update().clone();
-                eprintln!("demo: [{:6.1} s] {phase}", started.elapsed().as_secs_f64());
+                let sim_s = *sim_time.borrow();
+                eprintln!(
+                    "demo: [{:6.1} s wall, {sim_s:7.1} s simulated] {phase}",
+                    started.elapsed().as_secs_f64()
+                );
             }
         });
         let options = RunOptions {
             session_name: "session".into(),
             session: demo_session(&scenario),
             phase: Some(phase_tx),
+            paused_clock: args.speed == Speed::Max,
             ..RunOptions::default()
         };
         let cancel = CancellationToken::new();
+        // Wall-clock time, whatever the simulated clock does: a thread, not a tokio timer.
         let timeout = cancel.clone();
         let limit = Duration::from_secs_f64(args.timeout_s.max(1.0));
-        let watchdog = tokio::spawn(async move {
-            tokio::time::sleep(limit).await;
+        std::thread::spawn(move || {
+            std::thread::sleep(limit);
             timeout.cancel();
         });
-        let outcome = hub::run(config, Arc::new(SystemClock), options, cancel).await;
-        watchdog.abort();
+        let outcome = hub::run(config, clock, options, cancel).await;
+        let sim_s = *sims.sim_time().borrow();
         sims.shutdown().await;
         let _ = progress.await;
-        anyhow::Ok(outcome?)
+        anyhow::Ok((outcome?, sim_s))
     })?;
+    let (outcome, sim_s) = outcome;
     match &outcome.calibration {
         Some((cal, path)) => {
             println!("{}", summarise(cal, &truth, &outcome.phases));
@@ -161,7 +181,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
                 crate::demo::extraction_truth::extraction_truth(cal, &scenario)
             );
             println!(
-                "calibration written to {} in {:.1} s (session folder {})",
+                "calibration written to {} in {:.1} s wall, {sim_s:.1} s simulated (session folder {})",
                 path.display(),
                 started.elapsed().as_secs_f64(),
                 outcome.session.display()

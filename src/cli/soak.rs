@@ -9,6 +9,7 @@ use anyhow::Context;
 use onesite_sim::scenario::Scenario;
 
 use crate::demo::soak::{self, SoakOptions, MEMORY_GROWTH_LIMIT_KIB};
+use crate::demo::Speed;
 
 /// The small site, built in so that the soak runs from anywhere.
 const SMALL_SCENARIO: &str = include_str!("../../config/sim/small.toml");
@@ -22,10 +23,10 @@ pub struct SoakArgs {
     /// Seed of the simulators and of the faults drawn.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Simulated seconds per wall-clock second (30: the highest that ran reliably on the
-    /// 2-core machine of `RELIABILITY.md`).
-    #[arg(long, default_value_t = 30.0)]
-    pub speed: f64,
+    /// Simulated seconds per wall-clock second, or `max` (the default): unpaced, the simulators
+    /// producing as fast as the daemon consumes on one simulated clock.
+    #[arg(long, value_parser = Speed::parse, default_value = "max")]
+    pub speed: Speed,
     /// Length of each stop, simulated s.
     #[arg(long, default_value_t = 120.0)]
     pub stop_s: f64,
@@ -62,14 +63,17 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
         output: args.output.clone(),
     };
     eprintln!(
-        "soak: {} stops of {} s, seed {}, speed x{}, output {}",
+        "soak: {} stops of {} s, seed {}, speed {}, output {}",
         opts.stops,
         opts.stop_s,
         opts.seed,
         opts.speed,
         opts.output.display()
     );
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let runtime = opts
+        .speed
+        .runtime()
+        .context("cannot start the async runtime")?;
     let report = runtime.block_on(soak::run(&opts, |line| println!("{line}")))?;
     println!(
         "stops: {} done, {} refused, {} abandoned, {} never ended, of {}",

@@ -23,6 +23,34 @@ impl Clock for SystemClock {
     }
 }
 
+/// Host time that follows tokio's clock from a starting reading: the wall clock at start plus
+/// the runtime's elapsed time. Under tokio's paused time (`onesite demo --speed max`, the
+/// soak) it is simulated time, the same clock the simulators pace themselves by, so every
+/// receive stamp, deadline and keep-alive of the daemon stays consistent with the simulation
+/// however fast it runs; on a running clock it is the monotonic clock offset to UTC once.
+#[derive(Debug, Clone, Copy)]
+pub struct RuntimeClock {
+    start_ns: i64,
+    start: tokio::time::Instant,
+}
+
+impl RuntimeClock {
+    /// A clock reading `start_ns` now (call inside the runtime whose clock it follows).
+    pub fn new(start_ns: i64) -> Self {
+        Self {
+            start_ns,
+            start: tokio::time::Instant::now(),
+        }
+    }
+}
+
+impl Clock for RuntimeClock {
+    fn now_ns(&self) -> i64 {
+        let elapsed = i64::try_from(self.start.elapsed().as_nanos()).unwrap_or(i64::MAX);
+        self.start_ns.saturating_add(elapsed)
+    }
+}
+
 /// A clock that moves only when told to.
 #[derive(Debug, Clone, Default)]
 pub struct ManualClock(Arc<AtomicI64>);
@@ -47,3 +75,16 @@ impl Clock for ManualClock {
 
 /// Shared handle to the daemon's clock.
 pub type SharedClock = Arc<dyn Clock>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test(start_paused = true)]
+    async fn runtime_clock_follows_paused_time() {
+        let c = RuntimeClock::new(1_000);
+        assert_eq!(c.now_ns(), 1_000);
+        tokio::time::sleep(std::time::Duration::from_millis(1_500)).await;
+        assert_eq!(c.now_ns(), 1_000 + 1_500_000_000);
+    }
+}

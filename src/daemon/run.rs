@@ -69,6 +69,9 @@ pub struct RunOptions {
     pub config_file: Option<PathBuf>,
     /// Receives every stop's record as it ends (a soak samples the process there).
     pub stop_ended: Option<mpsc::UnboundedSender<StopRecord>>,
+    /// The run is on tokio's paused clock (`--speed max`): file jobs run on the blocking pool
+    /// so that the clock holds while the disk works ([`Writer::start_on_blocking_pool`]).
+    pub paused_clock: bool,
 }
 
 /// What a run did.
@@ -82,13 +85,24 @@ pub struct RunOutcome {
     pub stops: Vec<StopRecord>,
     /// Whether the session's plan was fulfilled (else the run was cancelled).
     pub session_over: bool,
-    /// Host time spent in each state, in order of entry: (state, seconds).
-    pub phases: Vec<(String, f64)>,
+    /// Time spent in each state, in order of entry.
+    pub phases: Vec<PhaseTime>,
     /// The last status.
     pub status: Status,
     /// Each data link's byte balance over the run (`pos.data`, `scanner.data`), counted
     /// after its driver ended.
     pub link_bytes: Vec<(&'static str, ByteBalance)>,
+}
+
+/// Time spent in one phase (consecutive states of one name).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseTime {
+    /// The state's name (`settling`, `scanning`, ...).
+    pub name: String,
+    /// On the daemon's host clock, s (simulated time under `--speed max`).
+    pub host_s: f64,
+    /// On the wall clock, s.
+    pub wall_s: f64,
 }
 
 impl RunOutcome {
@@ -212,6 +226,10 @@ struct Hub {
     calibrations: HashMap<StopId, Calibration>,
     outcome: RunOutcome,
     phase_started_ns: i64,
+    /// The scanner control link's byte count (one connection per scan and per abort).
+    scanner_control_meter: LinkMeter,
+    /// Wall-clock start of the phase (for [`PhaseTime::wall_s`] only; never a deadline).
+    phase_started_wall: std::time::Instant,
     gnss_model: Option<onesite_nmea::TimeModel>,
     /// Log lines of the synchronous handlers, written by `execute`.
     /// Events queued by the synchronous handlers, with their host time.
@@ -294,7 +312,11 @@ pub async fn run(
         };
     }
     let session = Session::create(&config.output.folder, &options.session_name)?;
-    let (writer, mut write_failures) = Writer::start(WRITER_QUEUE).map_err(DaemonError::Writer)?;
+    let (writer, mut write_failures) = if options.paused_clock {
+        Writer::start_on_blocking_pool(WRITER_QUEUE)
+    } else {
+        Writer::start(WRITER_QUEUE).map_err(DaemonError::Writer)?
+    };
     let events = open_capture(&writer, &session, "events.jsonl").await;
     let site_copy = copy_inputs(
         &writer,
@@ -321,6 +343,12 @@ pub async fn run(
     let tasks = CancellationToken::new();
     let pos_meter = LinkMeter::default();
     let scanner_meter = LinkMeter::default();
+    let gpsd_meter = LinkMeter::default();
+    let pos_control_meter = LinkMeter::default();
+    let gpsd_link = config
+        .gnss
+        .as_ref()
+        .is_some_and(|g| g.source == TimeSource::Gpsd);
     let mut handles = vec![
         tokio::spawn(pos::run_data(
             config.pos.clone(),
@@ -336,6 +364,7 @@ pub async fn run(
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
+            pos_control_meter.clone(),
         )),
         tokio::spawn(scanner::run_data(
             DataTask {
@@ -372,6 +401,7 @@ pub async fn run(
                 clock.clone(),
                 tx,
                 tasks.clone(),
+                gpsd_meter.clone(),
             )));
             Some(rx)
         }
@@ -397,6 +427,8 @@ pub async fn run(
 
     let mut hub = Hub {
         phase_started_ns: clock.now_ns(),
+        scanner_control_meter: LinkMeter::default(),
+        phase_started_wall: std::time::Instant::now(),
         gnss_model: config
             .gnss
             .as_ref()
@@ -492,7 +524,14 @@ pub async fn run(
     hub.outcome.link_bytes = vec![
         ("pos.data", pos_meter.total()),
         ("scanner.data", scanner_meter.total()),
+        ("pos.control", pos_control_meter.total()),
+        ("scanner.control", hub.scanner_control_meter.total()),
     ];
+    if gpsd_link {
+        hub.outcome
+            .link_bytes
+            .push(("gnss.gpsd", gpsd_meter.total()));
+    }
     Ok(hub.outcome)
 }
 
@@ -950,6 +989,7 @@ impl Hub {
             panorama: pattern,
             timeout: Duration::from_secs(10),
             poll: Duration::from_millis(500),
+            meter: self.scanner_control_meter.clone(),
         };
         if let Some((_, old)) = self.scan_task.take() {
             old.abort();
@@ -966,9 +1006,10 @@ impl Hub {
             }
         }
         let addr = self.config.scanner.control;
+        let meter = self.scanner_control_meter.clone();
         tokio::spawn(async move {
             let result = async {
-                let mut c = ScannerControl::connect(addr, Duration::from_secs(5)).await?;
+                let mut c = ScannerControl::connect(addr, Duration::from_secs(5), meter).await?;
                 c.abort().await
             }
             .await;
@@ -1543,13 +1584,18 @@ impl Hub {
     /// phase) and shows `text`, the state's sentence, to the progress display.
     fn report_phase(&mut self, name: &str, text: &str) {
         self.phase_started_ns = self.clock.now_ns();
+        self.phase_started_wall = std::time::Instant::now();
         if self
             .outcome
             .phases
             .last()
-            .is_none_or(|(last, _)| last != name)
+            .is_none_or(|last| last.name != name)
         {
-            self.outcome.phases.push((name.to_owned(), 0.0));
+            self.outcome.phases.push(PhaseTime {
+                name: name.to_owned(),
+                host_s: 0.0,
+                wall_s: 0.0,
+            });
         }
         if let Some(p) = &self.options.phase {
             let _ = p.send(text.to_owned());
@@ -1559,7 +1605,8 @@ impl Hub {
     fn close_phase(&mut self) {
         let now = self.clock.now_ns();
         if let Some(last) = self.outcome.phases.last_mut() {
-            last.1 += (now - self.phase_started_ns) as f64 * 1e-9;
+            last.host_s += (now - self.phase_started_ns) as f64 * 1e-9;
+            last.wall_s += self.phase_started_wall.elapsed().as_secs_f64();
         }
     }
 

@@ -103,19 +103,42 @@ impl Writer {
                 while let Some(job) = rx.blocking_recv() {
                     run_job(job, &mut files, &fail_tx);
                 }
-                for (_, f) in files.drain() {
-                    if let Open::Capture(mut c) = f {
-                        let _ = c.sync();
-                    }
-                }
+                sync_captures(&mut files);
             })?;
-        Ok((
-            Self {
-                tx,
-                next_id: Arc::new(AtomicU64::new(1)),
-            },
-            fail_rx,
-        ))
+        Ok((Self::with_queue(tx), fail_rx))
+    }
+
+    /// The same writer with its jobs run one at a time, in order, on tokio's blocking pool
+    /// instead of its own thread (call inside a runtime). Under tokio's paused clock
+    /// (`onesite demo --speed max`) a job in progress then holds the clock, as the blocking
+    /// pool does: the disk's time is not simulated, so a slow fsync cannot let simulated time
+    /// run past the daemon's deadlines.
+    pub fn start_on_blocking_pool(capacity: usize) -> (Self, mpsc::Receiver<WriteFailure>) {
+        let (tx, mut rx) = mpsc::channel::<Job>(capacity.max(1));
+        let (fail_tx, fail_rx) = mpsc::channel(64);
+        tokio::spawn(async move {
+            let mut files: HashMap<u64, Open> = HashMap::new();
+            while let Some(job) = rx.recv().await {
+                let fail = fail_tx.clone();
+                let done = tokio::task::spawn_blocking(move || {
+                    run_job(job, &mut files, &fail);
+                    files
+                });
+                match done.await {
+                    Ok(f) => files = f,
+                    Err(_) => return,
+                }
+            }
+            let _ = tokio::task::spawn_blocking(move || sync_captures(&mut files)).await;
+        });
+        (Self::with_queue(tx), fail_rx)
+    }
+
+    fn with_queue(tx: mpsc::Sender<Job>) -> Self {
+        Self {
+            tx,
+            next_id: Arc::new(AtomicU64::new(1)),
+        }
     }
 
     async fn send(&self, job: Job) -> Result<(), WriterGone> {
@@ -222,6 +245,15 @@ impl FileHandle {
             .await
             .map_err(|_| gone())?;
         wait.await.map_err(|_| gone())?
+    }
+}
+
+/// Syncs every capture still open when the queue closes.
+fn sync_captures(files: &mut HashMap<u64, Open>) {
+    for (_, f) in files.drain() {
+        if let Open::Capture(mut c) = f {
+            let _ = c.sync();
+        }
     }
 }
 

@@ -5,6 +5,7 @@ use std::fmt::Write;
 use nalgebra::{Rotation3, Vector3};
 
 use crate::calib::Calibration;
+use crate::daemon::run::PhaseTime;
 
 /// The mounting the simulator used.
 #[derive(Debug, Clone, Copy)]
@@ -22,7 +23,7 @@ fn angle_diff_deg(a: f64, b: f64) -> f64 {
 
 /// A table of the solution, its sigmas and its error against the truth, plus the targets and
 /// the phases.
-pub fn summarise(cal: &Calibration, truth: &Truth, phases: &[(String, f64)]) -> String {
+pub fn summarise(cal: &Calibration, truth: &Truth, phases: &[PhaseTime]) -> String {
     let mut s = String::new();
     let acc = cal.accuracy_sigmas();
     let prec = cal.precision_sigmas();
@@ -102,12 +103,13 @@ pub fn summarise(cal: &Calibration, truth: &Truth, phases: &[(String, f64)]) -> 
             }
         );
     }
-    let _ = write!(s, "phases:");
-    for (name, secs) in phases {
-        let _ = write!(s, " {name} {secs:.1} s,");
+    let _ = writeln!(s, "{:<18} {:>11} {:>9}", "phase", "daemon s", "wall s");
+    for p in phases {
+        let _ = writeln!(s, "{:<18} {:>11.3} {:>9.3}", p.name, p.host_s, p.wall_s);
     }
-    s.pop();
-    s.push('\n');
+    let host: f64 = phases.iter().map(|p| p.host_s).sum();
+    let wall: f64 = phases.iter().map(|p| p.wall_s).sum();
+    let _ = writeln!(s, "{:<18} {host:>11.3} {wall:>9.3}", "all");
     s
 }
 

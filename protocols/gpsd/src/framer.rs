@@ -88,12 +88,27 @@ pub struct FramerStats {
     pub invalid_byte: u64,
     /// Lines dropped because the stream ended inside them.
     pub truncated_at_eof: u64,
+    /// Bytes of the lines delivered, their terminators included.
+    pub line_bytes: u64,
+    /// CR, LF, space and tab between lines (consumed, not garbage).
+    pub blank_bytes: u64,
 }
 
 impl FramerStats {
     /// Lines dropped, all causes.
     pub fn rejected_lines(&self) -> u64 {
         self.too_long + self.invalid_byte + self.truncated_at_eof
+    }
+
+    /// Bytes consumed without a line: garbage, blanks between lines, dropped lines.
+    pub fn discarded_bytes(&self) -> u64 {
+        self.garbage_bytes + self.blank_bytes + self.rejected_bytes
+    }
+
+    /// Every byte the framer has taken from its buffers: [`line_bytes`](Self::line_bytes) +
+    /// [`discarded_bytes`](Self::discarded_bytes).
+    pub fn consumed_bytes(&self) -> u64 {
+        self.line_bytes + self.discarded_bytes()
     }
 }
 
@@ -159,6 +174,7 @@ impl GpsdFramer {
                 }
                 self.scanned = 0;
                 self.stats.lines += 1;
+                self.stats.line_bytes += lf as u64 + 1;
                 Ok(Some(GpsdLine {
                     bytes: line.freeze(),
                 }))
@@ -206,6 +222,7 @@ impl GpsdFramer {
         if skip > 0 {
             let garbage = buf.iter().take(skip).filter(|&&b| !is_blank(b)).count();
             self.stats.garbage_bytes += garbage as u64;
+            self.stats.blank_bytes += (skip - garbage) as u64;
             let _ = buf.split_to(skip);
             self.scanned = 0;
         }

@@ -3,6 +3,7 @@
 
 use bytes::BytesMut;
 use onesite_gpsd::{FrameError, GpsdFramer, MAX_LINE_LEN};
+use proptest::prelude::*;
 
 const LINES: [&str; 4] = [
     r#"{"class":"VERSION","release":"3.22","rev":"3.22","proto_major":3,"proto_minor":14}"#,
@@ -150,4 +151,69 @@ fn a_line_cut_by_the_end_of_the_stream_is_reported() {
     assert_eq!(lines, [LINES[0]]);
     assert_eq!(errors, [FrameError::TruncatedAtEof { len: 20 }]);
     assert_eq!(f.stats().rejected_lines(), 1);
+}
+
+/// Feeds `stream` in pieces of the given lengths (cycled), then ends it; every line's bytes,
+/// and the framer.
+fn feed_all(stream: &[u8], pieces: &[usize]) -> (u64, GpsdFramer, usize) {
+    let mut f = GpsdFramer::new();
+    let mut buf = BytesMut::new();
+    let mut line_bytes = 0u64;
+    let mut at = 0;
+    let mut k = 0;
+    let mut eof = false;
+    loop {
+        if at < stream.len() {
+            let n = pieces[k % pieces.len()].clamp(1, stream.len() - at);
+            k += 1;
+            buf.extend_from_slice(&stream[at..at + n]);
+            at += n;
+        } else {
+            eof = true;
+        }
+        loop {
+            let r = if eof {
+                f.decode_eof(&mut buf)
+            } else {
+                f.decode(&mut buf)
+            };
+            match r {
+                Ok(Some(l)) => line_bytes += l.as_bytes().len() as u64,
+                Ok(None) => break,
+                Err(_) => {}
+            }
+        }
+        if eof {
+            return (line_bytes, f, buf.len());
+        }
+    }
+}
+
+proptest! {
+    /// Byte conservation (what the daemon's link balance rests on): every byte fed is in a
+    /// delivered line (with its terminator), or counted as discarded; nothing stays behind at
+    /// the end of the stream.
+    #[test]
+    fn every_byte_is_in_a_line_or_counted_as_discarded(
+        parts in prop::collection::vec(
+            prop_oneof![
+                prop::sample::select(LINES.to_vec()).prop_map(|l| format!("{l}\r\n").into_bytes()),
+                prop::sample::select(LINES.to_vec()).prop_map(|l| format!("{l}\n").into_bytes()),
+                prop::collection::vec(prop::num::u8::ANY, 0..40),
+                prop::collection::vec(prop::sample::select(b"{}\r\n \t\x01a\"".to_vec()), 0..40),
+                (0usize..3).prop_map(|k| vec![b'x'; MAX_LINE_LEN - 1 + k]),
+            ],
+            0..12,
+        ),
+        pieces in prop::collection::vec(1usize..5000, 1..6),
+    ) {
+        let stream: Vec<u8> = parts.concat();
+        let (line_bytes, f, left) = feed_all(&stream, &pieces);
+        let s = f.stats();
+        prop_assert_eq!(left, 0);
+        prop_assert_eq!(s.consumed_bytes(), stream.len() as u64, "{:?}", s);
+        // Delivered lines lose only their terminators (LF, or CR LF).
+        prop_assert!(s.line_bytes >= line_bytes + s.lines);
+        prop_assert!(s.line_bytes <= line_bytes + 2 * s.lines);
+    }
 }

@@ -92,6 +92,9 @@ pub struct LineStats {
     pub too_long: u64,
     /// Lines rejected for a byte outside printable ASCII.
     pub bad_byte: u64,
+    /// Bytes of the lines delivered, their terminators included (with `discarded_bytes`: every
+    /// byte taken from the buffers).
+    pub line_bytes: u64,
 }
 
 impl LineFramer {
@@ -174,6 +177,7 @@ impl LineFramer {
                 continue;
             }
             self.stats.lines += 1;
+            self.stats.line_bytes += line.len() as u64;
             return Ok(Some(text));
         }
     }

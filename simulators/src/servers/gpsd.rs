@@ -1,8 +1,8 @@
 //! The simulated gpsd on TCP: `VERSION` on connect, `DEVICES` + `WATCH` in answer to
 //! `?WATCH={...}`, then every `TPV` (and, with `"pps":true`, every `PPS`) from the feed task.
-//! Reports follow the host's real-time clock, not the simulation speed (see
-//! [`crate::gpsd_feed`]); this task reads the system clock, so it does not run under tokio's
-//! paused time.
+//! Reports follow the host's clock, not the simulation speed (see [`crate::gpsd_feed`]): the
+//! system's real-time clock, or under tokio's paused time the daemon's clock that follows
+//! tokio's ([`super::HostClock`]).
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -15,6 +15,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{broadcast, watch};
 
+use super::HostClock;
 use crate::gpsd_feed::{watch_reply, GpsdFeed};
 
 /// One line of the feed, by kind (a client sees `PPS` only if it asked for it).
@@ -26,16 +27,9 @@ pub(crate) enum FeedLine {
     Tpv(Arc<str>),
 }
 
-/// The host's real-time clock, ns since the Unix epoch.
-fn host_now_ns() -> i64 {
-    match std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
-        Ok(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
-        Err(e) => -i64::try_from(e.duration().as_nanos()).unwrap_or(i64::MAX),
-    }
-}
-
-fn until(host_ns: i64) -> Duration {
-    Duration::from_nanos(u64::try_from(host_ns.saturating_sub(host_now_ns())).unwrap_or(0))
+/// How long until the host clock reads `host_ns`.
+fn until(clock: &HostClock, host_ns: i64) -> Duration {
+    Duration::from_nanos(u64::try_from(host_ns.saturating_sub(clock())).unwrap_or(0))
 }
 
 /// Produces one `PPS` just after each edge and one `TPV` `tpv_delay_s` later, until the
@@ -45,25 +39,26 @@ pub(crate) async fn run_feed(
     tpv_delay_s: f64,
     sim_time: watch::Receiver<f64>,
     tx: broadcast::Sender<FeedLine>,
+    clock: HostClock,
 ) {
     // gpsd reports an edge a little after it (its PPS thread wakes on the kernel's event).
     let report_latency_ns = 1_000_000;
     let tpv_delay_ns = (tpv_delay_s.clamp(0.0, 0.9) * 1e9) as i64;
-    let mut second = feed.next_second_after(host_now_ns());
+    let mut second = feed.next_second_after(clock());
     loop {
         let edge = feed.edge_host_ns(second);
-        tokio::time::sleep(until(edge + report_latency_ns)).await;
+        tokio::time::sleep(until(&clock, edge + report_latency_ns)).await;
         let t_s = *sim_time.borrow();
         if !feed.pps_lost(t_s) {
             let line = encode_report(&feed.pps(second));
             let _ = tx.send(FeedLine::Pps(line.into()));
         }
-        tokio::time::sleep(until(edge + tpv_delay_ns)).await;
+        tokio::time::sleep(until(&clock, edge + tpv_delay_ns)).await;
         let t_s = *sim_time.borrow();
         let line = encode_report(&feed.tpv(second, t_s));
         let _ = tx.send(FeedLine::Tpv(line.into()));
         // A host clock that jumped (or a slow wake-up) continues at the next edge to come.
-        second = (second + 1).max(feed.next_second_after(host_now_ns()));
+        second = (second + 1).max(feed.next_second_after(clock()));
     }
 }
 

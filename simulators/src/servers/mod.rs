@@ -143,6 +143,22 @@ impl SimHandles {
     }
 }
 
+/// The host's clock as the simulated gpsd reads it: ns since the Unix epoch. The default is
+/// the system's real-time clock; a run under tokio's paused time (`onesite demo --speed max`)
+/// gives the daemon's own clock, which follows tokio's, so that gpsd's host stamps and the
+/// daemon's receive times stay on one time base.
+pub type HostClock = Arc<dyn Fn() -> i64 + Send + Sync>;
+
+/// The system's real-time clock, ns since the Unix epoch.
+pub fn system_host_clock() -> HostClock {
+    Arc::new(
+        || match std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
+            Ok(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+            Err(e) => -i64::try_from(e.duration().as_nanos()).unwrap_or(i64::MAX),
+        },
+    )
+}
+
 /// Starts all simulators of `scenario` with `seed` at `speed` x real time.
 pub async fn start_all(
     scenario: Scenario,
@@ -150,6 +166,19 @@ pub async fn start_all(
     speed: f64,
 ) -> Result<SimHandles, ServerError> {
     start(Which::All, scenario, seed, speed).await
+}
+
+/// Starts all simulators with the host clock `host_clock` (see [`HostClock`]).
+pub async fn start_all_with_clock(
+    scenario: Scenario,
+    seed: u64,
+    speed: f64,
+    host_clock: HostClock,
+) -> Result<SimHandles, ServerError> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(ServerError::Speed(speed));
+    }
+    world::start(Which::All, scenario, seed, speed, host_clock).await
 }
 
 /// Starts the chosen simulators (must run inside a tokio runtime).
@@ -162,5 +191,5 @@ pub async fn start(
     if !(speed.is_finite() && speed > 0.0) {
         return Err(ServerError::Speed(speed));
     }
-    world::start(which, scenario, seed, speed).await
+    world::start(which, scenario, seed, speed, system_host_clock()).await
 }

@@ -94,6 +94,7 @@ pub(crate) async fn start(
     sc: Scenario,
     seed: u64,
     speed: f64,
+    host_clock: super::HostClock,
 ) -> Result<SimHandles, ServerError> {
     let state: Shared = Arc::new(Mutex::new(State {
         pos: which.pos().then(|| PosSim::new(&sc, seed)),
@@ -237,6 +238,7 @@ pub(crate) async fn start(
             sc.gnss.nmea_delay_s,
             time_rx.clone(),
             feed_tx,
+            host_clock,
         )));
     }
     let faults = sc.faults.clone();

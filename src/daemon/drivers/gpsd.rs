@@ -14,6 +14,7 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
+use super::meter::LinkMeter;
 use super::{Held, LinkChange, ValidSpan};
 use crate::daemon::backoff::Backoff;
 use crate::daemon::clock::SharedClock;
@@ -64,6 +65,7 @@ pub async fn run(
     clock: SharedClock,
     tx: mpsc::Sender<GpsdEvent>,
     cancel: CancellationToken,
+    meter: LinkMeter,
 ) {
     let span = tracing::info_span!("gnss.gpsd", addr = %address);
     async move {
@@ -85,7 +87,7 @@ pub async fn run(
             match connect {
                 Ok(stream) => {
                     link(&tx, &clock, true, format!("connected to gpsd at {address}")).await;
-                    let held = hold(stream, &watch, &clock, &tx, &cancel).await;
+                    let held = hold(stream, &watch, &clock, &tx, &cancel, &meter).await;
                     backoff.held_valid(held.valid);
                     link(&tx, &clock, false, held.why).await;
                     reported_down = true;
@@ -126,8 +128,11 @@ async fn hold(
     clock: &SharedClock,
     tx: &mpsc::Sender<GpsdEvent>,
     cancel: &CancellationToken,
+    meter: &LinkMeter,
 ) -> Held {
     let mut valid = ValidSpan::default();
+    let connection = meter.connection();
+    let mut received = 0u64;
     if let Err(e) = stream.write_all(encode_watch(watch).as_bytes()).await {
         return valid.end(format!("cannot send the watch request to gpsd: {e}"));
     }
@@ -143,6 +148,7 @@ async fn hold(
         match n {
             Ok(0) => return valid.end("gpsd closed the connection"),
             Ok(n) => {
+                received += n as u64;
                 let bytes = Bytes::copy_from_slice(&buf[buf.len() - n..]);
                 if tx.send(GpsdEvent::Raw { bytes, host_ns }).await.is_err() {
                     return valid.end("stopped");
@@ -151,7 +157,16 @@ async fn hold(
             Err(e) => return valid.end(format!("gpsd read failed: {e}")),
         }
         loop {
-            let report = match decoder.decode(&mut buf) {
+            let decoded = decoder.decode(&mut buf);
+            // Counted at every line, so that a return below leaves the balance exact.
+            let framed = decoder.stats().framer;
+            connection.update(
+                received,
+                framed.line_bytes,
+                framed.discarded_bytes(),
+                buf.len() as u64,
+            );
+            let report = match decoded {
                 Ok(Some(r)) => r,
                 Ok(None) => break,
                 Err(error) => {

@@ -57,8 +57,11 @@ impl fmt::Display for ByteBalance {
 struct State {
     /// Every ended connection.
     closed: ByteBalance,
-    /// The open connection so far (`dropped` = what its buffer holds now).
-    open: ByteBalance,
+    /// The open connections so far, by id (`dropped` = what each buffer holds now). A link
+    /// may have two at once: the scanner's control port gets a fresh connection for
+    /// `MEAS_ABORT` while the aborted scan's is still closing.
+    open: Vec<(u64, ByteBalance)>,
+    next_id: u64,
 }
 
 /// The running byte count of one link, shared between its driver and the hub.
@@ -70,42 +73,60 @@ impl LinkMeter {
         self.0.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// The open connection's counts so far: `received` read, the framer's `decoded` and
-    /// `discarded`, and `buffered` bytes waiting in the buffer.
-    pub fn update(&self, received: u64, decoded: u64, discarded: u64, buffered: u64) {
-        self.state().open = ByteBalance {
-            received,
-            decoded,
-            discarded,
-            dropped: buffered,
-        };
-    }
-
-    /// A connection starts; when the guard drops, the connection's last counts are closed
-    /// (what its buffer held is dropped with it).
+    /// A connection starts; its guard takes its counts ([`ConnectionGuard::update`]), and
+    /// when it drops, they are closed (what its buffer held is dropped with it).
     pub fn connection(&self) -> ConnectionGuard {
-        self.state().open = ByteBalance::default();
-        ConnectionGuard(self.clone())
+        let mut s = self.state();
+        s.next_id += 1;
+        let id = s.next_id;
+        s.open.push((id, ByteBalance::default()));
+        ConnectionGuard {
+            meter: self.clone(),
+            id,
+        }
     }
 
-    /// Every connection so far, the open one as if it ended now.
+    /// Every connection so far, the open ones as if they ended now.
     pub fn total(&self) -> ByteBalance {
         let s = self.state();
         let mut t = s.closed;
-        t.add(s.open);
+        for (_, o) in &s.open {
+            t.add(*o);
+        }
         t
     }
 }
 
-/// Closes a connection's counts when dropped (see [`LinkMeter::connection`]).
+/// One connection's counts (see [`LinkMeter::connection`]); closed when dropped.
 #[derive(Debug)]
-pub struct ConnectionGuard(LinkMeter);
+pub struct ConnectionGuard {
+    meter: LinkMeter,
+    id: u64,
+}
+
+impl ConnectionGuard {
+    /// The connection's counts so far: `received` read, the framer's `decoded` and
+    /// `discarded`, and `buffered` bytes waiting in the buffer.
+    pub fn update(&self, received: u64, decoded: u64, discarded: u64, buffered: u64) {
+        let mut s = self.meter.state();
+        if let Some((_, o)) = s.open.iter_mut().find(|(id, _)| *id == self.id) {
+            *o = ByteBalance {
+                received,
+                decoded,
+                discarded,
+                dropped: buffered,
+            };
+        }
+    }
+}
 
 impl Drop for ConnectionGuard {
     fn drop(&mut self) {
-        let mut s = self.0.state();
-        let open = std::mem::take(&mut s.open);
-        s.closed.add(open);
+        let mut s = self.meter.state();
+        if let Some(i) = s.open.iter().position(|(id, _)| *id == self.id) {
+            let (_, o) = s.open.swap_remove(i);
+            s.closed.add(o);
+        }
     }
 }
 
@@ -117,12 +138,12 @@ mod tests {
     fn connections_add_up_and_a_buffered_rest_is_dropped() {
         let m = LinkMeter::default();
         {
-            let _c = m.connection();
-            m.update(100, 60, 30, 10);
+            let c = m.connection();
+            c.update(100, 60, 30, 10);
         }
         {
-            let _c = m.connection();
-            m.update(50, 50, 0, 0);
+            let c = m.connection();
+            c.update(50, 50, 0, 0);
             assert_eq!(m.total().received, 150);
         }
         let t = m.total();
@@ -136,8 +157,29 @@ mod tests {
             }
         );
         assert!(t.balanced());
-        m.update(5, 0, 0, 0);
+        let c = m.connection();
+        c.update(5, 0, 0, 0);
         assert!(!m.total().balanced());
         assert_eq!(m.total().difference(), 5);
+    }
+
+    #[test]
+    fn overlapping_connections_keep_their_own_counts() {
+        let m = LinkMeter::default();
+        let a = m.connection();
+        a.update(10, 10, 0, 0);
+        let b = m.connection();
+        b.update(7, 5, 2, 0);
+        a.update(20, 18, 0, 2);
+        drop(a);
+        assert_eq!(m.total().received, 27);
+        b.update(9, 7, 2, 0);
+        drop(b);
+        let t = m.total();
+        assert_eq!(
+            (t.received, t.decoded, t.discarded, t.dropped),
+            (29, 25, 2, 2)
+        );
+        assert!(t.balanced());
     }
 }

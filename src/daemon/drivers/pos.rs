@@ -3,6 +3,8 @@
 //! optional UDP display port.
 
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use bytes::{Bytes, BytesMut};
@@ -15,6 +17,7 @@ use tokio::io::AsyncReadExt;
 use tokio::net::{TcpStream, UdpSocket};
 use tokio::sync::mpsc;
 use tokio_util::codec::Framed;
+use tokio_util::io::InspectReader;
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
@@ -127,11 +130,11 @@ async fn read_data(
     let mut buf = BytesMut::with_capacity(64 * 1024);
     let mut last_rejected = 0;
     let mut valid = ValidSpan::default();
-    let _connection = meter.connection();
+    let connection = meter.connection();
     let mut received = 0u64;
     let count = |framer: &Framer, received: u64, buf: &BytesMut| {
         let s = framer.stats();
-        meter.update(
+        connection.update(
             received,
             s.bytes_accepted,
             s.bytes_discarded,
@@ -197,6 +200,7 @@ pub async fn run_control(
     clock: SharedClock,
     tx: mpsc::Sender<PosEvent>,
     cancel: CancellationToken,
+    meter: LinkMeter,
 ) {
     let span = tracing::info_span!("pos.control", addr = %config.control);
     supervise(
@@ -206,7 +210,7 @@ pub async fn run_control(
         &clock,
         &tx,
         &cancel,
-        |stream| hold_control(stream, &config, &clock, &tx, &cancel),
+        |stream| hold_control(stream, &config, &clock, &tx, &cancel, &meter),
     )
     .instrument(span)
     .await;
@@ -230,8 +234,16 @@ async fn hold_control(
     clock: &SharedClock,
     tx: &mpsc::Sender<PosEvent>,
     cancel: &CancellationToken,
+    meter: &LinkMeter,
 ) -> Held {
     let mut valid = ValidSpan::default();
+    let connection = meter.connection();
+    // The bytes read under the codec, for the link's byte balance.
+    let received = Arc::new(AtomicU64::new(0));
+    let counted = received.clone();
+    let stream = InspectReader::new(stream, move |b: &[u8]| {
+        counted.fetch_add(b.len() as u64, Ordering::Relaxed);
+    });
     let mut framed = Framed::new(stream, PoslvCodec::new());
     let mut transaction: u16 = 1;
     let selection = Frame::Message(MessageFrame {
@@ -256,7 +268,15 @@ async fn hold_control(
                     return valid.end(format!("keep-alive failed: {e}"));
                 }
             }
-            item = framed.next() => match item {
+            item = framed.next() => {
+                let s = framed.codec().stats();
+                connection.update(
+                    received.load(Ordering::Relaxed),
+                    s.bytes_accepted,
+                    s.bytes_discarded,
+                    framed.read_buffer().len() as u64,
+                );
+                match item {
                 None => return valid.end("the POS closed the control connection"),
                 Some(Err(e)) => return valid.end(format!("control port read failed: {e}")),
                 Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
@@ -267,6 +287,7 @@ async fn hold_control(
                     let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
                 }
                 Some(Ok(_)) => valid.saw(clock.now_ns()),
+                }
             }
         }
     }

@@ -293,11 +293,11 @@ async fn read_stream(
     let mut rejected = 0u64;
     let mut reported_rejected = 0u64;
     let mut chunk = vec![0u8; 256 * 1024];
-    let _connection = meter.connection();
+    let connection = meter.connection();
     let mut received = 0u64;
     let count = |decoder: &ScanDecoder, received: u64, pending: &BytesMut| {
         let s = decoder.framer().stats();
-        meter.update(
+        connection.update(
             received,
             s.packet_bytes,
             s.discarded_bytes(),

@@ -11,6 +11,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 
+use super::meter::{ConnectionGuard, LinkMeter};
 use crate::daemon::config::PanoramaConfig;
 
 /// Why a control exchange failed.
@@ -67,11 +68,17 @@ pub struct ScannerControl {
     codec: ClientCodec,
     buf: BytesMut,
     timeout: Duration,
+    received: u64,
+    connection: ConnectionGuard,
 }
 
 impl ScannerControl {
-    /// Connects to the control port.
-    pub async fn connect(addr: SocketAddr, timeout: Duration) -> Result<Self, ControlError> {
+    /// Connects to the control port; `meter` counts the bytes of the connection.
+    pub async fn connect(
+        addr: SocketAddr,
+        timeout: Duration,
+        meter: LinkMeter,
+    ) -> Result<Self, ControlError> {
         let stream = tokio::time::timeout(timeout, TcpStream::connect(addr))
             .await
             .map_err(|_| ControlError::Timeout {
@@ -86,7 +93,19 @@ impl ScannerControl {
             codec: ClientCodec::new(),
             buf: BytesMut::new(),
             timeout,
+            connection: meter.connection(),
+            received: 0,
         })
+    }
+
+    fn count(&self) {
+        let s = self.codec.line_stats();
+        self.connection.update(
+            self.received,
+            s.line_bytes,
+            s.discarded_bytes,
+            self.buf.len() as u64,
+        );
     }
 
     /// Sends one request and waits for its answer.
@@ -101,7 +120,9 @@ impl ScannerControl {
             .map_err(|source| ControlError::Io { addr, source })?;
         let reply = tokio::time::timeout(self.timeout, async {
             loop {
-                match self.codec.decode_reply(&mut self.buf) {
+                let decoded = self.codec.decode_reply(&mut self.buf);
+                self.count();
+                match decoded {
                     Ok(Some(reply)) => return Ok(reply),
                     Ok(None) => {}
                     Err(e) => {
@@ -116,6 +137,8 @@ impl ScannerControl {
                     .read_buf(&mut self.buf)
                     .await
                     .map_err(|source| ControlError::Io { addr, source })?;
+                self.received += n as u64;
+                self.count();
                 if n == 0 {
                     return Err(ControlError::Closed {
                         addr,
@@ -222,7 +245,7 @@ pub enum ControlEvent {
 }
 
 /// What a scan's control task needs.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct ScanOrder {
     /// The scan.
     pub scan: ScanId,
@@ -236,6 +259,8 @@ pub struct ScanOrder {
     pub timeout: Duration,
     /// Progress polling period.
     pub poll: Duration,
+    /// The control link's byte count.
+    pub meter: LinkMeter,
 }
 
 /// Programs and starts one scan, then polls its progress until the scanner is idle; every step
@@ -244,7 +269,7 @@ pub struct ScanOrder {
 pub async fn run_scan(order: ScanOrder, tx: mpsc::Sender<ControlEvent>) {
     let scan = order.scan;
     let result = async {
-        let mut c = ScannerControl::connect(order.addr, order.timeout).await?;
+        let mut c = ScannerControl::connect(order.addr, order.timeout, order.meter.clone()).await?;
         let ident = c.start_panorama(order.program, &order.panorama).await?;
         let _ = tx.send(ControlEvent::Started { scan, ident }).await;
         loop {

@@ -12,7 +12,6 @@ pub mod memory;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -22,10 +21,9 @@ use onesite_sim::soak::{describe, soak_scenario, SoakStop};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
-use crate::daemon::clock::SystemClock;
 use crate::daemon::drivers::meter::ByteBalance;
 use crate::daemon::run::{self as hub, RunOptions};
-use crate::demo::{daemon_config, prepare_site};
+use crate::demo::{daemon_config, prepare_site, Speed};
 use memory::Memory;
 
 pub use checks::{SoakFailure, MEMORY_GROWTH_LIMIT_KIB};
@@ -39,12 +37,13 @@ pub struct SoakOptions {
     pub stops: usize,
     /// Seed of the simulators and of the faults drawn.
     pub seed: u64,
-    /// Simulated seconds per wall-clock second.
-    pub speed: f64,
+    /// Simulated seconds per wall-clock second, or unpaced ([`Speed::Max`]: the caller runs
+    /// [`run`] on [`Speed::runtime`]).
+    pub speed: Speed,
     /// Length of each stop, simulated s.
     pub stop_s: f64,
     /// The scan deadline's margin, simulated s (the daemon's `deadlines.scan_margin_s` is
-    /// this divided by the speed).
+    /// this divided by the speed factor).
     pub scan_margin_sim_s: f64,
     /// The memory check runs from the end of this stop to the end of the last one (1-based).
     pub memory_from_stop: usize,
@@ -177,10 +176,18 @@ pub async fn run(
     let out = opts.output.clone();
     let started = Instant::now();
     let site = prepare_site(&scenario, opts.seed, &out)?;
-    let sims = onesite_sim::servers::start_all(scenario.clone(), opts.seed, opts.speed).await?;
-    let mut config = daemon_config(&sims, &scenario, &site, &out, opts.speed)?;
+    let speed = opts.speed.factor();
+    let clock = opts.speed.clock();
+    let sims = onesite_sim::servers::start_all_with_clock(
+        scenario.clone(),
+        opts.seed,
+        speed,
+        Speed::host_clock(&clock),
+    )
+    .await?;
+    let mut config = daemon_config(&sims, &scenario, &site, &out, speed)?;
     config.site.stops = 1;
-    config.deadlines.scan_margin_s = opts.scan_margin_sim_s / opts.speed;
+    config.deadlines.scan_margin_s = opts.scan_margin_sim_s / speed;
     let (stop_tx, mut stop_rx) = mpsc::unbounded_channel::<StopRecord>();
     let options = RunOptions {
         session_name: "soak".into(),
@@ -189,6 +196,7 @@ pub async fn run(
             stops: Some(u32::try_from(opts.stops).unwrap_or(u32::MAX)),
         },
         stop_ended: Some(stop_tx),
+        paused_clock: opts.speed == Speed::Max,
         ..RunOptions::default()
     };
     let cancel = CancellationToken::new();
@@ -198,7 +206,7 @@ pub async fn run(
     let watchdog = {
         let cancel = cancel.clone();
         let mut sim_time = sims.sim_time();
-        let wall_limit = Duration::from_secs_f64(end_s / opts.speed.max(0.1) * 3.0 + 120.0);
+        let wall_limit = Duration::from_secs_f64(end_s / speed.max(0.1) * 3.0 + 120.0);
         tokio::spawn(async move {
             let t0 = Instant::now();
             loop {
@@ -223,7 +231,7 @@ pub async fn run(
         .collect();
     let start_ns =
         onesite_core::GpsTime::from_week_sow(scenario.start.gps_week, scenario.start.sow_s).ns();
-    let daemon = hub::run(config, Arc::new(SystemClock), options, cancel);
+    let daemon = hub::run(config, clock, options, cancel);
     let collect = async {
         while let Some(record) = stop_rx.recv().await {
             let t = *sim_time.borrow_and_update();
