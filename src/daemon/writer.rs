@@ -337,8 +337,34 @@ mod tests {
 
     #[tokio::test]
     async fn captures_recordings_and_replacements_land_in_order() {
-        let dir = tempfile::tempdir().unwrap();
         let (w, _fail) = Writer::start(2).unwrap();
+        lands_in_order(w).await;
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn on_the_blocking_pool_jobs_land_in_order_too() {
+        let (w, _fail) = Writer::start_on_blocking_pool(2);
+        lands_in_order(w).await;
+    }
+
+    /// Under tokio's paused clock, a file job in progress holds the clock: a pending timer
+    /// does not fire while the disk works (`--speed max`). The writer's own thread does not.
+    #[tokio::test(start_paused = true)]
+    async fn a_job_on_the_blocking_pool_holds_the_paused_clock() {
+        let slow = || std::thread::sleep(std::time::Duration::from_millis(50));
+        let timer = tokio::spawn(tokio::time::sleep(std::time::Duration::from_secs(1)));
+        let (pool, _f) = Writer::start_on_blocking_pool(2);
+        let t0 = tokio::time::Instant::now();
+        pool.run(slow).await.unwrap();
+        assert_eq!(t0.elapsed(), std::time::Duration::ZERO);
+        assert!(!timer.is_finished());
+        let (thread, _f) = Writer::start(2).unwrap();
+        thread.run(slow).await.unwrap();
+        assert!(t0.elapsed() >= std::time::Duration::from_secs(1));
+    }
+
+    async fn lands_in_order(w: Writer) {
+        let dir = tempfile::tempdir().unwrap();
         let cap = w.capture(&dir.path().join("pos.bin")).await.unwrap();
         for i in 0..100u8 {
             cap.append(Bytes::from(vec![i; 10])).await.unwrap();
