@@ -175,10 +175,7 @@ pub async fn start_all_with_clock(
     speed: f64,
     host_clock: HostClock,
 ) -> Result<SimHandles, ServerError> {
-    if !(speed.is_finite() && speed > 0.0) {
-        return Err(ServerError::Speed(speed));
-    }
-    world::start(Which::All, scenario, seed, speed, host_clock).await
+    start_with_clock(Which::All, scenario, seed, speed, host_clock).await
 }
 
 /// Starts the chosen simulators (must run inside a tokio runtime).
@@ -188,8 +185,19 @@ pub async fn start(
     seed: u64,
     speed: f64,
 ) -> Result<SimHandles, ServerError> {
+    start_with_clock(which, scenario, seed, speed, system_host_clock()).await
+}
+
+/// Starts the chosen simulators with the host clock `host_clock`.
+pub async fn start_with_clock(
+    which: Which,
+    scenario: Scenario,
+    seed: u64,
+    speed: f64,
+    host_clock: HostClock,
+) -> Result<SimHandles, ServerError> {
     if !(speed.is_finite() && speed > 0.0) {
         return Err(ServerError::Speed(speed));
     }
-    world::start(which, scenario, seed, speed, system_host_clock()).await
+    world::start(which, scenario, seed, speed, host_clock).await
 }
