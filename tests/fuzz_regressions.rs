@@ -205,6 +205,18 @@ fn good_train(w: &mut RxpWriter, counter0: u64) {
     }
 }
 
+/// `onesite survey`'s station file (the `file_station` target, 2026-12-17): a TOML error
+/// right after a line holding a multi-byte character once sliced the text inside that
+/// character while looking up the key to name. Now a typed error naming the file.
+#[test]
+fn a_station_file_error_after_a_multibyte_character_is_a_typed_error() {
+    let text = String::from_utf8(read("station_multibyte_key_before_error.toml")).unwrap();
+    let path = std::path::Path::new("station.toml");
+    let err = onesite::survey_io::parse_station_file(&text, path).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("station.toml"), "{message}");
+}
+
 #[test]
 #[ignore = "rewrites tests/data/fuzz/scan_*.rxp"]
 fn write_scanner_inputs() {

@@ -776,7 +776,12 @@ fn first_kebab_key(table: &toml::Table) -> Option<String> {
 
 /// 1-based line and column of a byte offset.
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
+    // A span inside a multi-byte character counts from that character's start.
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let before = &text[..end];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
@@ -785,6 +790,14 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn line_and_column_of_an_offset_inside_a_multibyte_character() {
+        let text = "a = 1\nbé = 2\n";
+        let inside_e = text.find('é').unwrap() + 1;
+        assert_eq!(line_column(text, inside_e), (2, 2));
+        assert_eq!(line_column(text, 1000), (3, 1));
+    }
 
     const GOOD: &str = r#"
 [pos]

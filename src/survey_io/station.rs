@@ -180,9 +180,12 @@ fn key_before(text: &str, offset: usize) -> Option<&str> {
         .trim_end()
         .strip_suffix('=')?
         .trim_end();
+    // After the last character that cannot be in a bare key (it may be several bytes long).
     let key_start = prefix
-        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-        .map_or(0, |i| i + 1);
+        .char_indices()
+        .rev()
+        .find(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |(i, c)| i + c.len_utf8());
     let key = &prefix[key_start..];
     (!key.is_empty()).then_some(key)
 }
@@ -369,4 +372,18 @@ pub fn parse_station_file(text: &str, path: &Path) -> Result<StationFile, Survey
         frame,
         control,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::key_before;
+
+    #[test]
+    fn the_key_before_a_value_is_found_after_multibyte_characters() {
+        let text = "aé b = 1\néb = 2\nڌ = 3\n";
+        let at = |v: &str| text.find(v).unwrap();
+        assert_eq!(key_before(text, at("1")), Some("b"));
+        assert_eq!(key_before(text, at("2")), Some("b"));
+        assert_eq!(key_before(text, at("3")), None);
+    }
 }
