@@ -277,16 +277,16 @@ async fn hold_control(
                     framed.read_buffer().len() as u64,
                 );
                 match item {
-                None => return valid.end("the POS closed the control connection"),
-                Some(Err(e)) => return valid.end(format!("control port read failed: {e}")),
-                Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
-                    valid.saw(clock.now_ns());
-                    if ack.response_code != ResponseCode::ACCEPTED {
-                        tracing::warn!(message = ack.message_id.0, code = %ack.response_code, "POS refused a control message");
+                    None => return valid.end("the POS closed the control connection"),
+                    Some(Err(e)) => return valid.end(format!("control port read failed: {e}")),
+                    Some(Ok(Frame::Message(MessageFrame { message: Message::Acknowledge(ack), .. }))) => {
+                        valid.saw(clock.now_ns());
+                        if ack.response_code != ResponseCode::ACCEPTED {
+                            tracing::warn!(message = ack.message_id.0, code = %ack.response_code, "POS refused a control message");
+                        }
+                        let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
                     }
-                    let _ = tx.send(PosEvent::Acknowledged { message_id: ack.message_id.0, code: ack.response_code }).await;
-                }
-                Some(Ok(_)) => valid.saw(clock.now_ns()),
+                    Some(Ok(_)) => valid.saw(clock.now_ns()),
                 }
             }
         }
