@@ -94,6 +94,7 @@ fn checked_sow_ns(sow_s: f64) -> Result<i64, GpsTimeError> {
 }
 
 /// An i128 ns value inside the checked range, as a [`GpsTime`].
+#[inline]
 fn in_range(ns: i128) -> Result<GpsTime, GpsTimeError> {
     if (i128::from(MIN_CHECKED_NS)..=i128::from(MAX_CHECKED_NS)).contains(&ns) {
         Ok(GpsTime(ns as i64))
@@ -106,6 +107,7 @@ fn in_range(ns: i128) -> Result<GpsTime, GpsTimeError> {
     }
 }
 
+#[inline]
 fn check_week(week: u32) -> Result<(), GpsTimeError> {
     if week > MAX_WEEK {
         Err(GpsTimeError::WeekOutOfRange {
@@ -166,6 +168,7 @@ impl GpsTime {
     /// From a GPS week and integer nanoseconds of week, checked: `week` at most
     /// [`MAX_WEEK`], `ns_of_week` within ±[`MAX_CARRY_NS`] (carrying into the neighbouring
     /// weeks).
+    #[inline]
     pub fn try_from_week_ns(week: u32, ns_of_week: i64) -> Result<Self, GpsTimeError> {
         check_week(week)?;
         if ns_of_week.unsigned_abs() > MAX_CARRY_NS as u64 {

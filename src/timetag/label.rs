@@ -66,6 +66,7 @@ impl TimeLabel {
     /// [`MAX_WEEK`], the label beyond ±[`onesite_core::time::MAX_CARRY_NS`], or the result
     /// outside the range of [`GpsTime::try_from_week_ns`] (the week and the day come from
     /// POS Group 3, NMEA or `pps_sync_ext`: other peers' values).
+    #[inline]
     pub fn to_gps(&self, label_ns: i64) -> Result<GpsTime, GpsTimeError> {
         match *self {
             Self::GpsWeek { week } => GpsTime::try_from_week_ns(week, label_ns),

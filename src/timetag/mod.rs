@@ -122,6 +122,7 @@ impl TimeTagger {
     }
 
     /// The time of a measurement at `ticks` (already unwrapped, in stream order).
+    #[inline]
     pub fn tag(&self, ticks: Ticks) -> TimeTag {
         let (label_ns, lock) = self.clock.tag(ticks);
         let internal_s = ticks.internal_s(self.time_unit_s);

@@ -594,6 +594,7 @@ impl MeasurementAssembler {
         self.push_echo(&c, &e, c.dealt, c.shot.num_echoes, out);
     }
 
+    #[inline(always)]
     fn begin_shot(&mut self, shot: ShotValues, hr: bool, offset: u64) {
         let unwrapped = self.unwrap.unwrap(ticks32(shot.systime, hr));
         let time_unit = self
