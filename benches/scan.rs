@@ -38,8 +38,9 @@ fn scan_config() -> ScanConfig {
 
 /// The new path: what `onesite calibrate` runs per scene. Returns (echoes seen, kept).
 fn fast(bytes: &[u8]) -> (u64, u64) {
-    let (scene, _) =
-        read_scene(bytes, scan_config(), SceneBufferConfig::default(), |_| {}).unwrap();
+    let scene = read_scene(bytes, scan_config(), SceneBufferConfig::default(), |_| {})
+        .unwrap()
+        .scene;
     (scene.stats.echoes_seen, scene.stats.echoes_kept)
 }
 

@@ -8,6 +8,7 @@ use onesite::calib::scene_rxp::{read_scene, LiveScene};
 use onesite::calib::SceneBufferConfig;
 use onesite::extract::Threshold;
 use onesite::scan::ScanConfig;
+use sha2::{Digest, Sha256};
 
 fn data_file() -> Option<PathBuf> {
     let root = std::env::var_os("ONESITE_TESTDATA")
@@ -31,10 +32,18 @@ fn real_capture_streams_through_the_scene_buffer() {
         max_kept_points: 10_000_000,
     };
     let mut calls = 0;
-    let (scene, errors) =
-        read_scene(&bytes[..], ScanConfig::default(), all, |_| calls += 1).unwrap();
+    let read = read_scene(&bytes[..], ScanConfig::default(), all, |_| calls += 1).unwrap();
+    let (scene, errors) = (read.scene, read.decode_errors);
     assert_eq!(errors, 0);
     assert!(calls >= 1);
+    // The stream is hashed as it is read, for the calibration file's inputs.
+    let want: String = Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(read.digest.sha256, want);
+    assert_eq!(read.digest.bytes, bytes.len() as u64);
+    assert_eq!(read.digest.head, bytes[..bytes.len().min(1 << 20)]);
     let s = &scene.stats;
     println!(
         "{} echoes, {} kept, {} without GPS time, {} not PPS-locked, raw {} bytes",
@@ -55,7 +64,9 @@ fn real_capture_streams_through_the_scene_buffer() {
         threshold: Threshold::Amplitude { min_db: 10.0 },
         max_kept_points: 1000,
     };
-    let (scene, _) = read_scene(&bytes[..], ScanConfig::default(), capped, |_| {}).unwrap();
+    let scene = read_scene(&bytes[..], ScanConfig::default(), capped, |_| {})
+        .unwrap()
+        .scene;
     assert_eq!(scene.points.len(), 1000);
     assert!(scene.stats.overflowed());
 

@@ -39,7 +39,8 @@ fn run(sc: &Scenario, seed: u64) -> (Calibration, Vector6<f64>) {
         threshold: config.extract.threshold,
         max_kept_points: 1_000_000,
     };
-    let (scene, errors) = read_scene(&cap.scan_rxp[..], scan, buffer, |_| {}).unwrap();
+    let read = read_scene(&cap.scan_rxp[..], scan, buffer, |_| {}).unwrap();
+    let (scene, errors) = (read.scene, read.decode_errors);
     assert_eq!(errors, 0);
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("targets.csv");

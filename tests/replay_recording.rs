@@ -119,7 +119,8 @@ fn read(bytes: &[u8], week: u32) -> Scene {
         max_kept_points: 4_000_000,
         ..SceneBufferConfig::default()
     };
-    let (scene, errors) = read_scene(bytes, scan, buffer, |_| {}).unwrap();
+    let read = read_scene(bytes, scan, buffer, |_| {}).unwrap();
+    let (scene, errors) = (read.scene, read.decode_errors);
     assert_eq!(errors, 0);
     scene
 }

@@ -157,8 +157,9 @@ fn live_scene_keeps_the_same_points_as_push_echo_record() {
         want.note_raw_bytes(bytes.len() as u64);
         let want = want.finish();
         for chunk in [1 << 22, 5_000, 777] {
-            let (got, errors) =
+            let read =
                 read_scene(ChunkedReader(&bytes, chunk), config(false), buffer, |_| {}).unwrap();
+            let (got, errors) = (read.scene, read.decode_errors);
             assert_eq!(errors as usize, run.errors);
             assert!(got.points == want.points, "points differ (chunk {chunk})");
             let (mut g, mut w) = (got.stats.clone(), want.stats.clone());

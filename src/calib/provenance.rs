@@ -158,28 +158,79 @@ pub fn hex(digest: &[u8]) -> String {
     digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Size and SHA-256 of a file, and its first bytes (up to [`HEADER_SEARCH_BYTES`]).
-fn digest(path: &Path) -> io::Result<(u64, String, Vec<u8>)> {
+/// Size, SHA-256 and first bytes (up to [`HEADER_SEARCH_BYTES`]) of a stream, taken as its
+/// bytes pass ([`StreamHasher`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StreamDigest {
+    /// Bytes seen.
+    pub bytes: u64,
+    /// SHA-256 of them, lowercase hex.
+    pub sha256: String,
+    /// The first of them, where an RXP stream's `header` packet is ([`rxp_identity`]).
+    pub head: Vec<u8>,
+}
+
+/// Hashes a stream piece by piece (the calibration file names its inputs by their hash): a
+/// recording as it is written, a scene as it is read, so the bytes are hashed once, as they
+/// pass, and are the bytes that were used.
+#[derive(Clone, Default)]
+pub struct StreamHasher {
+    hasher: Sha256,
+    bytes: u64,
+    head: Vec<u8>,
+}
+
+impl std::fmt::Debug for StreamHasher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamHasher")
+            .field("bytes", &self.bytes)
+            .finish_non_exhaustive()
+    }
+}
+
+impl StreamHasher {
+    /// Before the first byte.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The next bytes of the stream.
+    pub fn update(&mut self, bytes: &[u8]) {
+        self.hasher.update(bytes);
+        self.bytes += bytes.len() as u64;
+        let room = HEADER_SEARCH_BYTES.saturating_sub(self.head.len());
+        self.head.extend_from_slice(&bytes[..bytes.len().min(room)]);
+    }
+
+    /// Bytes so far.
+    pub fn bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// The digest of everything given.
+    pub fn finish(self) -> StreamDigest {
+        StreamDigest {
+            bytes: self.bytes,
+            sha256: hex(&self.hasher.finalize()),
+            head: self.head,
+        }
+    }
+}
+
+/// The [`StreamDigest`] of a file.
+fn digest(path: &Path) -> io::Result<StreamDigest> {
     let mut file = File::open(path)?;
-    let mut hasher = Sha256::new();
-    let mut head = Vec::new();
+    let mut hasher = StreamHasher::new();
     let mut buf = vec![0u8; 1 << 20];
-    let mut total = 0u64;
     loop {
-        let n = match file.read(&mut buf) {
+        match file.read(&mut buf) {
             Ok(0) => break,
-            Ok(n) => n,
+            Ok(n) => hasher.update(&buf[..n]),
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e),
-        };
-        hasher.update(&buf[..n]);
-        if head.len() < HEADER_SEARCH_BYTES {
-            let take = n.min(HEADER_SEARCH_BYTES - head.len());
-            head.extend_from_slice(&buf[..take]);
         }
-        total += n as u64;
     }
-    Ok((total, hex(&hasher.finalize()), head))
+    Ok(hasher.finish())
 }
 
 impl InputFile {
@@ -200,16 +251,18 @@ impl InputFile {
 
     /// [`InputFile::read`], also returning the file's first bytes.
     pub fn read_with_head(role: &str, path: &Path) -> io::Result<(Self, Vec<u8>)> {
-        let (bytes, sha256, head) = digest(path)?;
-        Ok((
-            Self {
-                role: role.to_owned(),
-                path: path.display().to_string(),
-                bytes,
-                sha256,
-            },
-            head,
-        ))
+        let d = digest(path)?;
+        Ok((Self::of_digest(role, path, &d), d.head))
+    }
+
+    /// A row for a file whose bytes were hashed as they were read (`digest`).
+    pub fn of_digest(role: &str, path: &Path, digest: &StreamDigest) -> Self {
+        Self {
+            role: role.to_owned(),
+            path: path.display().to_string(),
+            bytes: digest.bytes,
+            sha256: digest.sha256.clone(),
+        }
     }
 }
 

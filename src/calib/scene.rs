@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 use onesite_core::GpsTime;
 use serde::{Deserialize, Serialize};
 
+use super::provenance::StreamHasher;
 use crate::extract::{ScenePoint, Threshold};
 
 /// Settings of the scene buffer.
@@ -311,19 +312,15 @@ pub struct RawSceneRecorder {
     out: BufWriter<File>,
     partial: PathBuf,
     path: PathBuf,
-    bytes: u64,
-    /// SHA-256 of the bytes so far: the calibration file names its inputs by their hash, and
-    /// hashing as the bytes pass costs nothing after the scan.
-    hasher: sha2::Sha256,
-    /// The first bytes, where the scanner's `header` packet is.
-    head: Vec<u8>,
+    /// Size, SHA-256 and first bytes of what was written, taken as the bytes pass.
+    hasher: StreamHasher,
 }
 
 impl std::fmt::Debug for RawSceneRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RawSceneRecorder")
             .field("path", &self.path)
-            .field("bytes", &self.bytes)
+            .field("bytes", &self.hasher.bytes())
             .finish_non_exhaustive()
     }
 }
@@ -356,25 +353,20 @@ impl RawSceneRecorder {
             out: BufWriter::with_capacity(1 << 20, file),
             partial,
             path: path.to_owned(),
-            bytes: 0,
-            hasher: sha2::Digest::new(),
-            head: Vec::new(),
+            hasher: StreamHasher::new(),
         })
     }
 
     /// Appends bytes exactly as received.
     pub fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.out.write_all(bytes)?;
-        self.bytes += bytes.len() as u64;
-        sha2::Digest::update(&mut self.hasher, bytes);
-        let room = super::provenance::HEADER_SEARCH_BYTES.saturating_sub(self.head.len());
-        self.head.extend_from_slice(&bytes[..bytes.len().min(room)]);
+        self.hasher.update(bytes);
         Ok(())
     }
 
     /// Bytes written so far.
     pub fn bytes(&self) -> u64 {
-        self.bytes
+        self.hasher.bytes()
     }
 
     /// Flushes, syncs and renames the file into place; returns its path, size, hash and the
@@ -384,11 +376,12 @@ impl RawSceneRecorder {
         file.sync_all()?;
         drop(file);
         std::fs::rename(&self.partial, &self.path)?;
+        let digest = self.hasher.finish();
         Ok(FinishedRecording {
             path: self.path,
-            bytes: self.bytes,
-            sha256: super::provenance::hex(&sha2::Digest::finalize(self.hasher)),
-            scanner: super::provenance::rxp_identity(&self.head),
+            bytes: digest.bytes,
+            scanner: super::provenance::rxp_identity(&digest.head),
+            sha256: digest.sha256,
         })
     }
 }

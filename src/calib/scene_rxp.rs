@@ -9,8 +9,9 @@ use std::path::Path;
 use nalgebra::Vector3;
 use onesite_rxp::{Measurement, RxpError};
 
+use super::provenance::{StreamDigest, StreamHasher};
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
-use crate::scan::feed::{read_ahead, SliceFeeder};
+use crate::scan::feed::{read_ahead_with, SliceFeeder};
 use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
@@ -240,15 +241,27 @@ impl LiveScene {
     }
 }
 
+/// A stream read into a scene ([`read_scene`]).
+#[derive(Debug)]
+pub struct ReadScene {
+    /// The scene.
+    pub scene: Scene,
+    /// Packets that could not be decoded.
+    pub decode_errors: u64,
+    /// Size, SHA-256 and first bytes of the stream, hashed on the reading thread as it was
+    /// read (for the calibration file's `[inputs]`, without reading the file again).
+    pub digest: StreamDigest,
+}
+
 /// Reads a recorded RXP stream into a scene in 4 MiB reads on a second thread (overlapped
-/// with the decoding, [`read_ahead`]); `progress` gets the bytes read so far after each.
-/// Every echo of the stream is offered to the buffer.
+/// with the decoding, [`read_ahead_with`], which also hashes the bytes); `progress` gets the
+/// bytes read so far after each. Every echo of the stream is offered to the buffer.
 pub fn read_scene<R: Read + Send>(
     input: R,
     scan: ScanConfig,
     buffer: SceneBufferConfig,
     progress: impl FnMut(u64),
-) -> io::Result<(Scene, u64)> {
+) -> io::Result<ReadScene> {
     read_scene_gated(input, scan, buffer, FrameGate::every_echo(), progress)
 }
 
@@ -260,21 +273,32 @@ pub fn read_scene_gated<R: Read + Send>(
     buffer: SceneBufferConfig,
     gate: FrameGate,
     mut progress: impl FnMut(u64),
-) -> io::Result<(Scene, u64)> {
+) -> io::Result<ReadScene> {
     let mut live = LiveScene::new(scan, buffer, None)?.with_gate(gate);
     let mut total = 0u64;
     let mut failed = None;
-    read_ahead(input, 4 << 20, |piece| {
-        if failed.is_none() {
-            if let Err(e) = live.feed(piece) {
-                failed = Some(e);
+    let mut hasher = StreamHasher::new();
+    read_ahead_with(
+        input,
+        4 << 20,
+        |piece| hasher.update(piece),
+        |piece| {
+            if failed.is_none() {
+                if let Err(e) = live.feed(piece) {
+                    failed = Some(e);
+                }
             }
-        }
-        total += piece.len() as u64;
-        progress(total);
-    })?;
+            total += piece.len() as u64;
+            progress(total);
+        },
+    )?;
     if let Some(e) = failed {
         return Err(e);
     }
-    live.finish_counted()
+    let (scene, decode_errors) = live.finish_counted()?;
+    Ok(ReadScene {
+        scene,
+        decode_errors,
+        digest: hasher.finish(),
+    })
 }

@@ -417,7 +417,7 @@ pub fn replay_session(
                     path: path.clone(),
                     source,
                 })?;
-                let (scene, errors) = read_scene_gated(
+                let read = read_scene_gated(
                     input,
                     record.scan_config(),
                     record.buffer,
@@ -428,8 +428,8 @@ pub fn replay_session(
                     path: path.clone(),
                     source,
                 })?;
-                decode_errors += errors;
-                scenes.push(scene);
+                decode_errors += read.decode_errors;
+                scenes.push(read.scene);
             }
             Ok(scenes)
         };

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 
 use crate::calib::pos_input::pos_records_from_bytes;
+use crate::calib::provenance::StreamDigest;
 use crate::calib::scene_rxp::read_scene;
 use crate::calib::session_replay::replay_session;
 use crate::calib::{
@@ -116,8 +117,10 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         max_kept_points: args.max_points,
     };
     let mut calibrator = Calibrator::new(config, survey);
+    let mut scene_digests = Vec::with_capacity(args.scenes.len());
     for (i, path) in args.scenes.iter().enumerate() {
-        let scene = read_one_scene(path, scan, buffer)?;
+        let (scene, digest) = read_one_scene(path, scan, buffer)?;
+        scene_digests.push(digest);
         eprintln!("stop {i}: {}: {}", path.display(), scene_line(&scene.stats));
         if let Err(e) = calibrator.add_stop(&scene, &pos) {
             eprintln!("onesite calibrate: refused: {e}");
@@ -137,6 +140,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         &mut file,
         &super::report::CalibrateInputs {
             scenes: &args.scenes,
+            scene_digests: &scene_digests,
             pos: pos_path,
             targets: args.targets.as_deref(),
             site: args.site.as_deref(),
@@ -289,21 +293,26 @@ fn load_control(
     }
 }
 
-/// Reads one scene with a progress bar on stderr when it is a terminal.
+/// Reads one scene with a progress bar on stderr when it is a terminal; also its size, hash
+/// and first bytes, taken as it was read.
 fn read_one_scene(
     path: &Path,
     scan: ScanConfig,
     buffer: SceneBufferConfig,
-) -> anyhow::Result<crate::calib::Scene> {
+) -> anyhow::Result<(crate::calib::Scene, StreamDigest)> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     let bar = super::progress::FileProgress::of_file(path, true);
-    let (scene, errors) = read_scene(file, scan, buffer, |n| bar.set(n))
+    let read = read_scene(file, scan, buffer, |n| bar.set(n))
         .with_context(|| format!("reading {}", path.display()))?;
     bar.finish();
-    if errors > 0 {
-        eprintln!("{}: {errors} packets could not be decoded", path.display());
+    if read.decode_errors > 0 {
+        eprintln!(
+            "{}: {} packets could not be decoded",
+            path.display(),
+            read.decode_errors
+        );
     }
-    Ok(scene)
+    Ok((read.scene, read.digest))
 }
 
 /// Checks that every input is the kind of file its option takes, and names what it is

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 use crate::calib::file::CalibrationFile;
-use crate::calib::provenance::{rxp_identity, InputFile, Tolerances};
+use crate::calib::provenance::{rxp_identity, InputFile, StreamDigest, Tolerances};
 use crate::calib::SiteFile;
 use crate::report::{find_previous, history_dir, render, Report};
 
@@ -78,6 +78,8 @@ pub fn write_report(
 pub struct CalibrateInputs<'a> {
     /// The scenes, stop by stop.
     pub scenes: &'a [PathBuf],
+    /// Their size, hash and first bytes, taken as they were read (one per scene).
+    pub scene_digests: &'a [StreamDigest],
     /// The POS recording.
     pub pos: &'a Path,
     /// The targets CSV, if given.
@@ -98,12 +100,11 @@ pub fn record_inputs(
         InputFile::read_with_head(role, path).with_context(|| format!("reading {}", path.display()))
     };
     let mut files = Vec::new();
-    for (i, scene) in inputs.scenes.iter().enumerate() {
-        let (row, head) = hash(&format!("scene {i}"), scene)?;
+    for (i, (scene, digest)) in inputs.scenes.iter().zip(inputs.scene_digests).enumerate() {
         if let Some(stop) = file.inputs.stops.iter_mut().find(|s| s.stop as usize == i) {
-            stop.scanner = rxp_identity(&head);
+            stop.scanner = rxp_identity(&digest.head);
         }
-        files.push(row);
+        files.push(InputFile::of_digest(&format!("scene {i}"), scene, digest));
     }
     files.push(hash("pos", inputs.pos)?.0);
     let mut tolerances = Tolerances::default();

@@ -63,9 +63,16 @@ impl SliceFeeder {
 /// Reads `input` to its end in `chunk`-byte reads on a second thread, handing each piece to
 /// `f` on this one while the next is read (three buffers in turn, so memory stays at three
 /// chunks). Returns the bytes read; the first read error ends it.
-pub fn read_ahead<R: Read + Send>(
+pub fn read_ahead<R: Read + Send>(input: R, chunk: usize, f: impl FnMut(&[u8])) -> io::Result<u64> {
+    read_ahead_with(input, chunk, |_| {}, f)
+}
+
+/// [`read_ahead`], with `on_read` given each piece on the reading thread before `f` gets it on
+/// this one: work on the raw bytes (a hash) overlapped with the decoding.
+pub fn read_ahead_with<R: Read + Send>(
     mut input: R,
     chunk: usize,
+    mut on_read: impl FnMut(&[u8]) + Send,
     mut f: impl FnMut(&[u8]),
 ) -> io::Result<u64> {
     let (full_tx, full_rx) = mpsc::sync_channel::<io::Result<Vec<u8>>>(2);
@@ -88,6 +95,7 @@ pub fn read_ahead<R: Read + Send>(
                     Ok(0) => return,
                     Ok(n) => {
                         buf.truncate(n);
+                        on_read(&buf);
                         if full_tx.send(Ok(buf)).is_err() {
                             return;
                         }
@@ -151,6 +159,22 @@ mod tests {
         let mut got = Vec::new();
         let n = read_ahead(&bytes[..], 65_536, |p| got.extend_from_slice(p)).unwrap();
         assert_eq!(n, bytes.len() as u64);
+        assert_eq!(got, bytes);
+    }
+
+    #[test]
+    fn read_ahead_with_gives_the_reader_every_piece_in_order() {
+        let bytes: Vec<u8> = (0..300_001u32).map(|i| (i % 241) as u8).collect();
+        let (mut seen, mut got) = (Vec::new(), Vec::new());
+        let n = read_ahead_with(
+            &bytes[..],
+            4_096,
+            |p| seen.extend_from_slice(p),
+            |p| got.extend_from_slice(p),
+        )
+        .unwrap();
+        assert_eq!(n, bytes.len() as u64);
+        assert_eq!(seen, bytes);
         assert_eq!(got, bytes);
     }
 }
