@@ -13,12 +13,21 @@ secs=${1:?usage: fuzz/run.sh SECONDS [TARGET...]}
 shift
 if [ $# -gt 0 ]; then targets=("$@"); else mapfile -t targets < <(cargo +nightly fuzz list); fi
 [ -d seeds ] || ./seed.sh
+# FUZZ_SANITIZER=none builds without AddressSanitizer (in target-nosan/, beside the ASan
+# build): the project has no unsafe code on these paths, and the overflow checks stay on, so
+# every finding a target can have is still a panic, at two to four times the executions.
 # FUZZ_NO_BUILD=1 fuzzes the binaries already built (a campaign beside ongoing edits).
-[ -n "${FUZZ_NO_BUILD:-}" ] || cargo +nightly fuzz build -O --debug-assertions >/dev/null 2>&1 || {
-    echo "fuzz build failed: cargo +nightly fuzz build -O --debug-assertions" >&2
+build=(-O --debug-assertions)
+target_dir=target
+if [ "${FUZZ_SANITIZER:-address}" = none ]; then
+    build+=(-s none --target-dir target-nosan)
+    target_dir=target-nosan
+fi
+[ -n "${FUZZ_NO_BUILD:-}" ] || cargo +nightly fuzz build "${build[@]}" >/dev/null 2>&1 || {
+    echo "fuzz build failed: cargo +nightly fuzz build ${build[*]}" >&2
     exit 2
 }
-bin_dir=target/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
+bin_dir=$target_dir/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
 mkdir -p logs
 runs=${RUNS:-10000000}
 printf '%-20s %12s %9s %9s %9s  %s\n' target executions exec/s cpu_s findings artifacts
