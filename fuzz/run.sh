@@ -36,7 +36,7 @@ for t in "${targets[@]}"; do
     mkdir -p "corpus/$t" "artifacts/$t" "seeds/$t"
     before=$(ls "artifacts/$t" | wc -l)
     case $t in
-        rxp_*|scan_*|poslv_stream|poslv_datagram|nmea_framer) max_len=16384 ;;
+        rxp_*|scan_*|poslv_stream|poslv_datagram|pos_records|nmea_framer) max_len=16384 ;;
         *) max_len=8192 ;;
     esac
     # The binary built above, run directly: `cargo fuzz run` would rebuild first whenever a

@@ -40,6 +40,7 @@ one() { # one FILE TARGET NAME: the whole file (no chunk-plan byte: text targets
 }
 
 slices "$cap/pos.bin" poslv_stream sim
+slices "$cap/pos.bin" pos_records sim
 slices "$cap/scan.rxp" rxp_framer sim
 slices "$cap/scan.rxp" rxp_reader sim
 slices "$cap/nmea.log" nmea_framer sim
@@ -73,8 +74,10 @@ while at + 16 <= len(b):
         open(f"{out}/poslv_datagram/real-{k}", 'wb').write(b'\x00' + payload)
     k += 1
 os.makedirs(f"{out}/poslv_stream", exist_ok=True)
+os.makedirs(f"{out}/pos_records", exist_ok=True)
 for j in range(0, min(len(stream), 12 * 8192), 8192):
     open(f"{out}/poslv_stream/real-{j // 8192}", 'wb').write(b'\x00' + stream[j:j + 8192])
+    open(f"{out}/pos_records/real-{j // 8192}", 'wb').write(b'\x00' + stream[j:j + 16384])
 PY
 else
     echo "seed.sh: no POS LV capture under $data or no python3 (skipped)" >&2
@@ -109,6 +112,13 @@ for f in "$cap"/*.csv; do
     case $f in *targets*) one "$f" file_targets "sim-$(basename "$f")" ;; esac
 done
 one config/sites/csv-example/targets.csv file_targets csv-example.csv
+one config/survey/grid_obs_a.gsi file_gsi grid_obs_a.gsi
+one config/survey/grid_obs_c.gsi file_gsi grid_obs_c.gsi
+one config/survey/example_geoid.gtx file_geoid example_geoid.gtx
+one config/survey/grid_control.csv file_coordinates grid_control.csv
+one config/survey/grid_design.csv file_coordinates grid_design.csv
+# The control points with their frame as directives, the geoid the target's own g.gtx.
+{ printf '# crs = "EPSG:32633"\n# height = "orthometric"\n# geoid_grid = "g.gtx"\n'; cat config/survey/grid_control.csv; } > "$out/file_coordinates/directives"
 mkdir -p "$out/file_calibration"
 cp "$here"/seeds-static/file_calibration/* "$out/file_calibration/"
 for d in "$out"/*/; do

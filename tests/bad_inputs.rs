@@ -251,3 +251,38 @@ fn pos_framer_given_an_rxp_stream_yields_no_frame_and_counts_every_byte() {
     assert_eq!(s.frames, 0);
     assert_eq!(s.bytes_discarded, bytes.len() as u64, "{s:?}");
 }
+
+#[test]
+fn a_geoid_grid_that_is_a_device_or_not_a_grid_is_refused_before_it_is_read() {
+    use onesite::survey_io::parse_coordinate_csv;
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("coords.csv");
+    let text = |grid: &str| {
+        format!(
+            "# crs = \"EPSG:32633\"\n# height = \"orthometric\"\n# geoid_grid = \"{grid}\"\n\
+             id,e_m,n_m,h_m\nA,601234.5,5340123.4,180.1\n"
+        )
+    };
+    // A character device (endless bytes if read): refused at once, naming the file.
+    let e = parse_coordinate_csv(&text("/dev/zero"), &csv, None).unwrap_err();
+    let shown = e.to_string();
+    assert!(
+        shown.contains("/dev/zero") && shown.contains("not a regular file"),
+        "{shown}"
+    );
+    // A directory.
+    let e = parse_coordinate_csv(&text("."), &csv, None).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    // A regular file that is not a grid: the GTX parser's error, with the file.
+    std::fs::write(dir.path().join("not.gtx"), b"id,e_m\n").unwrap();
+    let e = parse_coordinate_csv(&text("not.gtx"), &csv, None).unwrap_err();
+    assert!(e.to_string().contains("not.gtx"), "{e}");
+    // The example grid is read.
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/survey/example_geoid.gtx"),
+        dir.path().join("g.gtx"),
+    )
+    .unwrap();
+    let file = parse_coordinate_csv(&text("g.gtx"), &csv, None).unwrap();
+    assert_eq!(file.rows.len(), 1);
+}

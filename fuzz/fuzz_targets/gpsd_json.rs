@@ -5,7 +5,9 @@
 use bytes::BytesMut;
 use libfuzzer_sys::fuzz_target;
 use onesite_fuzz::{chunk_plan, chunks};
-use onesite_gpsd::{decode_report, encode_report, parse_command, CommandFramer, Report, ReportDecoder};
+use onesite_gpsd::{
+    decode_report, encode_report, parse_command, CommandFramer, Report, ReportDecoder,
+};
 use onesite_nmea::TimeModel;
 
 fuzz_target!(|data: &[u8]| {

@@ -42,6 +42,35 @@ pub fn chunks<'a>(lens: &'a [usize], stream: &'a [u8]) -> impl Iterator<Item = &
     })
 }
 
+/// Reduces observation rows (of any file type) against the example station file
+/// (`config/survey/two_setups.toml`), rows without a setup taken as its first one; errors are
+/// rendered as the user would see them.
+pub fn reduce_against_example(rows: Vec<onesite::survey_io::ObservationRow>) {
+    use onesite::survey_io::{parse_station_file, reduce, SurveyInput};
+    use std::path::{Path, PathBuf};
+    const STATION: &str = include_str!("../../config/survey/two_setups.toml");
+    let Ok(file) = parse_station_file(STATION, Path::new("station.toml")) else {
+        return;
+    };
+    let (setups, frame) = (file.setups, file.frame);
+    let mut rows = rows;
+    for row in &mut rows {
+        if row.setup.is_none() {
+            row.setup = Some(setups[0].setup.name().to_string());
+        }
+    }
+    let input = SurveyInput {
+        station_path: PathBuf::from("station.toml"),
+        setups,
+        frame,
+        obs_paths: vec![PathBuf::from("obs")],
+        rows,
+    };
+    if let Err(e) = reduce(&input) {
+        let _ = e.to_string();
+    }
+}
+
 /// Text of `data` when it is UTF-8, else its lossy form (the parsers take `&str`; the
 /// binaries read files with `read_to_string`, which refuses non-UTF-8 before the parser).
 pub fn text(data: &[u8]) -> String {

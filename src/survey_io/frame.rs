@@ -148,7 +148,7 @@ impl FrameKeys {
             }
             (HeightToml::Orthometric, None, Some(file)) => {
                 let path = folder.join(file);
-                let bytes = std::fs::read(&path).map_err(|e| {
+                let bytes = read_gtx_bytes(&path).map_err(|e| {
                     err("geoid_grid", format!("cannot read {}: {e}", path.display()))
                 })?;
                 let grid = GeoidGrid::from_gtx(&bytes)
@@ -184,4 +184,32 @@ pub fn line_of_key(text: &str, key: &str) -> usize {
                 .is_some_and(|rest| rest.trim_start().starts_with('='))
         })
         .map_or(1, |i| i + 1)
+}
+
+/// A GTX file's bytes, its size checked first: a regular file of at most
+/// [`GeoidGrid::MAX_GTX_BYTES`] (a device or a FIFO named by mistake is refused, not read
+/// without end).
+fn read_gtx_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let file = std::fs::File::open(path)?;
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "not a regular file (a GTX grid is a file)",
+        ));
+    }
+    let max = GeoidGrid::MAX_GTX_BYTES;
+    if meta.len() > max {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!(
+                "{} bytes, more than the largest GTX grid accepted ({max} bytes)",
+                meta.len()
+            ),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    file.take(max).read_to_end(&mut bytes)?;
+    Ok(bytes)
 }

@@ -41,6 +41,10 @@ fn be_i32(b: &[u8], at: usize) -> i32 {
 }
 
 impl GeoidGrid {
+    /// The largest GTX file accepted, bytes: the header and the largest grid's nodes (a reader
+    /// checks a file's size against it before reading it).
+    pub const MAX_GTX_BYTES: u64 = (GTX_HEADER + 4 * MAX_NODES) as u64;
+
     /// Parses a GTX file's bytes.
     pub fn from_gtx(bytes: &[u8]) -> Result<Self, CrsError> {
         let bad = |message: String| CrsError::BadGeoidGrid { message };
