@@ -33,6 +33,8 @@ runs=${RUNS:-10000000}
 printf '%-20s %12s %9s %9s %9s  %s\n' target executions exec/s cpu_s findings artifacts
 total_findings=0
 for t in "${targets[@]}"; do
+    # `touch fuzz/STOP` ends the campaign after the target that is running.
+    if [ -e STOP ]; then echo "STOP file: campaign ended before $t"; break; fi
     mkdir -p "corpus/$t" "artifacts/$t" "seeds/$t"
     before=$(ls "artifacts/$t" | wc -l)
     case $t in
