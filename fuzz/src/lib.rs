@@ -42,32 +42,39 @@ pub fn chunks<'a>(lens: &'a [usize], stream: &'a [u8]) -> impl Iterator<Item = &
     })
 }
 
-/// Reduces observation rows (of any file type) against the example station file
-/// (`config/survey/two_setups.toml`), rows without a setup taken as its first one; errors are
-/// rendered as the user would see them.
-pub fn reduce_against_example(rows: Vec<onesite::survey_io::ObservationRow>) {
-    use onesite::survey_io::{parse_station_file, reduce, SurveyInput};
-    use std::path::{Path, PathBuf};
-    const STATION: &str = include_str!("../../config/survey/two_setups.toml");
-    let Ok(file) = parse_station_file(STATION, Path::new("station.toml")) else {
-        return;
-    };
-    let (setups, frame) = (file.setups, file.frame);
-    let mut rows = rows;
+/// The survey input of a station file and observation rows, rows without a setup given to
+/// its first one (as `onesite survey` does for a single-setup file); `None` without setups.
+pub fn survey_input(
+    file: onesite::survey_io::StationFile,
+    mut rows: Vec<onesite::survey_io::ObservationRow>,
+) -> Option<onesite::survey_io::SurveyInput> {
+    let first = file.setups.first()?.setup.name().to_string();
     for row in &mut rows {
         if row.setup.is_none() {
-            row.setup = Some(setups[0].setup.name().to_string());
+            row.setup = Some(first.clone());
         }
     }
-    let input = SurveyInput {
-        station_path: PathBuf::from("station.toml"),
-        setups,
-        frame,
-        obs_paths: vec![PathBuf::from("obs")],
+    Some(onesite::survey_io::SurveyInput {
+        station_path: std::path::PathBuf::from("station.toml"),
+        setups: file.setups,
+        frame: file.frame,
+        obs_paths: vec![std::path::PathBuf::from("obs")],
         rows,
+    })
+}
+
+/// Reduces observation rows (of any file type) against the example station file
+/// (`config/survey/two_setups.toml`); errors are rendered as the user would see them.
+pub fn reduce_against_example(rows: Vec<onesite::survey_io::ObservationRow>) {
+    const STATION: &str = include_str!("../../config/survey/two_setups.toml");
+    let station = std::path::Path::new("station.toml");
+    let Ok(file) = onesite::survey_io::parse_station_file(STATION, station) else {
+        return;
     };
-    if let Err(e) = reduce(&input) {
-        let _ = e.to_string();
+    if let Some(input) = survey_input(file, rows) {
+        if let Err(e) = onesite::survey_io::reduce(&input) {
+            let _ = e.to_string();
+        }
     }
 }
 
