@@ -351,9 +351,7 @@ impl Acquisition {
         self.guidance.as_ref()
     }
 
-    /// The session's stops kept so far for its adjustment. They stay kept until the session's
-    /// calibration is written: when the last stop is refused or abandoned (its scan, its
-    /// calibration, the file), the next stop completes the session with them.
+    /// The session's stops kept so far for its adjustment.
     pub fn kept_stops(&self) -> &[SessionStop] {
         &self.kept
     }
@@ -771,7 +769,18 @@ impl Acquisition {
                 fine,
                 heading_rad,
             });
-            let next = self.next_stop();
+            let headings_deg: Vec<f64> = self
+                .kept
+                .iter()
+                .map(|k| k.heading_rad.to_degrees().rem_euclid(360.0))
+                .collect();
+            let next = NextStop {
+                kept: self.kept.len() as u32,
+                of,
+                heading_deg: farthest_heading_deg(&headings_deg),
+                headings_deg,
+                min_spread_deg: self.config.heading_spread_deg,
+            };
             self.guidance = Some(next.clone());
             let kept = next.kept;
             self.end_stop(stop, Some(scan), StopOutcome::Kept { kept, of });
@@ -779,9 +788,8 @@ impl Acquisition {
                 .push_back(Command::Log(Notice::NextStop(next)));
             return;
         }
-        // Copies: the session's stops stay kept until its calibration is written.
-        let earlier = self.kept.clone();
-        let missed = self.missed.clone();
+        let earlier = std::mem::take(&mut self.kept);
+        let missed = std::mem::take(&mut self.missed);
         self.guidance = None;
         let deadline_ns = self
             .now_ns
@@ -920,22 +928,6 @@ impl Acquisition {
         }
     }
 
-    /// Where the operator should stop next, from the stops kept so far.
-    fn next_stop(&self) -> NextStop {
-        let headings_deg: Vec<f64> = self
-            .kept
-            .iter()
-            .map(|k| k.heading_rad.to_degrees().rem_euclid(360.0))
-            .collect();
-        NextStop {
-            kept: self.kept.len() as u32,
-            of: self.config.session_stops.max(1),
-            heading_deg: farthest_heading_deg(&headings_deg),
-            headings_deg,
-            min_spread_deg: self.config.heading_spread_deg,
-        }
-    }
-
     fn on_written(&mut self, stop: StopId, result: Result<(), ExternalError>) {
         match self.state {
             State::Writing { stop: current, .. } if current == stop => {}
@@ -948,9 +940,6 @@ impl Acquisition {
             Ok(()) => {
                 self.calibrated_this_visit = true;
                 self.calibrations += 1;
-                // The session is calibrated: its stops are used.
-                self.kept.clear();
-                self.missed.clear();
                 self.end_stop(stop, None, StopOutcome::Done);
             }
             Err(e) => self.abandon(Abandonment::Write(e)),
@@ -1015,9 +1004,6 @@ impl Acquisition {
             declared: self.declared,
         };
         self.stops_ended += 1;
-        // The last stop of a session failed after its calibration was asked for (the guidance
-        // is cleared then; the calibration written clears the kept stops).
-        let last_of_session_failed = !self.kept.is_empty() && self.guidance.is_none();
         let next = match outcome {
             StopOutcome::Done => State::Done { stop },
             StopOutcome::Kept { kept, of } => State::Kept { stop, kept, of },
@@ -1031,13 +1017,6 @@ impl Acquisition {
         self.stops.push_back(record.clone());
         self.commands
             .push_back(Command::Log(Notice::StopEnded(record)));
-        if last_of_session_failed {
-            // The session's last stop failed: its kept stops wait for another.
-            let next = self.next_stop();
-            self.guidance = Some(next.clone());
-            self.commands
-                .push_back(Command::Log(Notice::NextStop(next)));
-        }
         let plan = self.config.session;
         let over = plan.calibrations.is_some_and(|n| self.calibrations >= n)
             || plan.stops.is_some_and(|n| self.stops_ended >= n);

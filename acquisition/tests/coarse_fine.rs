@@ -5,9 +5,8 @@
 mod support;
 
 use onesite_acquisition::{
-    Abandonment, CalibrationSummary, CoarseDetection, CoarseResult, Command, Event, ExternalError,
-    FineScanConfig, Notice, Procedure, Refusal, ScanId, ScanKind, SceneReport, State, StopId,
-    StopOutcome,
+    Abandonment, CoarseDetection, CoarseResult, Command, Event, ExternalError, FineScanConfig,
+    Notice, Procedure, Refusal, ScanId, ScanKind, SceneReport, State, StopId, StopOutcome,
 };
 use support::{config, timed_pattern, Harness};
 
@@ -337,6 +336,7 @@ fn a_session_of_three_stops_keeps_two_and_calibrates_from_all() {
     assert!((m.heading_rad.to_degrees() - 200.0).abs() < 1e-9);
     let (from, to) = m.window.expect("the abandoned stop had navigation");
     assert!(from <= to);
+    assert!(h.core.missed_stops().is_empty());
     let scans: Vec<ScanId> = earlier.iter().map(|e| e.scan).collect();
     assert_eq!(scans, kept);
     let headings: Vec<f64> = earlier
@@ -345,109 +345,5 @@ fn a_session_of_three_stops_keeps_two_and_calibrates_from_all() {
         .collect();
     assert_eq!(headings, [10.0, 130.0]);
     assert_eq!(h.core.guidance(), None);
-    // Kept until the session's calibration is written.
-    assert_eq!(h.core.kept_stops().len(), 2);
-    assert_eq!(h.core.missed_stops().len(), 1);
-    let stop = StopId(4);
-    write_calibration(&mut h, stop);
     assert!(h.core.kept_stops().is_empty());
-    assert!(h.core.missed_stops().is_empty());
-    assert_eq!(h.core.state().name(), "done");
-}
-
-/// The calibration of `stop` succeeds and its file is written.
-fn write_calibration(h: &mut Harness, stop: StopId) {
-    h.event(Event::Calibrated {
-        stop,
-        result: Ok(CalibrationSummary {
-            targets_used: 8,
-            residual_rms_m: 0.001,
-        }),
-    });
-    let cmds = h.take();
-    assert!(
-        cmds.iter()
-            .any(|c| matches!(c, Command::WriteCalibration { stop: s } if *s == stop)),
-        "{cmds:?}"
-    );
-    h.event(Event::CalibrationWritten {
-        stop,
-        result: Ok(()),
-    });
-    assert_eq!(outcome(&h.take()), Some(StopOutcome::Done));
-}
-
-/// A session of two stops whose last stop's calibration is refused: the first stop stays kept,
-/// the operator is told to make another stop, and that stop calibrates the session with the
-/// first and lists the refused one.
-#[test]
-fn a_refused_last_stop_keeps_the_session_for_the_next_stop() {
-    let mut c = config();
-    c.session_stops = 2;
-    let mut h = Harness::new(c);
-    h.heading_rad = 20f64.to_radians();
-    let cmds = h.stop_and_scan();
-    let first = started(&cmds)[0].0;
-    let cmds = scene(&mut h, first);
-    assert_eq!(outcome(&cmds), Some(StopOutcome::Kept { kept: 1, of: 2 }));
-    h.drive(1.0, 3.0);
-    // The last stop: its scene complete, the session's calibration asked for, refused.
-    h.heading_rad = 200f64.to_radians();
-    let cmds = h.stop_and_scan();
-    let second = started(&cmds)[0].0;
-    let cmds = scene(&mut h, second);
-    let (stop, earlier) = cmds
-        .iter()
-        .find_map(|c| match c {
-            Command::Calibrate { stop, earlier, .. } => Some((*stop, earlier.clone())),
-            _ => None,
-        })
-        .expect("the last stop calibrates the session");
-    assert_eq!(earlier.len(), 1);
-    h.event(Event::Calibrated {
-        stop,
-        result: Err(ExternalError::new("residuals above tolerance")),
-    });
-    let cmds = h.take();
-    assert!(
-        matches!(outcome(&cmds), Some(StopOutcome::Refused(_))),
-        "{cmds:?}"
-    );
-    assert_eq!(h.core.kept_stops().len(), 1);
-    assert_eq!(h.core.missed_stops().len(), 1);
-    let next = cmds
-        .iter()
-        .find_map(|c| match c {
-            Command::Log(Notice::NextStop(n)) => Some(n.clone()),
-            _ => None,
-        })
-        .expect("the operator is told to stop again");
-    assert_eq!((next.kept, next.of), (1, 2));
-    assert!((next.heading_deg - 200.0).abs() < 1.0, "{next}");
-    assert_eq!(h.core.guidance(), Some(&next));
-    // Another stop completes the session: the first stop and the refused one listed.
-    h.drive(1.0, 3.0);
-    h.heading_rad = 190f64.to_radians();
-    let cmds = h.stop_and_scan();
-    let third = started(&cmds)[0].0;
-    let cmds = scene(&mut h, third);
-    let (stop, earlier, missed) = cmds
-        .iter()
-        .find_map(|c| match c {
-            Command::Calibrate {
-                stop,
-                earlier,
-                missed,
-                ..
-            } => Some((*stop, earlier.clone(), missed.clone())),
-            _ => None,
-        })
-        .expect("the next stop calibrates the session");
-    assert_eq!(earlier.iter().map(|e| e.scan).collect::<Vec<_>>(), [first]);
-    assert_eq!(missed.len(), 1);
-    assert!(matches!(missed[0].outcome, StopOutcome::Refused(_)));
-    write_calibration(&mut h, stop);
-    assert!(h.core.kept_stops().is_empty());
-    assert!(h.core.missed_stops().is_empty());
-    assert_eq!(h.core.guidance(), None);
 }
