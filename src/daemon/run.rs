@@ -6,6 +6,7 @@
 
 use std::collections::HashMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use nalgebra::Vector3;
@@ -222,7 +223,10 @@ struct Hub {
     control_tx: mpsc::Sender<ControlEvent>,
     done_tx: mpsc::Sender<Completion>,
     scan_task: Option<(ScanId, JoinHandle<()>)>,
-    scenes: HashMap<ScanId, Scene>,
+    /// Scenes of the stop in progress and of the session's kept stops, shared with the blocking
+    /// jobs that search and calibrate them (not copied for the target search, not moved out
+    /// by the calibration: the map keeps them until the stop ends).
+    scenes: HashMap<ScanId, Arc<Scene>>,
     calibrations: HashMap<StopId, Calibration>,
     outcome: RunOutcome,
     phase_started_ns: i64,
@@ -838,7 +842,7 @@ impl Hub {
                 };
                 // The stop's scenes are kept until it ends: the core calibrates from
                 // nothing older.
-                self.scenes.insert(scan, *scene);
+                self.scenes.insert(scan, Arc::from(scene));
                 self.feed(Event::SceneComplete { scan, report });
             }
             ScannerEvent::SceneFailed { scan, reason } => self.feed(Event::RecordingFailed {
@@ -1032,7 +1036,7 @@ impl Hub {
             });
             return;
         };
-        let scene = scene.clone();
+        let scene = Arc::clone(scene);
         let bytes = self.pos_ring.clone();
         let week = self.week;
         let survey = self.survey.clone();
@@ -1086,7 +1090,8 @@ impl Hub {
         missed: &[MissedStop],
     ) {
         let missed: Vec<calib::joint::MissedStop> = missed.iter().map(missed_row).collect();
-        let scenes = std::mem::take(&mut self.scenes);
+        // The job gets its own handles; the scenes leave the map when the stop ends.
+        let scenes = self.scenes.clone();
         let mut parts: Vec<StopPart> = earlier
             .iter()
             .map(|e| StopPart {
@@ -1143,7 +1148,7 @@ impl Hub {
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
                 let mut scenes = scenes;
-                let mut owned: Vec<(Scene, Vec<(FineWindow, Scene)>)> = Vec::new();
+                let mut owned: Vec<StopScenes> = Vec::new();
                 for p in parts {
                     let Some(first) = scenes.remove(&p.scan) else {
                         return Err(format!("the scene of {} is gone", p.scan));
@@ -1159,11 +1164,11 @@ impl Hub {
                     .iter()
                     .map(|(first, windows)| {
                         if windows.is_empty() {
-                            StopScans::Panorama(vec![first])
+                            StopScans::Panorama(vec![&**first])
                         } else {
                             StopScans::CoarseFine {
                                 coarse: first,
-                                windows: windows.iter().map(|(w, s)| (w, s)).collect(),
+                                windows: windows.iter().map(|(w, s)| (w, &**s)).collect(),
                             }
                         }
                     })
@@ -1221,7 +1226,7 @@ impl Hub {
     fn record_stop(
         &mut self,
         parts: &[StopPart],
-        scenes: &HashMap<ScanId, Scene>,
+        scenes: &HashMap<ScanId, Arc<Scene>>,
         scan_s: &[Option<f64>],
         missed: &[calib::joint::MissedStop],
     ) {
@@ -1231,7 +1236,7 @@ impl Hub {
         let scenes_of = |p: &StopPart| -> Vec<&Scene> {
             std::iter::once(p.scan)
                 .chain(p.windows.iter().map(|(s, _)| *s))
-                .filter_map(|s| scenes.get(&s))
+                .filter_map(|s| scenes.get(&s).map(|s| &**s))
                 .collect()
         };
         let span = |all: &[&Scene]| {
@@ -1726,6 +1731,9 @@ fn missed_row(m: &MissedStop) -> calib::joint::MissedStop {
         },
     }
 }
+
+/// One stop's scenes for its calibration job: the first scan's, and each fine window's.
+type StopScenes = (Arc<Scene>, Vec<(FineWindow, Arc<Scene>)>);
 
 #[cfg(test)]
 mod tests {
