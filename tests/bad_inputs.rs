@@ -273,6 +273,15 @@ fn a_geoid_grid_that_is_a_device_or_not_a_grid_is_refused_before_it_is_read() {
     // A directory.
     let e = parse_coordinate_csv(&text("."), &csv, None).unwrap_err();
     assert!(e.to_string().contains("not a regular file"), "{e}");
+    // A FIFO with no writer (opening it would wait for one).
+    let fifo = dir.path().join("grid.fifo");
+    match std::process::Command::new("mkfifo").arg(&fifo).status() {
+        Ok(s) if s.success() => {
+            let e = parse_coordinate_csv(&text("grid.fifo"), &csv, None).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+        _ => eprintln!("skipping the FIFO case: mkfifo is not available"),
+    }
     // A regular file that is not a grid: the GTX parser's error, with the file.
     std::fs::write(dir.path().join("not.gtx"), b"id,e_m\n").unwrap();
     let e = parse_coordinate_csv(&text("not.gtx"), &csv, None).unwrap_err();

@@ -100,6 +100,12 @@ pub fn record_inputs(
         InputFile::read_with_head(role, path).with_context(|| format!("reading {}", path.display()))
     };
     let mut files = Vec::new();
+    anyhow::ensure!(
+        inputs.scenes.len() == inputs.scene_digests.len(),
+        "{} scenes but {} scene digests",
+        inputs.scenes.len(),
+        inputs.scene_digests.len()
+    );
     for (i, (scene, digest)) in inputs.scenes.iter().zip(inputs.scene_digests).enumerate() {
         if let Some(stop) = file.inputs.stops.iter_mut().find(|s| s.stop as usize == i) {
             stop.scanner = rxp_identity(&digest.head);
