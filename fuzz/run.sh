@@ -15,7 +15,7 @@ if [ $# -gt 0 ]; then targets=("$@"); else mapfile -t targets < <(cargo +nightly
 [ -d seeds ] || ./seed.sh
 # FUZZ_SANITIZER=none builds without AddressSanitizer (in target-nosan/, beside the ASan
 # build): the project has no unsafe code on these paths, and the overflow checks stay on, so
-# every finding a target can have is still a panic, at two to four times the executions.
+# every finding a target can have is still a panic, at five to ten times the executions.
 # FUZZ_NO_BUILD=1 fuzzes the binaries already built (a campaign beside ongoing edits).
 build=(-O --debug-assertions)
 target_dir=target
@@ -29,12 +29,14 @@ fi
 }
 bin_dir=$target_dir/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
 mkdir -p logs
+rm -f STOP
+stopped=
 runs=${RUNS:-10000000}
 printf '%-20s %12s %9s %9s %9s  %s\n' target executions exec/s cpu_s findings artifacts
 total_findings=0
 for t in "${targets[@]}"; do
     # `touch fuzz/STOP` ends the campaign after the target that is running.
-    if [ -e STOP ]; then echo "STOP file: campaign ended before $t"; break; fi
+    if [ -e STOP ]; then echo "STOP file: campaign ended before $t"; stopped=1; break; fi
     mkdir -p "corpus/$t" "artifacts/$t" "seeds/$t"
     before=$(ls "artifacts/$t" | wc -l)
     case $t in
@@ -57,4 +59,6 @@ for t in "${targets[@]}"; do
     printf '%-20s %12s %9s %9s %9s  %s\n' "$t" "${execs:-?}" "${rate:-?}" "${cpu:-?}" "$found" "$new"
 done
 echo "findings: $total_findings"
-[ "$total_findings" -eq 0 ]
+[ "$total_findings" -eq 0 ] || exit 1
+# A campaign cut short by the STOP file is not a clean run of every target.
+[ -z "${stopped:-}" ] || exit 3

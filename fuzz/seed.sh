@@ -40,7 +40,11 @@ one() { # one FILE TARGET NAME: the whole file (no chunk-plan byte: text targets
 }
 
 slices "$cap/pos.bin" poslv_stream sim
-slices "$cap/pos.bin" pos_records sim
+# pos_records reads a file whole: raw slices, no chunk-plan byte (its first byte picks the week).
+mkdir -p "$out/pos_records"
+for k in 0 1 2 3; do
+    { tail -c +$((k * 200000 + 1)) "$cap/pos.bin" | head -c 16000 || true; } > "$out/pos_records/sim-$k"
+done
 slices "$cap/scan.rxp" rxp_framer sim
 slices "$cap/scan.rxp" rxp_reader sim
 slices "$cap/nmea.log" nmea_framer sim
@@ -77,7 +81,7 @@ os.makedirs(f"{out}/poslv_stream", exist_ok=True)
 os.makedirs(f"{out}/pos_records", exist_ok=True)
 for j in range(0, min(len(stream), 12 * 8192), 8192):
     open(f"{out}/poslv_stream/real-{j // 8192}", 'wb').write(b'\x00' + stream[j:j + 8192])
-    open(f"{out}/pos_records/real-{j // 8192}", 'wb').write(b'\x00' + stream[j:j + 16384])
+    open(f"{out}/pos_records/real-{j // 8192}", 'wb').write(stream[j:j + 16384])
 PY
 else
     echo "seed.sh: no POS LV capture under $data or no python3 (skipped)" >&2

@@ -17,7 +17,7 @@ fuzz_target!(|data: &[u8]| {
         data,
         "a parsed grid writes back its own bytes"
     );
-    let (lat_min, lat_max, lon_min, lon_max) = grid.extent_deg();
+    let (lat_min, lon_min, lat_max, lon_max) = grid.extent_deg();
     let fractions = data.iter().take(16).map(|&b| f64::from(b) / 200.0 - 0.1);
     let mut last = None;
     for f in fractions {
