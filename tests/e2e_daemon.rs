@@ -330,15 +330,17 @@ async fn creeping_during_the_stop_is_refused() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_scan_that_never_completes_is_abandoned_at_its_deadline_and_the_next_stop_calibrates() {
     let mut sc = with_second_stop(small_scenario());
-    // The calibration stops last 90 s (simulated) and the stall the first one's scan and
-    // more: the deadline (4.5 s of host time, 45 s simulated at x10) fires inside the stop
-    // even on a loaded machine where the simulators run slower than x10.
+    // The calibration stops last 90 s (simulated: 26-116 s and 119-209 s) and the stall
+    // covers the first one's scan from its start (about 31 s) past its deadline (7.1 s of
+    // host time, at most 71 s simulated at x10, so by 102 s; earlier on a loaded machine
+    // where the simulators run slower than x10), ending at 111 s: 9 s after the deadline at
+    // the latest and about 12 s before the second stop's scan starts.
     for s in sc.vehicle.segments.iter_mut().filter(|s| s.calibration) {
         s.duration_s = 90.0;
     }
     sc.faults.stall_scanner = Some(onesite_sim::scenario::Window {
         from_s: 31.0,
-        duration_s: 90.0,
+        duration_s: 80.0,
     });
     let expected = Arc::new(std::sync::Mutex::new(0.0));
     let expected_in = expected.clone();
