@@ -191,20 +191,20 @@ pub fn line_of_key(text: &str, key: &str) -> usize {
 /// without end).
 fn read_gtx_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
     use std::io::{Error, ErrorKind, Read};
-    // Checked before opening too: opening a FIFO waits for a writer.
-    if !std::fs::metadata(path)?.is_file() {
-        return Err(Error::new(
+    let not_a_file = || {
+        Error::new(
             ErrorKind::InvalidInput,
             "not a regular file (a GTX grid is a file)",
-        ));
+        )
+    };
+    // Checked before opening (opening a FIFO waits for a writer) and again on what was opened.
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(not_a_file());
     }
     let file = std::fs::File::open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            "not a regular file (a GTX grid is a file)",
-        ));
+        return Err(not_a_file());
     }
     let max = GeoidGrid::MAX_GTX_BYTES;
     if meta.len() > max {
