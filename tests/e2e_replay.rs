@@ -1,53 +1,47 @@
 //! The live calibration equals `onesite calibrate --session` on the folder the live run wrote:
 //! the daemon against the simulators over loopback (the demo's session on the small
-//! scenario), then the session replayed through the library and through the binary.
+//! scenario, on the simulated clock of `demo --speed max`), then the session replayed through
+//! the library and through the binary.
 #![cfg(feature = "demo")]
+
+mod e2e_support;
 
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command;
-use std::sync::Arc;
-use std::time::Duration;
 
 use onesite::calib::file::CalibrationFile;
 use onesite::calib::session_replay::{replay_session, StopReplay};
 use onesite::calib::Calibration;
-use onesite::daemon::clock::SystemClock;
 use onesite::daemon::run::{run, RunOptions, RunOutcome};
-use onesite::demo::{daemon_config, demo_session, prepare_site};
+use onesite::demo::demo_session;
 use onesite_acquisition::StopOutcome;
 use onesite_sim::scenario::Scenario;
 use tokio_util::sync::CancellationToken;
+
+use e2e_support::{on_paused_clock, paused, Limit};
 
 fn small_scenario() -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/small.toml");
     Scenario::from_file(&path).unwrap()
 }
 
-/// The demo's run (its session plan, its configuration) on `sc`, at `speed`.
-async fn demo_run(sc: Scenario, seed: u64, speed: f64) -> (RunOutcome, tempfile::TempDir) {
+/// The demo's run (its session plan, its configuration) on `sc`.
+async fn demo_run(sc: Scenario, seed: u64) -> (RunOutcome, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
-    let site = prepare_site(&sc, seed, dir.path()).unwrap();
-    let sims = onesite_sim::servers::start_all(sc.clone(), seed, speed)
-        .await
-        .unwrap();
-    let config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
+    let rig = e2e_support::start(&sc, seed, dir.path()).await;
     let cancel = CancellationToken::new();
-    let stop = cancel.clone();
-    let watchdog = tokio::spawn(async move {
-        tokio::time::sleep(Duration::from_secs(150)).await;
-        stop.cancel();
-    });
+    let limit = Limit::new(&cancel, sc.trajectory_duration_s() + 30.0, 240.0);
     let options = RunOptions {
         session_name: "s".into(),
         session: demo_session(&sc),
         ..RunOptions::default()
     };
-    let outcome = run(config, Arc::new(SystemClock), options, cancel)
+    let outcome = run(rig.config, rig.clock, on_paused_clock(options), cancel)
         .await
         .unwrap();
-    watchdog.abort();
-    sims.shutdown().await;
+    drop(limit);
+    rig.sims.shutdown().await;
     (outcome, dir)
 }
 
@@ -69,9 +63,9 @@ fn max_differences(a: &Calibration, b: &Calibration) -> (f64, f64) {
     (dl, da)
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_live_calibration_equals_calibrate_session_on_the_recorded_session() {
-    let (outcome, dir) = demo_run(small_scenario(), 3, 10.0).await;
+#[test]
+fn the_live_calibration_equals_calibrate_session_on_the_recorded_session() {
+    let (outcome, dir) = paused(demo_run(small_scenario(), 3));
     let (live, live_path) = outcome.calibration.as_ref().unwrap_or_else(|| {
         panic!(
             "no calibration; stops {:?}; status {}",

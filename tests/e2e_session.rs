@@ -2,25 +2,26 @@
 //! sockets: the daemon keeps the first two stops and tells the operator where to stop next,
 //! refuses a stop the vehicle drives off from without ending the session, adjusts all three
 //! with the site's datum offset after the third, lists the refused stop in `[[stops]]`, and
-//! `calibrate --session` replays it to the same numbers.
+//! `calibrate --session` replays it to the same numbers. On the simulated clock of
+//! `demo --speed max`.
 #![cfg(feature = "demo")]
 
+mod e2e_support;
+
 use std::path::Path;
-use std::sync::Arc;
-use std::time::Duration;
 
 use onesite::calib::joint::StopStatus;
 use onesite::calib::session_replay::replay_session;
-use onesite::daemon::clock::SystemClock;
 use onesite::daemon::run::{run, RunOptions};
-use onesite::demo::{daemon_config, prepare_site};
 use onesite_acquisition::StopOutcome;
 use onesite_acquisition::{Refusal, SessionPlan};
 use onesite_sim::scenario::{Scenario, Segment, SegmentKind};
 use tokio_util::sync::CancellationToken;
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
+use e2e_support::{on_paused_clock, paused, Limit};
+
+#[test]
+fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/three-stops.toml");
     let mut sc = Scenario::from_file(&path).unwrap();
     // Halfway through the turn after the first stop, a stop of 10 s: the daemon settles,
@@ -47,34 +48,29 @@ async fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     sc.vehicle
         .segments
         .splice(first + 1..first + 2, [half.clone(), short, half]);
-    let (seed, speed) = (sc.seed, 12.0);
+    let seed = sc.seed;
     let dir = tempfile::tempdir().unwrap();
-    let site = prepare_site(&sc, seed, dir.path()).unwrap();
-    let sims = onesite_sim::servers::start_all(sc.clone(), seed, speed)
-        .await
-        .unwrap();
-    let mut config = daemon_config(&sims, &sc, &site, dir.path(), speed).unwrap();
-    config.site.stops = 3;
-    let cancel = CancellationToken::new();
-    let stop = cancel.clone();
-    let watchdog = tokio::spawn(async move {
-        tokio::time::sleep(Duration::from_secs(240)).await;
-        stop.cancel();
+    let outcome = paused(async {
+        let mut rig = e2e_support::start(&sc, seed, dir.path()).await;
+        rig.config.site.stops = 3;
+        let cancel = CancellationToken::new();
+        let limit = Limit::new(&cancel, sc.trajectory_duration_s() + 30.0, 300.0);
+        let options = RunOptions {
+            session_name: "s".into(),
+            // one calibration, whatever number of stops it takes
+            session: SessionPlan {
+                calibrations: Some(1),
+                stops: None,
+            },
+            ..RunOptions::default()
+        };
+        let outcome = run(rig.config, rig.clock, on_paused_clock(options), cancel)
+            .await
+            .unwrap();
+        drop(limit);
+        rig.sims.shutdown().await;
+        outcome
     });
-    let options = RunOptions {
-        session_name: "s".into(),
-        // one calibration, whatever number of stops it takes
-        session: SessionPlan {
-            calibrations: Some(1),
-            stops: None,
-        },
-        ..RunOptions::default()
-    };
-    let outcome = run(config, Arc::new(SystemClock), options, cancel)
-        .await
-        .unwrap();
-    watchdog.abort();
-    sims.shutdown().await;
 
     let outcomes: Vec<&StopOutcome> = outcome.stops.iter().map(|s| &s.outcome).collect();
     assert!(
