@@ -21,7 +21,7 @@ use super::fine::FineWindow;
 use super::joint::MissedStop;
 use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
 use super::pos_input::{pos_records_from_bytes, PosInputError};
-use super::provenance::InputFile;
+use super::provenance::{rxp_identity, InputFile, StreamDigest};
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
 use super::scene_rxp::{read_scene_gated, FrameGate};
 use super::site::{SiteError, SiteFile, SurveyedTarget};
@@ -292,9 +292,13 @@ pub fn scene_role(stop: usize, window: Option<&FineWindow>) -> String {
     }
 }
 
-/// The recordings of the stops of `record` (its earlier stops first), hashed, and each stop's
-/// scanner identity (its first recording's `header`).
-fn recorded_inputs(dir: &Path, record: &StopReplay) -> (Vec<InputFile>, Vec<Option<String>>) {
+/// The recordings of the stops of `record` (its earlier stops first) with the digests taken as
+/// they were read (`digests`, in the same order), and each stop's scanner identity (its first
+/// recording's `header`).
+fn recorded_inputs(
+    record: &StopReplay,
+    digests: &[Vec<StreamDigest>],
+) -> (Vec<InputFile>, Vec<Option<String>>) {
     let stops = record
         .earlier
         .iter()
@@ -302,24 +306,16 @@ fn recorded_inputs(dir: &Path, record: &StopReplay) -> (Vec<InputFile>, Vec<Opti
         .chain([(&record.scans, &record.windows)]);
     let mut files = Vec::new();
     let mut scanners = Vec::new();
-    for (k, (scans, windows)) in stops.enumerate() {
-        let mut identity = None;
-        for (j, name) in scans.iter().enumerate() {
+    for (k, ((scans, windows), digests)) in stops.zip(digests).enumerate() {
+        for (j, (name, digest)) in scans.iter().zip(digests).enumerate() {
             let window = j.checked_sub(1).and_then(|w| windows.get(w));
-            match InputFile::read_with_head(&scene_role(k, window), &dir.join(name)) {
-                Ok((row, head)) => {
-                    if j == 0 {
-                        identity = super::provenance::rxp_identity(&head);
-                    }
-                    files.push(InputFile {
-                        path: name.clone(),
-                        ..row
-                    });
-                }
-                Err(e) => tracing::warn!(file = %name, error = %e, "cannot hash an input"),
-            }
+            files.push(InputFile::of_digest(
+                &scene_role(k, window),
+                Path::new(name),
+                digest,
+            ));
         }
-        scanners.push(identity);
+        scanners.push(digests.first().and_then(|d| rxp_identity(&d.head)));
     }
     (files, scanners)
 }
@@ -409,8 +405,11 @@ pub fn replay_session(
             });
         };
         let mut decode_errors = 0;
+        // Each stop's recordings' digests, taken as they are read (earlier stops first).
+        let mut digests: Vec<Vec<StreamDigest>> = Vec::with_capacity(record.earlier.len() + 1);
         let mut read_scenes = |names: &[String]| -> Result<Vec<Scene>, SessionReplayError> {
             let mut scenes = Vec::with_capacity(names.len());
+            let mut stop_digests = Vec::with_capacity(names.len());
             for scan in names {
                 let path = dir.join(scan);
                 let input = fs::File::open(&path).map_err(|source| SessionReplayError::Read {
@@ -430,7 +429,9 @@ pub fn replay_session(
                 })?;
                 decode_errors += read.decode_errors;
                 scenes.push(read.scene);
+                stop_digests.push(read.digest);
             }
+            digests.push(stop_digests);
             Ok(scenes)
         };
         let mut earlier = Vec::with_capacity(record.earlier.len());
@@ -466,7 +467,7 @@ pub fn replay_session(
                         .chain([record.stop])
                         .collect();
                     c.list_missed_stops(&numbers, &record.missed);
-                    let (mut files, scanners) = recorded_inputs(dir, &record);
+                    let (mut files, scanners) = recorded_inputs(&record, &digests);
                     files.push(pos_input(&record.pos, record.pos_bytes, pos));
                     files.extend(site_inputs(dir, &record.site, site.survey_csv.as_deref()));
                     c.inputs = files;
