@@ -69,6 +69,89 @@ impl Default for CalibrationConfig {
     }
 }
 
+/// A setting of a [`CalibrationConfig`] outside its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{key}` is {value}: it {reason}")]
+pub struct InvalidSetting {
+    /// The setting, as its TOML key.
+    pub key: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must be.
+    pub reason: &'static str,
+}
+
+impl CalibrationConfig {
+    /// Every number finite; lengths, tolerances, sigmas and the condition limit above 0; the
+    /// outlier test's significance in (0, 1) and the unlocked fraction in [0, 1]; at least one
+    /// point a cluster and one match a stop. The site file and the daemon's configuration
+    /// check their parts as they are read; a stop record (`stop-NNN.toml`) carries the whole,
+    /// and is checked with this before a calibration reads it.
+    pub fn check(&self) -> Result<(), InvalidSetting> {
+        let e = &self.extract;
+        let l = &self.stop;
+        let d = &self.datum;
+        let positive: [(&'static str, f64); 8] = [
+            ("extract.cluster_tolerance_m", e.cluster_tolerance_m),
+            ("extract.target_radius_m", e.target_radius_m),
+            ("extract.radius_tolerance_m", e.radius_tolerance_m),
+            ("stop.max_position_deviation_m", l.max_position_deviation_m),
+            (
+                "stop.max_attitude_deviation_deg",
+                l.max_attitude_deviation_deg,
+            ),
+            ("match_tolerance_m", self.match_tolerance_m),
+            ("datum.max_condition", d.max_condition),
+            ("datum.max_sigma_m", d.max_sigma_m),
+        ];
+        let finite: [(&'static str, f64); 9] = [
+            ("extract.threshold.min_db", f64::from(e.threshold.min_db())),
+            ("extract.max_plane_rms_m", e.max_plane_rms_m),
+            ("extract.max_roundness", e.max_roundness),
+            ("extract.max_elongation", e.max_elongation),
+            ("extract.angle_noise_rad", e.angle_noise_rad),
+            ("stop.max_speed_m_s", l.max_speed_m_s),
+            ("stop.status_margin_s", l.status_margin_s),
+            ("datum.min_heading_spread_deg", d.min_heading_spread_deg),
+            ("datum.vertical_prior_sigma_m", d.vertical_prior_sigma_m),
+        ];
+        let invalid = |key, value, reason| Err(InvalidSetting { key, value, reason });
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return invalid(key, v, "must be a finite number above 0");
+            }
+        }
+        for (key, v) in finite {
+            if !v.is_finite() {
+                return invalid(key, v, "must be a finite number");
+            }
+        }
+        if d.vertical_prior_sigma_m < 0.0 {
+            let v = d.vertical_prior_sigma_m;
+            return invalid("datum.vertical_prior_sigma_m", v, "must not be negative");
+        }
+        if !(self.outlier_alpha > 0.0 && self.outlier_alpha < 1.0) {
+            let v = self.outlier_alpha;
+            return invalid("outlier_alpha", v, "must lie between 0 and 1");
+        }
+        if !(0.0..=1.0).contains(&self.max_unlocked_fraction) {
+            let v = self.max_unlocked_fraction;
+            return invalid("max_unlocked_fraction", v, "must lie from 0 to 1");
+        }
+        let counts: [(&'static str, usize); 3] = [
+            ("extract.min_points", e.min_points),
+            ("extract.max_points", e.max_points),
+            ("min_matches", self.min_matches),
+        ];
+        for (key, n) in counts {
+            if n == 0 {
+                return invalid(key, 0.0, "must be at least 1");
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Why a calibration was refused or failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::fine::FineWindow;
 use super::joint::MissedStop;
-use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator};
+use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator, InvalidSetting};
 use super::pos_input::{pos_records_from_bytes, PosInputError};
 use super::provenance::{rxp_identity, InputFile, StreamDigest};
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
@@ -93,6 +93,49 @@ pub struct EarlierStop {
     pub stop_scan_s: Option<f64>,
 }
 
+/// One normal path component: no folder, no `..`, not absolute (the daemon writes names such as
+/// `scan-001.rxp`).
+fn is_plain_name(name: &str) -> bool {
+    let mut parts = Path::new(name).components();
+    matches!(
+        (parts.next(), parts.next()),
+        (Some(std::path::Component::Normal(_)), None)
+    )
+}
+
+/// Opens `path` for reading if it is a regular file (a FIFO, a device or a folder named in a
+/// stop file would be waited on or read without end).
+pub fn open_regular(path: &Path) -> Result<fs::File, SessionReplayError> {
+    let read_err = |source| SessionReplayError::Read {
+        path: path.to_owned(),
+        source,
+    };
+    if !fs::metadata(path).map_err(read_err)?.is_file() {
+        return Err(SessionReplayError::NotAFile {
+            path: path.to_owned(),
+        });
+    }
+    let file = fs::File::open(path).map_err(read_err)?;
+    if !file.metadata().map_err(read_err)?.is_file() {
+        return Err(SessionReplayError::NotAFile {
+            path: path.to_owned(),
+        });
+    }
+    Ok(file)
+}
+
+/// The bytes of `path` if it is a regular file ([`open_regular`]).
+pub fn read_regular(path: &Path) -> Result<Vec<u8>, SessionReplayError> {
+    let mut bytes = Vec::new();
+    io::Read::read_to_end(&mut open_regular(path)?, &mut bytes).map_err(|source| {
+        SessionReplayError::Read {
+            path: path.to_owned(),
+            source,
+        }
+    })?;
+    Ok(bytes)
+}
+
 /// A recorded stop's scenes by role: the first the panorama or coarse panorama, the rest its
 /// fine windows in order.
 fn stop_scans<'a>(scenes: &'a [Scene], windows: &'a [FineWindow]) -> StopScans<'a> {
@@ -151,6 +194,33 @@ pub enum SessionReplayError {
     /// The site file is unusable.
     #[error(transparent)]
     Site(#[from] SiteError),
+    /// A stop file names a file outside its session folder.
+    #[error(
+        "{path}: `{key}` names \"{name}\", which is not a file name in the session folder \
+         (a stop file names its recordings, POS and site file by name alone)"
+    )]
+    OutsideSession {
+        /// The stop file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// The name it gives.
+        name: String,
+    },
+    /// A stop file's calibration settings are out of range.
+    #[error("{path}: in [calibration], {source}")]
+    Setting {
+        /// The stop file.
+        path: PathBuf,
+        /// The setting.
+        source: InvalidSetting,
+    },
+    /// A file the stop names is not a regular file (a folder, a device, a FIFO).
+    #[error("cannot read {path}: it is not a regular file")]
+    NotAFile {
+        /// The file.
+        path: PathBuf,
+    },
     /// The POS recording is shorter than what the live calibration read.
     #[error("{path} holds {len} bytes, the live calibration read bytes {start} to {end}")]
     PosTooShort {
@@ -199,10 +269,42 @@ impl StopReplay {
             path: path.to_owned(),
             source,
         })?;
-        toml::from_str(&text).map_err(|source| SessionReplayError::Parse {
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parses a stop file's text (`path` names it in errors) and checks it: every file it
+    /// names is a plain name in the session folder, and its calibration settings are in range.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, SessionReplayError> {
+        let record: Self = toml::from_str(text).map_err(|source| SessionReplayError::Parse {
             path: path.to_owned(),
             source,
-        })
+        })?;
+        let names = [("site", &record.site), ("pos", &record.pos)]
+            .into_iter()
+            .chain(record.scans.iter().map(|n| ("scans", n)))
+            .chain(
+                record
+                    .earlier
+                    .iter()
+                    .flat_map(|e| e.scans.iter().map(|n| ("earlier.scans", n))),
+            );
+        for (key, name) in names {
+            if !is_plain_name(name) {
+                return Err(SessionReplayError::OutsideSession {
+                    path: path.to_owned(),
+                    key,
+                    name: name.clone(),
+                });
+            }
+        }
+        record
+            .calibration
+            .check()
+            .map_err(|source| SessionReplayError::Setting {
+                path: path.to_owned(),
+                source,
+            })?;
+        Ok(record)
     }
 
     /// The live scene's window.
@@ -373,17 +475,13 @@ pub fn replay_session(
             dir: dir.to_owned(),
         });
     }
-    let read = |path: &Path| {
-        fs::read(path).map_err(|source| SessionReplayError::Read {
-            path: path.to_owned(),
-            source,
-        })
-    };
+    let read = read_regular;
     let mut pos_cache: Option<(PathBuf, Vec<u8>)> = None;
     let mut out = Vec::with_capacity(files.len());
     for file in files {
         let record = StopReplay::read(&file)?;
         let site_path = dir.join(&record.site);
+        drop(open_regular(&site_path)?);
         let site = SiteFile::read(&site_path)?;
         let survey = site.surveyed_targets(&site_path)?;
         let pos_path = dir.join(&record.pos);
@@ -412,10 +510,7 @@ pub fn replay_session(
             let mut stop_digests = Vec::with_capacity(names.len());
             for scan in names {
                 let path = dir.join(scan);
-                let input = fs::File::open(&path).map_err(|source| SessionReplayError::Read {
-                    path: path.clone(),
-                    source,
-                })?;
+                let input = open_regular(&path)?;
                 let read = read_scene_gated(
                     input,
                     record.scan_config(),
@@ -487,4 +582,127 @@ pub fn replay_session(
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type SetName = fn(&mut StopReplay, String);
+    type SetSetting = fn(&mut CalibrationConfig);
+
+    fn record() -> StopReplay {
+        StopReplay {
+            stop: 2,
+            scans: vec!["scan-002.rxp".into(), "scan-003.rxp".into()],
+            site: "site.toml".into(),
+            pos: "pos.bin".into(),
+            pos_bytes: [0, 100],
+            pos_week: Some(2400),
+            scanner_week: 2400,
+            replay_complete: true,
+            window_ns: [1, 2],
+            untimed_echoes: 0,
+            buffer: SceneBufferConfig::default(),
+            calibration: CalibrationConfig::default(),
+            windows: Vec::new(),
+            stop_scan_s: None,
+            earlier: vec![EarlierStop {
+                stop: 1,
+                scans: vec!["scan-001.rxp".into()],
+                windows: Vec::new(),
+                window_ns: [0, 1],
+                stop_scan_s: None,
+            }],
+            missed: Vec::new(),
+        }
+    }
+
+    fn parse(r: &StopReplay) -> Result<StopReplay, SessionReplayError> {
+        StopReplay::from_toml_str(&r.to_toml().unwrap(), Path::new("stop-002.toml"))
+    }
+
+    #[test]
+    fn a_record_the_daemon_writes_reads_back_unchanged() {
+        assert_eq!(parse(&record()).unwrap(), record());
+    }
+
+    #[test]
+    fn a_record_naming_a_file_outside_its_session_folder_is_refused() {
+        let bad = ["../pos.bin", "/dev/zero", "sub/scan.rxp", "", ".", ".."];
+        for name in bad {
+            let cases: [(&str, SetName); 4] = [
+                ("pos", |r, n| r.pos = n),
+                ("site", |r, n| r.site = n),
+                ("scans", |r, n| r.scans[1] = n),
+                ("earlier.scans", |r, n| r.earlier[0].scans[0] = n),
+            ];
+            for (key, set) in cases {
+                let mut r = record();
+                set(&mut r, name.to_owned());
+                match parse(&r) {
+                    Err(SessionReplayError::OutsideSession {
+                        key: k, name: n, ..
+                    }) => {
+                        assert_eq!((k, n.as_str()), (key, name));
+                    }
+                    other => panic!("{key} = {name:?}: {other:?}"),
+                }
+            }
+        }
+        let e = {
+            let mut r = record();
+            r.pos = "/dev/zero".into();
+            parse(&r).unwrap_err().to_string()
+        };
+        assert!(
+            e.starts_with("stop-002.toml: `pos` names \"/dev/zero\", which is not a file name"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_record_with_settings_out_of_range_is_refused_with_the_key() {
+        let cases: [(&str, SetSetting); 7] = [
+            ("match_tolerance_m", |c| c.match_tolerance_m = f64::NAN),
+            ("outlier_alpha", |c| c.outlier_alpha = 1.5),
+            ("max_unlocked_fraction", |c| c.max_unlocked_fraction = -0.1),
+            ("extract.cluster_tolerance_m", |c| {
+                c.extract.cluster_tolerance_m = 0.0
+            }),
+            ("extract.max_roundness", |c| {
+                c.extract.max_roundness = f64::INFINITY
+            }),
+            ("min_matches", |c| c.min_matches = 0),
+            ("datum.max_sigma_m", |c| c.datum.max_sigma_m = -1.0),
+        ];
+        for (key, set) in cases {
+            let mut r = record();
+            set(&mut r.calibration);
+            match parse(&r) {
+                Err(SessionReplayError::Setting { source, .. }) => assert_eq!(source.key, key),
+                other => panic!("{key}: {other:?}"),
+            }
+        }
+        let mut r = record();
+        r.calibration.outlier_alpha = 1.5;
+        assert_eq!(
+            parse(&r).unwrap_err().to_string(),
+            "stop-002.toml: in [calibration], `outlier_alpha` is 1.5: it must lie between 0 and 1"
+        );
+    }
+
+    #[test]
+    fn a_folder_or_a_device_in_the_session_is_not_read() {
+        let dir = tempfile::tempdir().unwrap();
+        for path in [dir.path(), Path::new("/dev/zero")] {
+            match read_regular(path) {
+                Err(SessionReplayError::NotAFile { path: p }) => assert_eq!(p, path),
+                other => panic!("{}: {other:?}", path.display()),
+            }
+        }
+        let file = dir.path().join("pos.bin");
+        fs::write(&file, b"abc").unwrap();
+        assert_eq!(read_regular(&file).unwrap(), b"abc");
+    }
 }
