@@ -13,6 +13,7 @@ pub mod demo;
 pub mod extract;
 pub mod fsio;
 pub mod georef;
+pub mod regular_file;
 pub mod report;
 pub mod scan;
 pub mod sniff;

@@ -295,3 +295,33 @@ fn a_geoid_grid_that_is_a_device_or_not_a_grid_is_refused_before_it_is_read() {
     let file = parse_coordinate_csv(&text("g.gtx"), &csv, None).unwrap();
     assert_eq!(file.rows.len(), 1);
 }
+
+/// A site file's `survey_csv` (and a site, record or configuration file itself) naming a
+/// device, a folder or a FIFO is refused by name before anything is read from it.
+#[test]
+fn a_survey_csv_that_is_a_device_or_a_folder_is_refused_before_it_is_read() {
+    use onesite::calib::site::SiteFile;
+    let dir = tempfile::tempdir().unwrap();
+    let site_path = dir.path().join("site.toml");
+    let mut names = vec!["/dev/zero".to_owned(), ".".to_owned()];
+    let fifo = dir.path().join("targets.fifo");
+    match std::process::Command::new("mkfifo").arg(&fifo).status() {
+        Ok(s) if s.success() => names.push("targets.fifo".to_owned()),
+        _ => eprintln!("skipping the FIFO case: mkfifo is not available"),
+    }
+    for name in names {
+        let text = format!("name = \"x\"\ntarget_radius_m = 0.05\nsurvey_csv = \"{name}\"\n");
+        std::fs::write(&site_path, text).unwrap();
+        let site = SiteFile::read(&site_path).unwrap();
+        let e = site.surveyed_targets(&site_path).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{name}: {e}");
+    }
+    // The site file itself.
+    let e = SiteFile::read(Path::new("/dev/zero"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/dev/zero") && e.contains("not a regular file but a device"),
+        "{e}"
+    );
+}

@@ -5,7 +5,6 @@
 //! into a `history/` folder beside it, rename, fsync of the folder); history is never
 //! overwritten.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
@@ -379,7 +378,8 @@ impl CalibrationFile {
 
     /// Reads a calibration file.
     pub fn read(path: &Path) -> Result<Self, CalibFileError> {
-        let text = fs::read_to_string(path).map_err(io_err(path))?;
+        let text =
+            crate::regular_file::read_text(path, "calibration file").map_err(io_err(path))?;
         Self::from_toml_str(&text, path)
     }
 

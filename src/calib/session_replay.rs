@@ -103,37 +103,23 @@ fn is_plain_name(name: &str) -> bool {
     )
 }
 
-/// Opens `path` for reading if it is a regular file (a FIFO, a device or a folder named in a
-/// stop file would be waited on or read without end).
-pub fn open_regular(path: &Path) -> Result<fs::File, SessionReplayError> {
-    let read_err = |source| SessionReplayError::Read {
+/// Opens `path` if it is a regular file ([`crate::regular_file::open`]).
+fn open_regular(path: &Path) -> Result<fs::File, SessionReplayError> {
+    crate::regular_file::open(path).map_err(|source| SessionReplayError::Read {
         path: path.to_owned(),
         source,
-    };
-    if !fs::metadata(path).map_err(read_err)?.is_file() {
-        return Err(SessionReplayError::NotAFile {
-            path: path.to_owned(),
-        });
-    }
-    let file = fs::File::open(path).map_err(read_err)?;
-    if !file.metadata().map_err(read_err)?.is_file() {
-        return Err(SessionReplayError::NotAFile {
-            path: path.to_owned(),
-        });
-    }
-    Ok(file)
+    })
 }
 
-/// The bytes of `path` if it is a regular file ([`open_regular`]).
-pub fn read_regular(path: &Path) -> Result<Vec<u8>, SessionReplayError> {
-    let mut bytes = Vec::new();
-    io::Read::read_to_end(&mut open_regular(path)?, &mut bytes).map_err(|source| {
+/// The bytes of `path` if it is a regular file (a POS recording: no size limit beyond the
+/// memory it takes).
+fn read_regular(path: &Path) -> Result<Vec<u8>, SessionReplayError> {
+    crate::regular_file::read(path, u64::MAX, "POS recording").map_err(|source| {
         SessionReplayError::Read {
             path: path.to_owned(),
             source,
         }
-    })?;
-    Ok(bytes)
+    })
 }
 
 /// A recorded stop's scenes by role: the first the panorama or coarse panorama, the rest its
@@ -215,12 +201,6 @@ pub enum SessionReplayError {
         /// The setting.
         source: InvalidSetting,
     },
-    /// A file the stop names is not a regular file (a folder, a device, a FIFO).
-    #[error("cannot read {path}: it is not a regular file")]
-    NotAFile {
-        /// The file.
-        path: PathBuf,
-    },
     /// The POS recording is shorter than what the live calibration read.
     #[error("{path} holds {len} bytes, the live calibration read bytes {start} to {end}")]
     PosTooShort {
@@ -265,9 +245,11 @@ impl StopReplay {
 
     /// Reads a stop file.
     pub fn read(path: &Path) -> Result<Self, SessionReplayError> {
-        let text = fs::read_to_string(path).map_err(|source| SessionReplayError::Read {
-            path: path.to_owned(),
-            source,
+        let text = crate::regular_file::read_text(path, "stop record").map_err(|source| {
+            SessionReplayError::Read {
+                path: path.to_owned(),
+                source,
+            }
         })?;
         Self::from_toml_str(&text, path)
     }
@@ -481,7 +463,6 @@ pub fn replay_session(
     for file in files {
         let record = StopReplay::read(&file)?;
         let site_path = dir.join(&record.site);
-        drop(open_regular(&site_path)?);
         let site = SiteFile::read(&site_path)?;
         let survey = site.surveyed_targets(&site_path)?;
         let pos_path = dir.join(&record.pos);
@@ -697,7 +678,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         for path in [dir.path(), Path::new("/dev/zero")] {
             match read_regular(path) {
-                Err(SessionReplayError::NotAFile { path: p }) => assert_eq!(p, path),
+                Err(SessionReplayError::Read { path: p, source }) => {
+                    assert_eq!(p, path);
+                    assert_eq!(source.kind(), io::ErrorKind::InvalidInput);
+                }
                 other => panic!("{}: {other:?}", path.display()),
             }
         }

@@ -275,10 +275,11 @@ pub fn read_survey_csv_in(
     default_sigma_m: f64,
     inherited: Option<&InputFrame>,
 ) -> Result<Vec<SurveyedTarget>, SiteError> {
-    let text = std::fs::read_to_string(path).map_err(|error| SiteError::Io {
-        path: path.to_owned(),
-        error,
-    })?;
+    let text =
+        crate::regular_file::read_text(path, "survey CSV").map_err(|error| SiteError::Io {
+            path: path.to_owned(),
+            error,
+        })?;
     let file = parse_coordinate_csv(&text, path, inherited)?;
     let mut out: Vec<SurveyedTarget> = Vec::new();
     for row in &file.rows {
@@ -397,10 +398,11 @@ impl SiteFile {
 
     /// Reads a site file.
     pub fn read(path: &Path) -> Result<Self, SiteError> {
-        let text = std::fs::read_to_string(path).map_err(|error| SiteError::Io {
-            path: path.to_owned(),
-            error,
-        })?;
+        let text =
+            crate::regular_file::read_text(path, "survey CSV").map_err(|error| SiteError::Io {
+                path: path.to_owned(),
+                error,
+            })?;
         Self::from_toml_str(&text, path)
     }
 

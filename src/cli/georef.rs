@@ -17,7 +17,7 @@ use anyhow::{bail, Context};
 use crate::calib::file::CalibrationFile;
 use crate::calib::pos_input::pos_records_from_bytes;
 use crate::calib::scene_rxp::FrameGate;
-use crate::calib::session_replay::{open_regular, read_regular, stop_files, StopReplay};
+use crate::calib::session_replay::{stop_files, StopReplay};
 use crate::georef::cloud::compressed_by_extension;
 use crate::georef::stream::{georef_stream, GeorefSink, GeorefStats};
 use crate::georef::trajectory::DEFAULT_MAX_GAP_S;
@@ -175,7 +175,8 @@ fn write_cloud(
     let mut cloud = CloudWriter::create(path, header, compressed)?;
     let mut total = GeorefStats::default();
     for job in jobs {
-        let input = open_regular(&job.scan)?;
+        let input = crate::regular_file::open(&job.scan)
+            .with_context(|| format!("opening {}", job.scan.display()))?;
         let len = input.metadata().map(|m| m.len()).unwrap_or(0);
         let bar = super::progress::FileProgress::new(&job.scan, len, true);
         let mut sink = GeorefSink {
@@ -263,7 +264,8 @@ fn session_jobs(dir: &Path, max_gap_s: f64) -> anyhow::Result<(Vec<Trajectory>, 
     for file in files {
         let record = StopReplay::read(&file)?;
         let pos_path = dir.join(&record.pos);
-        let bytes = read_regular(&pos_path)?;
+        let bytes = crate::regular_file::read(&pos_path, u64::MAX, "POS recording")
+            .with_context(|| format!("reading {}", pos_path.display()))?;
         let [start, end] = record.pos_bytes;
         let Some(range) = usize::try_from(start)
             .ok()

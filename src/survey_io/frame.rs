@@ -186,43 +186,8 @@ pub fn line_of_key(text: &str, key: &str) -> usize {
         .map_or(1, |i| i + 1)
 }
 
-/// A GTX file's bytes, its size checked first: a regular file of at most
-/// [`GeoidGrid::MAX_GTX_BYTES`] (a device or a FIFO named by mistake is refused, not read
-/// without end).
+/// A GTX file's bytes: a regular file of at most [`GeoidGrid::MAX_GTX_BYTES`] (a device or a
+/// FIFO named by mistake is refused, not read without end).
 fn read_gtx_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
-    use std::io::{Error, ErrorKind, Read};
-    let not_a_file = || {
-        Error::new(
-            ErrorKind::InvalidInput,
-            "not a regular file (a GTX grid is a file)",
-        )
-    };
-    // Checked before opening (opening a FIFO waits for a writer) and again on what was opened.
-    if !std::fs::metadata(path)?.is_file() {
-        return Err(not_a_file());
-    }
-    let file = std::fs::File::open(path)?;
-    let meta = file.metadata()?;
-    if !meta.is_file() {
-        return Err(not_a_file());
-    }
-    let max = GeoidGrid::MAX_GTX_BYTES;
-    if meta.len() > max {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            format!(
-                "{} bytes, more than the largest GTX grid accepted ({max} bytes)",
-                meta.len()
-            ),
-        ));
-    }
-    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
-    file.take(max + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > max {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            format!("grew past the largest GTX grid accepted ({max} bytes) while read"),
-        ));
-    }
-    Ok(bytes)
+    crate::regular_file::read(path, GeoidGrid::MAX_GTX_BYTES, "GTX grid")
 }

@@ -191,7 +191,7 @@ pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
 }
 
 pub(crate) fn read(path: &Path) -> Result<String, SurveyFileError> {
-    std::fs::read_to_string(path).map_err(|source| SurveyFileError::Read {
+    crate::regular_file::read_text(path, "survey file").map_err(|source| SurveyFileError::Read {
         path: path.to_path_buf(),
         source,
     })
