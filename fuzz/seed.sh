@@ -123,6 +123,25 @@ one config/survey/grid_control.csv file_coordinates grid_control.csv
 one config/survey/grid_design.csv file_coordinates grid_design.csv
 # The control points with their frame as directives, the geoid the target's own g.gtx.
 { printf '# crs = "EPSG:32633"\n# height = "orthometric"\n# geoid_grid = "g.gtx"\n'; cat config/survey/grid_control.csv; } > "$out/file_coordinates/directives"
+# A session folder: the demo's stop record and site file, the start of a fine window's recording
+# (its PPS replay) and of the POS recording (the record's POS bytes rewritten to what is kept).
+cargo run -q --release -- demo --speed max -o "$cap/demo" >/dev/null 2>&1
+session="$cap/demo/sessions/session"
+mkdir -p "$out/file_stop_record"
+le32() { printf '\\x%02x\\x%02x\\x%02x\\x%02x' $(($1 & 255)) $(($1 >> 8 & 255)) $(($1 >> 16 & 255)) $(($1 >> 24 & 255)); }
+for scan_bytes in 4096 12000; do
+    head -c "$scan_bytes" "$session/scan-002.rxp" > "$cap/scan.part"
+    n=$(stat -c %s "$cap/scan.part")
+    {
+        sed "s/^pos_bytes = .*/pos_bytes = [0, 16000]/" "$session/stop-001.toml"
+        printf '\x00'
+        cat "$session/site.toml"
+        printf '\x00'
+        printf "$(le32 "$n")"
+        cat "$cap/scan.part"
+        head -c 16000 "$session/pos.bin"
+    } > "$out/file_stop_record/demo-$scan_bytes"
+done
 mkdir -p "$out/file_calibration"
 cp "$here"/seeds-static/file_calibration/* "$out/file_calibration/"
 for d in "$out"/*/; do
