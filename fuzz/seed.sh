@@ -123,8 +123,9 @@ one config/survey/grid_control.csv file_coordinates grid_control.csv
 one config/survey/grid_design.csv file_coordinates grid_design.csv
 # The control points with their frame as directives, the geoid the target's own g.gtx.
 { printf '# crs = "EPSG:32633"\n# height = "orthometric"\n# geoid_grid = "g.gtx"\n'; cat config/survey/grid_control.csv; } > "$out/file_coordinates/directives"
-# A session folder: the demo's stop record and site file, the start of a fine window's recording
-# (its PPS replay) and of the POS recording (the record's POS bytes rewritten to what is kept).
+# A session folder: the demo's stop record, site file and survey CSV, the start of a fine
+# window's recording (its PPS replay) and the end of the POS recording (the record's POS bytes
+# rewritten to what is kept).
 cargo run -q --release -- demo --speed max -o "$cap/demo" >/dev/null 2>&1
 session="$cap/demo/sessions/session"
 mkdir -p "$out/file_stop_record"
@@ -137,9 +138,11 @@ for scan_bytes in 4096 12000; do
         printf '\x00'
         cat "$session/site.toml"
         printf '\x00'
-        printf "$(le32 "$n")"
+        cat "$session/targets.csv"
+        printf '\x00'
+        printf '%b' "$(le32 "$n")"
         cat "$cap/scan.part"
-        head -c 16000 "$session/pos.bin"
+        tail -c 16000 "$session/pos.bin"
     } > "$out/file_stop_record/demo-$scan_bytes"
 done
 mkdir -p "$out/file_calibration"

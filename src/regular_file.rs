@@ -30,7 +30,7 @@ fn kind_of(meta: &std::fs::Metadata) -> &'static str {
     } else if t.is_socket() {
         "a socket"
     } else {
-        "not a file"
+        "a special file"
     }
 }
 

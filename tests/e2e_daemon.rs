@@ -361,8 +361,8 @@ fn a_scan_that_never_completes_is_abandoned_at_its_deadline_and_the_next_stop_ca
         let expected = Arc::new(std::sync::Mutex::new(0.0));
         let expected_in = expected.clone();
         let (outcome, truth, dir) = run_scenario_with(sc, 3, until_calibrated(), move |c, _| {
-            // The coarse panorama, 3601 lines of 8.33 ms (120 lines/s) and a 3 s turn: 33 s,
-            // 3.3 s at x10; deadline 4.13 + 3 s.
+            // The coarse panorama, 3601 lines of 8.33 ms (120 lines/s) and a 3 s turn: 33 s;
+            // deadline 33 s x 1.25 + 3 s.
             c.deadlines.scan_margin_s = 3.0;
             // The scanner reports the measurement finished at 33 s; the frame's end may take
             // 30 s more, so the scan's deadline (44.25 s) is the one that ends the stop.

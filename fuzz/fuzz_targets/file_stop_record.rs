@@ -1,7 +1,8 @@
 //! A session folder as `onesite calibrate --session` reads it: a stop record (`stop-NNN.toml`),
 //! the site file and the recordings it names. The input is the record's TOML, a NUL byte, the
-//! site file's TOML, a NUL byte, a 4-byte little-endian length, that many bytes of RXP stream
-//! (written under every recording name the record gives) and the POS bytes. The files are
+//! site file's TOML, a NUL byte, the site's survey CSV, a NUL byte, a 4-byte little-endian
+//! length, that many bytes of RXP stream (written under every recording name the record gives)
+//! and the POS bytes. The files are
 //! written only under names the record's own check accepted (plain names in a per-process
 //! folder), then the whole folder is replayed: scenes, POS, calibration.
 #![no_main]
@@ -10,8 +11,10 @@ use onesite::calib::session_replay::{replay_session, StopReplay};
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    let mut parts = data.splitn(3, |&b| b == 0);
-    let (Some(record), Some(site), Some(rest)) = (parts.next(), parts.next(), parts.next()) else {
+    let mut parts = data.splitn(4, |&b| b == 0);
+    let (Some(record), Some(site), Some(csv), Some(rest)) =
+        (parts.next(), parts.next(), parts.next(), parts.next())
+    else {
         return;
     };
     let (Ok(record_text), Ok(site_text)) = (std::str::from_utf8(record), std::str::from_utf8(site))
@@ -51,6 +54,15 @@ fuzz_target!(|data: &[u8]| {
     }
     write(&parsed.pos, pos);
     write(&parsed.site, site_text.as_bytes());
+    // The survey CSV under the name the site gives, when that is a plain name in the folder.
+    if let Some(name) = site_text
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("survey_csv"))
+        .and_then(|l| l.trim().strip_prefix('='))
+        .map(|v| v.trim().trim_matches('"'))
+    {
+        write(name, csv);
+    }
     let _ = std::fs::write(&record_path, record_text);
     match replay_session(&dir, |_, _| {}) {
         Ok(stops) => {

@@ -136,7 +136,11 @@ impl CalibrationConfig {
         }
         if !(0.0..=1.0).contains(&self.max_unlocked_fraction) {
             let v = self.max_unlocked_fraction;
-            return invalid("max_unlocked_fraction", v, "must lie from 0 to 1");
+            return invalid(
+                "max_unlocked_fraction",
+                v,
+                "must lie between 0 and 1 inclusive",
+            );
         }
         let counts: [(&'static str, usize); 3] = [
             ("extract.min_points", e.min_points),

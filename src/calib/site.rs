@@ -384,6 +384,18 @@ impl SiteFile {
                 return Err(invalid(key, v, "must be a finite number"));
             }
         }
+        let db = f64::from(e.threshold.min_db());
+        if !db.is_finite() {
+            return Err(invalid("extract.threshold", db, "must be a finite number"));
+        }
+        for (key, n) in [
+            ("extract.min_points", e.min_points),
+            ("extract.max_points", e.max_points),
+        ] {
+            if n == 0 {
+                return Err(invalid(key, 0.0, "must be at least 1"));
+            }
+        }
         for t in &self.targets {
             if let Some(v) = t.sigma_m.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(invalid(
@@ -399,7 +411,7 @@ impl SiteFile {
     /// Reads a site file.
     pub fn read(path: &Path) -> Result<Self, SiteError> {
         let text =
-            crate::regular_file::read_text(path, "survey CSV").map_err(|error| SiteError::Io {
+            crate::regular_file::read_text(path, "site file").map_err(|error| SiteError::Io {
                 path: path.to_owned(),
                 error,
             })?;

@@ -629,6 +629,21 @@ impl Config {
                 "must be above 0 and at most 1.2 MHz",
             ));
         }
+        let c = &self.calibration;
+        if let Some(f) = c.max_unlocked_fraction.filter(|f| !(0.0..=1.0).contains(f)) {
+            return Err(invalid(
+                "calibration.max_unlocked_fraction",
+                f.to_string(),
+                "must lie between 0 and 1 inclusive",
+            ));
+        }
+        if let Some(db) = c.threshold_db.filter(|db| !db.is_finite()) {
+            return Err(invalid(
+                "calibration.threshold_db",
+                db.to_string(),
+                "must be a finite number",
+            ));
+        }
         let limits = self.scanner.limits();
         for (key, p) in [
             ("scanner.panorama", &self.scanner.panorama),
@@ -859,6 +874,28 @@ calibration_file = "calibration.toml"
                 assert!(message.contains("file_name"), "{message}");
             }
             other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn calibration_settings_out_of_range_are_refused_with_the_key() {
+        for (line, key) in [
+            (
+                "max_unlocked_fraction = 1.5",
+                "calibration.max_unlocked_fraction",
+            ),
+            (
+                "max_unlocked_fraction = -0.1",
+                "calibration.max_unlocked_fraction",
+            ),
+            ("threshold_db = nan", "calibration.threshold_db"),
+            ("threshold_db = inf", "calibration.threshold_db"),
+        ] {
+            let text = format!("{GOOD}\n[calibration]\n{line}\n");
+            match Config::parse(&text, Path::new("x.toml")) {
+                Err(ConfigError::Invalid { key: k, .. }) => assert_eq!(k, key, "{line}"),
+                other => panic!("{line}: {other:?}"),
+            }
         }
     }
 

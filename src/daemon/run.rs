@@ -144,6 +144,18 @@ pub enum DaemonError {
     /// The file writer thread could not start.
     #[error("cannot start the file writer: {0}")]
     Writer(std::io::Error),
+    /// The site file and the configuration combine into calibration settings out of range
+    /// (the stop records would carry them, and `calibrate --session` refuse them).
+    #[error(
+        "the calibration settings of the site file {site} with the configuration's \
+         [calibration] are out of range: {source}"
+    )]
+    Settings {
+        /// The site file.
+        site: PathBuf,
+        /// The setting.
+        source: crate::calib::pipeline::InvalidSetting,
+    },
 }
 
 /// The records of the POS data-port bytes kept in memory for calibration (the newest
@@ -315,6 +327,12 @@ pub async fn run(
             Threshold::Reflectance { .. } => Threshold::Reflectance { min_db: db },
         };
     }
+    calib_config
+        .check()
+        .map_err(|source| DaemonError::Settings {
+            site: config.site.file.clone(),
+            source,
+        })?;
     let session = Session::create(&config.output.folder, &options.session_name)?;
     let (writer, mut write_failures) = if options.paused_clock {
         Writer::start_on_blocking_pool(WRITER_QUEUE)

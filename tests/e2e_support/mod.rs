@@ -68,10 +68,13 @@ pub fn on_paused_clock(options: RunOptions) -> RunOptions {
 
 /// Cancels the run's token after `sim_s` seconds of simulated time, or after `wall_s` seconds of
 /// wall time (a thread: the paused clock does not bound a run that hangs), whichever comes
-/// first, unless dropped before.
+/// first, unless dropped before. A run cut by the wall-clock limit fails the test when the
+/// limit is dropped: it ended on a loaded machine's time, not on the simulated time it claims.
 pub struct Limit {
     _alive: std::sync::mpsc::Sender<()>,
     simulated: tokio::task::JoinHandle<()>,
+    wall_fired: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    wall_s: f64,
 }
 
 impl Limit {
@@ -79,10 +82,12 @@ impl Limit {
     pub fn new(cancel: &CancellationToken, sim_s: f64, wall_s: f64) -> Self {
         let (alive, dropped) = std::sync::mpsc::channel::<()>();
         let wall = cancel.clone();
+        let wall_fired = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let fired = wall_fired.clone();
         std::thread::spawn(move || {
             let limit = Duration::from_secs_f64(wall_s);
             if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = dropped.recv_timeout(limit) {
-                eprintln!("the run passed its wall-clock limit of {wall_s} s: cancelled");
+                fired.store(true, std::sync::atomic::Ordering::SeqCst);
                 wall.cancel();
             }
         });
@@ -94,6 +99,8 @@ impl Limit {
         Self {
             _alive: alive,
             simulated,
+            wall_fired,
+            wall_s,
         }
     }
 }
@@ -101,5 +108,12 @@ impl Limit {
 impl Drop for Limit {
     fn drop(&mut self) {
         self.simulated.abort();
+        let fired = self.wall_fired.load(std::sync::atomic::Ordering::SeqCst);
+        if fired && !std::thread::panicking() {
+            panic!(
+                "the run passed its wall-clock limit of {} s and was cancelled",
+                self.wall_s
+            );
+        }
     }
 }
