@@ -9,15 +9,14 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use e2e_support::{on_paused_clock, paused, Limit};
+use e2e_support::paused;
 
 use onesite::daemon::config::Config;
 use onesite::daemon::disk::{self, DiskGauge};
-use onesite::daemon::run::{run, RunOptions, RunOutcome};
+use onesite::daemon::run::{RunOptions, RunOutcome};
 use onesite::demo::Truth;
 use onesite_acquisition::{Abandonment, Link, Refusal, SessionPlan, StopOutcome};
 use onesite_sim::scenario::{Scenario, Segment, SegmentKind};
-use tokio_util::sync::CancellationToken;
 
 fn small_scenario() -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/small.toml");
@@ -75,16 +74,9 @@ async fn run_scenario_for(
     tweak: impl FnOnce(&mut Config, &Path),
 ) -> (RunOutcome, Truth, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
-    let rig = e2e_support::start(&sc, seed, dir.path()).await;
-    let mut config = rig.config;
-    tweak(&mut config, dir.path());
-    let cancel = CancellationToken::new();
-    let limit = Limit::new(&cancel, limit_s, 240.0);
-    let outcome = run(config, rig.clock, on_paused_clock(options), cancel)
-        .await
-        .unwrap();
-    drop(limit);
-    rig.sims.shutdown().await;
+    let mut rig = e2e_support::start(&sc, seed, dir.path()).await;
+    tweak(&mut rig.config, dir.path());
+    let outcome = rig.run(options, limit_s).await;
     let truth = Truth {
         lever_arm_m: sc.mounting.lever_arm_m,
         boresight_deg: sc.mounting.boresight_deg,

@@ -13,13 +13,12 @@ use std::process::Command;
 use onesite::calib::file::CalibrationFile;
 use onesite::calib::session_replay::{replay_session, StopReplay};
 use onesite::calib::Calibration;
-use onesite::daemon::run::{run, RunOptions, RunOutcome};
+use onesite::daemon::run::{RunOptions, RunOutcome};
 use onesite::demo::demo_session;
 use onesite_acquisition::StopOutcome;
 use onesite_sim::scenario::Scenario;
-use tokio_util::sync::CancellationToken;
 
-use e2e_support::{on_paused_clock, paused, Limit};
+use e2e_support::paused;
 
 fn small_scenario() -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim/small.toml");
@@ -30,18 +29,12 @@ fn small_scenario() -> Scenario {
 async fn demo_run(sc: Scenario, seed: u64) -> (RunOutcome, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let rig = e2e_support::start(&sc, seed, dir.path()).await;
-    let cancel = CancellationToken::new();
-    let limit = Limit::new(&cancel, sc.trajectory_duration_s() + 30.0, 240.0);
     let options = RunOptions {
         session_name: "s".into(),
         session: demo_session(&sc),
         ..RunOptions::default()
     };
-    let outcome = run(rig.config, rig.clock, on_paused_clock(options), cancel)
-        .await
-        .unwrap();
-    drop(limit);
-    rig.sims.shutdown().await;
+    let outcome = rig.run(options, sc.trajectory_duration_s() + 30.0).await;
     (outcome, dir)
 }
 

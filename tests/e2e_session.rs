@@ -12,13 +12,12 @@ use std::path::Path;
 
 use onesite::calib::joint::StopStatus;
 use onesite::calib::session_replay::replay_session;
-use onesite::daemon::run::{run, RunOptions};
+use onesite::daemon::run::RunOptions;
 use onesite_acquisition::StopOutcome;
 use onesite_acquisition::{Refusal, SessionPlan};
 use onesite_sim::scenario::{Scenario, Segment, SegmentKind};
-use tokio_util::sync::CancellationToken;
 
-use e2e_support::{on_paused_clock, paused, Limit};
+use e2e_support::paused;
 
 #[test]
 fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
@@ -53,8 +52,6 @@ fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
     let outcome = paused(async {
         let mut rig = e2e_support::start(&sc, seed, dir.path()).await;
         rig.config.site.stops = 3;
-        let cancel = CancellationToken::new();
-        let limit = Limit::new(&cancel, sc.trajectory_duration_s() + 30.0, 300.0);
         let options = RunOptions {
             session_name: "s".into(),
             // one calibration, whatever number of stops it takes
@@ -64,12 +61,7 @@ fn three_stops_are_kept_guided_and_adjusted_with_the_datum_offset() {
             },
             ..RunOptions::default()
         };
-        let outcome = run(rig.config, rig.clock, on_paused_clock(options), cancel)
-            .await
-            .unwrap();
-        drop(limit);
-        rig.sims.shutdown().await;
-        outcome
+        rig.run(options, sc.trajectory_duration_s() + 30.0).await
     });
 
     let outcomes: Vec<&StopOutcome> = outcome.stops.iter().map(|s| &s.outcome).collect();

@@ -88,30 +88,14 @@ impl CalibrationConfig {
     /// check their parts as they are read; a stop record (`stop-NNN.toml`) carries the whole,
     /// and is checked with this before a calibration reads it.
     pub fn check(&self) -> Result<(), InvalidSetting> {
-        let e = &self.extract;
-        let l = &self.stop;
+        check_extract_and_stop(&self.extract, &self.stop)?;
         let d = &self.datum;
-        let positive: [(&'static str, f64); 8] = [
-            ("extract.cluster_tolerance_m", e.cluster_tolerance_m),
-            ("extract.target_radius_m", e.target_radius_m),
-            ("extract.radius_tolerance_m", e.radius_tolerance_m),
-            ("stop.max_position_deviation_m", l.max_position_deviation_m),
-            (
-                "stop.max_attitude_deviation_deg",
-                l.max_attitude_deviation_deg,
-            ),
+        let positive: [(&'static str, f64); 3] = [
             ("match_tolerance_m", self.match_tolerance_m),
             ("datum.max_condition", d.max_condition),
             ("datum.max_sigma_m", d.max_sigma_m),
         ];
-        let finite: [(&'static str, f64); 9] = [
-            ("extract.threshold.min_db", f64::from(e.threshold.min_db())),
-            ("extract.max_plane_rms_m", e.max_plane_rms_m),
-            ("extract.max_roundness", e.max_roundness),
-            ("extract.max_elongation", e.max_elongation),
-            ("extract.angle_noise_rad", e.angle_noise_rad),
-            ("stop.max_speed_m_s", l.max_speed_m_s),
-            ("stop.status_margin_s", l.status_margin_s),
+        let finite: [(&'static str, f64); 2] = [
             ("datum.min_heading_spread_deg", d.min_heading_spread_deg),
             ("datum.vertical_prior_sigma_m", d.vertical_prior_sigma_m),
         ];
@@ -142,18 +126,56 @@ impl CalibrationConfig {
                 "must lie between 0 and 1 inclusive",
             );
         }
-        let counts: [(&'static str, usize); 3] = [
-            ("extract.min_points", e.min_points),
-            ("extract.max_points", e.max_points),
-            ("min_matches", self.min_matches),
-        ];
-        for (key, n) in counts {
-            if n == 0 {
-                return invalid(key, 0.0, "must be at least 1");
-            }
+        if self.min_matches == 0 {
+            return invalid("min_matches", 0.0, "must be at least 1");
         }
         Ok(())
     }
+}
+
+/// The extraction settings and the stop limits of [`CalibrationConfig::check`] (the site file
+/// checks these with it): lengths and tolerances finite and above 0, every other number finite,
+/// at least one point a cluster.
+pub fn check_extract_and_stop(e: &ExtractConfig, l: &StopLimits) -> Result<(), InvalidSetting> {
+    let positive: [(&'static str, f64); 5] = [
+        ("extract.cluster_tolerance_m", e.cluster_tolerance_m),
+        ("extract.target_radius_m", e.target_radius_m),
+        ("extract.radius_tolerance_m", e.radius_tolerance_m),
+        ("stop.max_position_deviation_m", l.max_position_deviation_m),
+        (
+            "stop.max_attitude_deviation_deg",
+            l.max_attitude_deviation_deg,
+        ),
+    ];
+    let finite: [(&'static str, f64); 7] = [
+        ("extract.threshold.min_db", f64::from(e.threshold.min_db())),
+        ("extract.max_plane_rms_m", e.max_plane_rms_m),
+        ("extract.max_roundness", e.max_roundness),
+        ("extract.max_elongation", e.max_elongation),
+        ("extract.angle_noise_rad", e.angle_noise_rad),
+        ("stop.max_speed_m_s", l.max_speed_m_s),
+        ("stop.status_margin_s", l.status_margin_s),
+    ];
+    let invalid = |key, value, reason| Err(InvalidSetting { key, value, reason });
+    for (key, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return invalid(key, v, "must be a finite number above 0");
+        }
+    }
+    for (key, v) in finite {
+        if !v.is_finite() {
+            return invalid(key, v, "must be a finite number");
+        }
+    }
+    for (key, n) in [
+        ("extract.min_points", e.min_points),
+        ("extract.max_points", e.max_points),
+    ] {
+        if n == 0 {
+            return invalid(key, 0.0, "must be at least 1");
+        }
+    }
+    Ok(())
 }
 
 /// Why a calibration was refused or failed.

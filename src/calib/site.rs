@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 use onesite_core::crs::InputFrame;
 use serde::{Deserialize, Serialize};
 
+use super::pipeline::check_extract_and_stop;
 use super::provenance::Tolerances;
 use super::stop::StopLimits;
 use crate::extract::ExtractConfig;
@@ -345,57 +346,25 @@ impl SiteFile {
         Ok(site)
     }
 
-    /// Every number finite; radii, sigmas and tolerances positive.
+    /// Every number finite; radii, sigmas and tolerances positive
+    /// ([`check_extract_and_stop`] for the extraction and the stop limits).
     fn check(&self, path: &Path) -> Result<(), SiteError> {
-        let e = &self.extract;
-        let l = &self.stop;
-        let positive: [(&str, f64); 6] = [
-            ("target_radius_m", self.target_radius_m),
-            ("survey_sigma_m", self.survey_sigma_m),
-            ("extract.cluster_tolerance_m", e.cluster_tolerance_m),
-            ("extract.radius_tolerance_m", e.radius_tolerance_m),
-            ("stop.max_position_deviation_m", l.max_position_deviation_m),
-            (
-                "stop.max_attitude_deviation_deg",
-                l.max_attitude_deviation_deg,
-            ),
-        ];
-        let finite: [(&str, f64); 6] = [
-            ("extract.max_plane_rms_m", e.max_plane_rms_m),
-            ("extract.max_roundness", e.max_roundness),
-            ("extract.max_elongation", e.max_elongation),
-            ("extract.angle_noise_rad", e.angle_noise_rad),
-            ("stop.max_speed_m_s", l.max_speed_m_s),
-            ("stop.status_margin_s", l.status_margin_s),
-        ];
         let invalid = |key: &str, value, reason| SiteError::Invalid {
             path: path.to_owned(),
             key: key.to_owned(),
             value,
             reason,
         };
-        for (key, v) in positive {
+        for (key, v) in [
+            ("target_radius_m", self.target_radius_m),
+            ("survey_sigma_m", self.survey_sigma_m),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(key, v, "must be a finite number above 0"));
             }
         }
-        for (key, v) in finite {
-            if !v.is_finite() {
-                return Err(invalid(key, v, "must be a finite number"));
-            }
-        }
-        let db = f64::from(e.threshold.min_db());
-        if !db.is_finite() {
-            return Err(invalid("extract.threshold", db, "must be a finite number"));
-        }
-        for (key, n) in [
-            ("extract.min_points", e.min_points),
-            ("extract.max_points", e.max_points),
-        ] {
-            if n == 0 {
-                return Err(invalid(key, 0.0, "must be at least 1"));
-            }
-        }
+        check_extract_and_stop(&self.extract_config(), &self.stop)
+            .map_err(|e| invalid(e.key, e.value, e.reason))?;
         for t in &self.targets {
             if let Some(v) = t.sigma_m.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(invalid(

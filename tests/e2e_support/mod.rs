@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use onesite::daemon::clock::SharedClock;
 use onesite::daemon::config::Config;
-use onesite::daemon::run::RunOptions;
+use onesite::daemon::run::{RunOptions, RunOutcome};
 use onesite::demo::{daemon_config, prepare_site, DemoSite, Speed};
 use onesite_sim::scenario::Scenario;
 use onesite_sim::servers::SimHandles;
@@ -54,6 +54,23 @@ pub async fn start(sc: &Scenario, seed: u64, dir: &Path) -> Rig {
         clock,
         config,
         site,
+    }
+}
+
+impl Rig {
+    /// Runs the daemon on the rig's simulators with `options` (on the paused clock) until the
+    /// session is over or `sim_s` simulated seconds (240 s of wall time at most), then stops
+    /// the simulators.
+    pub async fn run(self, options: RunOptions, sim_s: f64) -> RunOutcome {
+        let cancel = CancellationToken::new();
+        let limit = Limit::new(&cancel, sim_s, 240.0);
+        let outcome =
+            onesite::daemon::run::run(self.config, self.clock, on_paused_clock(options), cancel)
+                .await
+                .expect("the daemon could not run");
+        drop(limit);
+        self.sims.shutdown().await;
+        outcome
     }
 }
 
