@@ -99,17 +99,8 @@ impl CalibrationConfig {
             ("datum.min_heading_spread_deg", d.min_heading_spread_deg),
             ("datum.vertical_prior_sigma_m", d.vertical_prior_sigma_m),
         ];
+        check_ranges(&positive, &finite)?;
         let invalid = |key, value, reason| Err(InvalidSetting { key, value, reason });
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return invalid(key, v, "must be a finite number above 0");
-            }
-        }
-        for (key, v) in finite {
-            if !v.is_finite() {
-                return invalid(key, v, "must be a finite number");
-            }
-        }
         if d.vertical_prior_sigma_m < 0.0 {
             let v = d.vertical_prior_sigma_m;
             return invalid("datum.vertical_prior_sigma_m", v, "must not be negative");
@@ -156,23 +147,36 @@ pub fn check_extract_and_stop(e: &ExtractConfig, l: &StopLimits) -> Result<(), I
         ("stop.max_speed_m_s", l.max_speed_m_s),
         ("stop.status_margin_s", l.status_margin_s),
     ];
-    let invalid = |key, value, reason| Err(InvalidSetting { key, value, reason });
-    for (key, v) in positive {
-        if !(v.is_finite() && v > 0.0) {
-            return invalid(key, v, "must be a finite number above 0");
-        }
-    }
-    for (key, v) in finite {
-        if !v.is_finite() {
-            return invalid(key, v, "must be a finite number");
-        }
-    }
+    check_ranges(&positive, &finite)?;
     for (key, n) in [
         ("extract.min_points", e.min_points),
         ("extract.max_points", e.max_points),
     ] {
         if n == 0 {
-            return invalid(key, 0.0, "must be at least 1");
+            return Err(InvalidSetting {
+                key,
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Each of `positive` finite and above 0, each of `finite` finite.
+fn check_ranges(
+    positive: &[(&'static str, f64)],
+    finite: &[(&'static str, f64)],
+) -> Result<(), InvalidSetting> {
+    let invalid = |key, value, reason| Err(InvalidSetting { key, value, reason });
+    for &(key, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return invalid(key, v, "must be a finite number above 0");
+        }
+    }
+    for &(key, v) in finite {
+        if !v.is_finite() {
+            return invalid(key, v, "must be a finite number");
         }
     }
     Ok(())
