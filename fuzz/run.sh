@@ -41,6 +41,8 @@ for t in "${targets[@]}"; do
     before=$(ls "artifacts/$t" | wc -l)
     case $t in
         rxp_*|scan_*|poslv_stream|poslv_datagram|pos_records|nmea_framer) max_len=16384 ;;
+        # A stop record, site file, survey CSV and the starts of a recording and a POS file.
+        file_stop_record) max_len=65536 ;;
         *) max_len=8192 ;;
     esac
     # The binary built above, run directly: `cargo fuzz run` would rebuild first whenever a
