@@ -184,14 +184,50 @@ fn daemon_config_duplicate_key_is_refused_with_its_line() {
         .find(|(_, l)| l.starts_with('[') && l.contains("pos"))
         .expect("a [pos] table");
     let mut lines: Vec<&str> = text.lines().collect();
-    lines.insert(first + 1, "keepalive-s = 5.0\nkeepalive-s = 6.0");
+    lines.insert(first + 1, "keepalive_s = 5.0\nkeepalive_s = 6.0");
     let e = Config::parse(&lines.join("\n"), Path::new("DIR/onesite.toml"))
         .unwrap_err()
         .to_string();
-    assert!(
-        e.contains("DIR/onesite.toml") && e.contains("duplicate"),
-        "{e}"
-    );
+    // The second `keepalive_s` is on the line after the first, two after the table header.
+    let line = format!("DIR/onesite.toml:{}:", first + 3);
+    assert!(e.contains(&line) && e.contains("duplicate"), "{e}");
+}
+
+#[test]
+fn daemon_config_nan_inf_and_huge_numbers_are_refused_with_their_key() {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml"))
+            .unwrap();
+    let doc: toml::Table = text.parse().unwrap();
+    for (table, key, value) in [
+        ("pos", "keepalive_s", "nan"),
+        ("site", "geofence_radius_m", "inf"),
+        ("site", "geofence_radius_m", "1e300"),
+        ("links", "backoff_first_s", "nan"),
+        ("links", "backoff_max_s", "-inf"),
+        ("deadlines", "scene_drain_s", "1e300"),
+        ("sessions", "min_free_gb", "nan"),
+        ("stop", "settle_s", "inf"),
+    ] {
+        let mut bad = doc.clone();
+        let t = bad
+            .entry(table)
+            .or_insert_with(|| toml::Table::new().into())
+            .as_table_mut()
+            .unwrap();
+        t.insert(key.into(), value.parse::<f64>().unwrap().into());
+        let e = Config::parse(
+            &toml::to_string(&bad).unwrap(),
+            Path::new("DIR/onesite.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        let name = format!("{table}.{key}");
+        assert!(
+            e.contains("DIR/onesite.toml") && e.contains(&name),
+            "{name} = {value}: {e}"
+        );
+    }
 }
 
 #[test]

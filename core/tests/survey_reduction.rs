@@ -302,6 +302,68 @@ fn bad_values_are_typed_errors() {
             ..
         })
     ));
+    // Lengths beyond any total station's range: a huge slant or target height, a horizontal
+    // distance on a sight just off the vertical, a huge instrument height.
+    for (obs, field) in [
+        (
+            Observation::from_deg_slant(0.0, 90.0, 1e300, 0.0),
+            "slant_m",
+        ),
+        (
+            Observation::from_deg_slant(0.0, 90.0, 5.0, -2e5),
+            "target_height_m",
+        ),
+        (
+            Observation {
+                distance: Distance::HorizontalM(3.0),
+                ..Observation::from_deg_slant(0.0, 1e-12, 0.0, 0.0)
+            },
+            "horiz_m / sin(zenith)",
+        ),
+    ] {
+        match setup.reduce(&obs) {
+            Err(SurveyError::TooLong {
+                field: f, max_m, ..
+            }) => {
+                assert_eq!((f, max_m), (field, onesite_core::survey::MAX_LENGTH_M))
+            }
+            other => panic!("{field}: {other:?}"),
+        }
+    }
+    let r = setup.reduce(&Observation::from_deg_slant(1e308, 90.0, 5.0, 0.0));
+    assert!(
+        matches!(
+            r,
+            Err(SurveyError::AngleTooLarge {
+                field: "hz_deg",
+                max_deg: 3600.0,
+                ..
+            })
+        ),
+        "{r:?}"
+    );
+    let r = Setup::new(spec(azimuth(4000.0), 1.5));
+    assert!(
+        matches!(
+            r,
+            Err(SurveyError::AngleTooLarge {
+                field: "backsight_azimuth_deg",
+                ..
+            })
+        ),
+        "{r:?}"
+    );
+    let r = Setup::new(spec(azimuth(0.0), 1e300));
+    assert!(
+        matches!(
+            r,
+            Err(SurveyError::TooLong {
+                field: "instrument_height_m",
+                ..
+            })
+        ),
+        "{r:?}"
+    );
     let over = Setup::new(spec(
         Orientation::BacksightPoint {
             point: Geodetic::from_deg(LAT_DEG, LON_DEG, H_M + 50.0).to_ecef(),

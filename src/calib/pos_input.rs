@@ -396,4 +396,54 @@ mod tests {
         assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
         assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
     }
+
+    #[test]
+    fn navigation_without_group_3_needs_the_week_given() {
+        let mut bytes = Vec::new();
+        for sow in [100.0, 100.5] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        // A Group 3 without a week (0 = unknown on the wire) does not give one either.
+        bytes.extend_from_slice(&g3(0, 18.0));
+        assert_eq!(
+            pos_records_from_bytes(&bytes, None).unwrap_err(),
+            PosInputError::NoWeek
+        );
+        let (rec, stats) = pos_records_from_bytes(&bytes, Some(2400)).unwrap();
+        assert_eq!(stats.week, Some(2400));
+        assert_eq!(rec.nav.len(), 2);
+        assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2400, 100.5));
+    }
+
+    #[test]
+    fn a_frame_with_a_bad_checksum_is_counted_and_costs_only_itself() {
+        let mut bytes = g3(2400, 18.0);
+        let mut frames = Vec::new();
+        for sow in [100.0, 100.5, 101.0] {
+            frames.push(
+                encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap()
+                .to_vec(),
+            );
+        }
+        // The middle frame's first data byte changed: its checksum no longer sums to zero.
+        frames[1][10] ^= 0x40;
+        for f in &frames {
+            bytes.extend_from_slice(f);
+        }
+        let (rec, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        assert_eq!(stats.bad_frames, 1);
+        assert_eq!(stats.frames, 3);
+        let times: Vec<f64> = rec.nav.iter().map(|n| n.time.sow_s()).collect();
+        assert_eq!(times, vec![100.0, 101.0]);
+    }
 }

@@ -689,4 +689,37 @@ mod tests {
         fs::write(&file, b"abc").unwrap();
         assert_eq!(read_regular(&file).unwrap(), b"abc");
     }
+
+    #[test]
+    fn a_record_with_a_duplicate_or_unknown_key_or_of_another_kind_is_refused_with_its_line() {
+        let text = record().to_toml().unwrap();
+        let p = Path::new("stop-002.toml");
+        let dup = text.replacen("stop = 2\n", "stop = 2\nstop = 3\n", 1);
+        assert_ne!(dup, text);
+        let unknown = text.replacen("stop = 2\n", "stop = 2\nstop_number = 2\n", 1);
+        let site = include_str!("../../config/sites/example-depot.toml");
+        for (case, bad, says) in [
+            ("duplicate", dup.as_str(), "duplicate key"),
+            ("unknown", unknown.as_str(), "unknown field `stop_number`"),
+            ("a site file", site, "unknown field `name`"),
+            ("binary", "\u{1}\u{2}RXP", "invalid"),
+        ] {
+            match StopReplay::from_toml_str(bad, p) {
+                Err(e @ SessionReplayError::Parse { .. }) => {
+                    let e = e.to_string();
+                    assert!(e.starts_with("stop-002.toml: "), "{case}: {e}");
+                    assert!(e.contains(says), "{case}: {e}");
+                    assert!(e.contains("line "), "{case}: {e}");
+                }
+                other => panic!("{case}: {other:?}"),
+            }
+        }
+        // Not UTF-8: refused by the reader, naming the file.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("stop-002.toml");
+        fs::write(&file, b"stop = 2\nsite = \"s\xe9.toml\"\n").unwrap();
+        let e = StopReplay::read(&file).unwrap_err();
+        assert!(matches!(e, SessionReplayError::Read { .. }), "{e:?}");
+        assert!(e.to_string().contains(&file.display().to_string()), "{e}");
+    }
 }

@@ -271,4 +271,32 @@ mod tests {
         );
         assert!(GeoidGrid::from_gtx(&bytes[..39]).is_err());
     }
+
+    #[test]
+    fn nan_nodes_are_gaps_and_bad_headers_are_refused_before_the_nodes_are_read() {
+        let (g, _) = plane();
+        let mut bytes = g.to_gtx();
+        bytes[40..44].copy_from_slice(&f32::NAN.to_be_bytes());
+        let holed = GeoidGrid::from_gtx(&bytes).unwrap();
+        assert!(matches!(
+            holed.undulation_m(40.1, 10.1),
+            Err(CrsError::GeoidGridGap { .. })
+        ));
+        // A NaN origin, an infinite spacing, a zero spacing.
+        for (at, v) in [(0, f64::NAN), (16, f64::INFINITY), (24, 0.0)] {
+            let mut b = g.to_gtx();
+            b[at..at + 8].copy_from_slice(&v.to_be_bytes());
+            let e = GeoidGrid::from_gtx(&b).unwrap_err().to_string();
+            assert!(e.contains("is not usable"), "{at}: {e}");
+        }
+        // A header declaring more nodes than any grid has, on a short file.
+        let mut b = g.to_gtx();
+        b[32..36].copy_from_slice(&i32::MAX.to_be_bytes());
+        b[36..40].copy_from_slice(&i32::MAX.to_be_bytes());
+        let e = GeoidGrid::from_gtx(&b).unwrap_err().to_string();
+        assert!(e.contains("need too many bytes"), "{e}");
+        b[32..36].copy_from_slice(&(-3i32).to_be_bytes());
+        let e = GeoidGrid::from_gtx(&b).unwrap_err().to_string();
+        assert!(e.contains("at least 2 of each"), "{e}");
+    }
 }

@@ -26,6 +26,30 @@ pub enum SurveyError {
         /// The value found, m.
         value_m: f64,
     },
+    /// A length or height beyond [`MAX_LENGTH_M`]: no total station measures it, and such a
+    /// number would give a target far off the Earth.
+    #[error(
+        "{field} is {value_m} m, beyond the {max_m} m limit (no total station measures that far)"
+    )]
+    TooLong {
+        /// The field, as named in the files.
+        field: &'static str,
+        /// The value found, m.
+        value_m: f64,
+        /// The limit, m.
+        max_m: f64,
+    },
+    /// An angle beyond its limit: a circle reading or azimuth beyond ten turns, a deflection of
+    /// the vertical beyond 1 deg (the Earth's are under 0.03 deg).
+    #[error("{field} is {value_deg} deg, beyond the ±{max_deg} deg limit")]
+    AngleTooLarge {
+        /// The field, as named in the files.
+        field: &'static str,
+        /// The value found, deg.
+        value_deg: f64,
+        /// The limit, deg.
+        max_deg: f64,
+    },
     /// A zenith angle outside face I.
     #[error(
         "zenith angle {zenith_deg} deg is outside [0, 180] deg (reduce face-II readings to \
@@ -73,10 +97,55 @@ pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, SurveyError
     }
 }
 
+/// The largest distance, instrument or target height, or station height accepted, m: ten times
+/// the longest EDM range to a prism.
+pub const MAX_LENGTH_M: f64 = 100_000.0;
+
 /// `Ok(v)` when finite and not negative.
 pub(crate) fn non_negative(field: &'static str, value_m: f64) -> Result<f64, SurveyError> {
     if finite(field, value_m)? < 0.0 {
         Err(SurveyError::Negative { field, value_m })
+    } else {
+        Ok(value_m)
+    }
+}
+
+/// `Ok(v)` when finite, not negative and at most [`MAX_LENGTH_M`].
+pub(crate) fn length(field: &'static str, value_m: f64) -> Result<f64, SurveyError> {
+    bounded(field, non_negative(field, value_m)?)
+}
+
+/// `Ok(v)` when finite and at most [`MAX_LENGTH_M`] either side of zero.
+pub(crate) fn height(field: &'static str, value_m: f64) -> Result<f64, SurveyError> {
+    bounded(field, finite(field, value_m)?)
+}
+
+/// `Ok(v)` (rad) when finite and at most `max_deg` either side of zero.
+pub(crate) fn angle(field: &'static str, value_rad: f64, max_deg: f64) -> Result<f64, SurveyError> {
+    let value_deg = finite(field, value_rad)?.to_degrees();
+    if value_deg.abs() > max_deg {
+        Err(SurveyError::AngleTooLarge {
+            field,
+            value_deg,
+            max_deg,
+        })
+    } else {
+        Ok(value_rad)
+    }
+}
+
+/// The largest circle reading or azimuth accepted, deg (ten turns).
+pub(crate) const MAX_READING_DEG: f64 = 3600.0;
+/// The largest deflection of the vertical accepted, deg.
+pub(crate) const MAX_DEFLECTION_DEG: f64 = 1.0;
+
+fn bounded(field: &'static str, value_m: f64) -> Result<f64, SurveyError> {
+    if value_m.abs() > MAX_LENGTH_M {
+        Err(SurveyError::TooLong {
+            field,
+            value_m,
+            max_m: MAX_LENGTH_M,
+        })
     } else {
         Ok(value_m)
     }

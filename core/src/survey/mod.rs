@@ -29,7 +29,7 @@
 mod error;
 mod setup;
 
-pub use error::SurveyError;
+pub use error::{SurveyError, MAX_LENGTH_M};
 pub use setup::{r_n_from_a, Deflection, Orientation, Setup, SetupSpec};
 
 /// The distance measured to a target, m.

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::error::{finite, non_negative};
+use super::error::{angle, finite, height, length, MAX_DEFLECTION_DEG, MAX_READING_DEG};
 use super::{Distance, Observation, SurveyError, ARCSEC_PER_RAD};
 use crate::geodesy::{geodetic_to_ecef, r_e_from_n, Ecef, Geodetic};
 use crate::rotation::{wrap_pi, wrap_two_pi};
@@ -107,16 +107,16 @@ impl Setup {
         let st = spec.station;
         finite("lat_deg", st.lat_rad)?;
         finite("lon_deg", st.lon_rad)?;
-        finite("h_m", st.h_m)?;
+        height("h_m", st.h_m)?;
         let lat_deg = st.lat_rad.to_degrees();
         if lat_deg.abs() > 90.0 {
             return Err(SurveyError::LatitudeOutOfRange { lat_deg });
         }
-        non_negative("instrument_height_m", spec.instrument_height_m)?;
-        finite("backsight_hz_deg", spec.backsight_hz_rad)?;
+        length("instrument_height_m", spec.instrument_height_m)?;
+        angle("backsight_hz_deg", spec.backsight_hz_rad, MAX_READING_DEG)?;
         if let Some(d) = &spec.deflection {
-            finite("xi_arcsec", d.xi_rad)?;
-            finite("eta_arcsec", d.eta_rad)?;
+            angle("xi_arcsec", d.xi_rad, MAX_DEFLECTION_DEG)?;
+            angle("eta_arcsec", d.eta_rad, MAX_DEFLECTION_DEG)?;
             if lat_deg.abs() > 90.0 - POLE_MARGIN_DEG {
                 return Err(SurveyError::DeflectionAtPole { lat_deg });
             }
@@ -128,7 +128,7 @@ impl Setup {
             Ecef(station_ecef.0 + r_e_from_a * Vector3::new(0.0, 0.0, -spec.instrument_height_m));
         let backsight_azimuth_a_rad = match spec.orientation {
             Orientation::BacksightAzimuth { azimuth_rad } => {
-                finite("backsight_azimuth_deg", azimuth_rad)?;
+                angle("backsight_azimuth_deg", azimuth_rad, MAX_READING_DEG)?;
                 // The horizontal geodetic direction, projected on the instrument's horizon.
                 let d_n = Vector3::new(azimuth_rad.cos(), azimuth_rad.sin(), 0.0);
                 let d_a = r_n_from_a(st.lat_rad, spec.deflection.as_ref()).transpose() * d_n;
@@ -191,21 +191,23 @@ impl Setup {
     /// Reduces one observation to the ECEF position of the target (the mark under the sighted
     /// point).
     pub fn reduce(&self, obs: &Observation) -> Result<Ecef, SurveyError> {
-        let hz = finite("hz_deg", obs.hz_rad)?;
+        let hz = angle("hz_deg", obs.hz_rad, MAX_READING_DEG)?;
         let z = finite("zenith_deg", obs.zenith_rad)?;
-        let ht = finite("target_height_m", obs.target_height_m)?;
+        let ht = height("target_height_m", obs.target_height_m)?;
         let zenith_deg = z.to_degrees();
         if !(0.0..=180.0).contains(&zenith_deg) {
             return Err(SurveyError::ZenithOutOfRange { zenith_deg });
         }
         let slant_m = match obs.distance {
-            Distance::SlantM(s) => non_negative("slant_m", s)?,
+            Distance::SlantM(s) => length("slant_m", s)?,
             Distance::HorizontalM(d) => {
-                let d = non_negative("horiz_m", d)?;
+                let d = length("horiz_m", d)?;
                 if zenith_deg <= 0.0 || zenith_deg >= 180.0 {
                     return Err(SurveyError::VerticalSightWithHorizontalDistance { zenith_deg });
                 }
-                d / z.sin()
+                // A sight just off the vertical turns a short horizontal distance into a
+                // slant one beyond any instrument's range.
+                length("horiz_m / sin(zenith)", d / z.sin())?
             }
         };
         let azimuth = self.zero_azimuth_rad + hz;

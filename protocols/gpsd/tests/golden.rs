@@ -113,6 +113,17 @@ fn unknown_classes_and_members_are_kept_not_refused() {
     "real_nsec is 1000000000"
 )]
 #[case::pps_missing(r#"{"class":"PPS","real_sec":1}"#, "PPS report refused")]
+#[case::duplicate_member(r#"{"class":"TPV","mode":2,"mode":3}"#, "member \"mode\" twice")]
+#[case::duplicate_class(r#"{"class":"TPV","class":"PPS","mode":3}"#, "member \"class\" twice")]
+#[case::huge_seconds(
+    r#"{"class":"PPS","real_sec":1e300,"real_nsec":0,"clock_sec":1,"clock_nsec":0}"#,
+    "PPS report refused"
+)]
+#[case::seconds_beyond_i64(
+    r#"{"class":"PPS","real_sec":9223372036854775808,"real_nsec":0,"clock_sec":1,"clock_nsec":0}"#,
+    "PPS report refused"
+)]
+#[case::nan_is_not_json(r#"{"class":"TPV","mode":3,"lat":NaN}"#, "not a JSON object")]
 fn refusals_say_what_is_wrong(#[case] wire: &str, #[case] expected: &str) {
     let err = decode_report(wire.as_bytes()).unwrap_err();
     assert!(err.to_string().contains(expected), "{err}");
@@ -161,4 +172,25 @@ fn what_real_gpsd_3_22_sends_decodes() {
         (t.alt_hae_m, t.alt_msl_m, t.eph),
         (Some(210.0), Some(165.0), Some(15.2))
     );
+}
+
+#[test]
+fn non_utf8_bytes_inside_a_line_are_refused() {
+    // A Latin-1 byte inside a string, and one outside any string.
+    for line in [
+        &b"{\"class\":\"ERROR\",\"message\":\"d\xe9p\xf4t\"}"[..],
+        &b"{\"class\":\"TPV\",\"mode\":3\xff}"[..],
+    ] {
+        let err = decode_report(line).unwrap_err();
+        assert!(err.to_string().contains("not a JSON object"), "{err}");
+    }
+}
+
+#[test]
+fn pps_seconds_whose_nanoseconds_overflow_give_no_time() {
+    let wire = r#"{"class":"PPS","real_sec":9223372036854775807,"real_nsec":0,"clock_sec":-9223372036854775808,"clock_nsec":5}"#;
+    let Report::Pps(p) = decode_report(wire.as_bytes()).unwrap() else {
+        panic!("not a PPS")
+    };
+    assert_eq!((p.real_unix_ns(), p.clock_unix_ns()), (None, None));
 }

@@ -132,6 +132,11 @@ fn cat(parts: &[&str]) -> Vec<u8> {
     vec![Out::Err(FrameError::InvalidByte { byte: 0x07, offset: 9, dropped: 10 }), line(ZDA)],
     FramerStats { lines: 1, rejected_bytes: 10, invalid_byte: 1, ..Default::default() }
 )]
+#[case::non_ascii_byte_inside_line(
+    [&b"$GPZDA,08\xc3\xa9"[..], ZDA.as_bytes(), b"\r\n"].concat(),
+    vec![Out::Err(FrameError::InvalidByte { byte: 0xc3, offset: 9, dropped: 10 }), line(ZDA)],
+    FramerStats { lines: 1, rejected_bytes: 10, invalid_byte: 1, garbage_bytes: 1, ..Default::default() }
+)]
 #[case::truncated_at_eof(
     cat(&[ZDA, "\r\n", "$GPGGA,0927"]),
     vec![line(ZDA), Out::Err(FrameError::TruncatedAtEof { len: 11 })],

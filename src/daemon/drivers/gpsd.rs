@@ -217,3 +217,69 @@ async fn hold(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+    use std::time::Duration;
+
+    use super::*;
+    use crate::daemon::clock::SystemClock;
+
+    /// A gpsd of another protocol major ends the connection with its versions named, before
+    /// any of its reports is used.
+    #[tokio::test]
+    async fn a_gpsd_of_another_protocol_major_ends_the_connection() {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let address = listener.local_addr().unwrap();
+        let server = tokio::spawn(async move {
+            let (mut peer, _) = listener.accept().await.unwrap();
+            let mut watch = [0u8; 256];
+            let _ = peer.read(&mut watch).await.unwrap();
+            let lines = concat!(
+                r#"{"class":"VERSION","release":"4.0","rev":"4.0","proto_major":4,"proto_minor":0}"#,
+                "\r\n",
+                r#"{"class":"PPS","device":"/dev/pps0","real_sec":1330212592,"real_nsec":0,"clock_sec":1330212592,"clock_nsec":92385,"precision":-20}"#,
+                "\r\n",
+            );
+            peer.write_all(lines.as_bytes()).await.unwrap();
+            // Held open: the client, not the peer, must end the connection.
+            let mut rest = Vec::new();
+            let _ = peer.read_to_end(&mut rest).await;
+        });
+        let (tx, mut rx) = mpsc::channel(64);
+        let cancel = CancellationToken::new();
+        let client = tokio::spawn(run(
+            address,
+            None,
+            LinkConfig::default(),
+            Arc::new(SystemClock),
+            tx,
+            cancel.clone(),
+            LinkMeter::default(),
+        ));
+        let mut ups = 0;
+        let why = loop {
+            let event = tokio::time::timeout(Duration::from_secs(10), rx.recv())
+                .await
+                .expect("a link event within 10 s")
+                .expect("the client runs");
+            match event {
+                GpsdEvent::Link(l) if l.up => ups += 1,
+                GpsdEvent::Link(l) => break l.what,
+                GpsdEvent::Pps { .. } | GpsdEvent::Fix { .. } => {
+                    panic!("a report of an incompatible gpsd was used: {event:?}")
+                }
+                GpsdEvent::Raw { .. } | GpsdEvent::Rejected(_) => {}
+            }
+        };
+        cancel.cancel();
+        client.await.unwrap();
+        server.abort();
+        assert_eq!(ups, 1);
+        assert!(
+            why.contains("gpsd 4.0 speaks protocol 4.0, this daemon speaks 3.x"),
+            "{why}"
+        );
+    }
+}
