@@ -51,7 +51,8 @@ pub enum GpsdEvent {
         /// Host receive time, ns.
         host_ns: i64,
     },
-    /// Lines lost so far on this connection (framing and decoding).
+    /// Lines lost so far on this connection (framing and decoding, and `PPS` reports whose
+    /// times overflow).
     Rejected(u64),
     /// The connection came up or went down.
     Link(LinkChange),
@@ -139,6 +140,9 @@ async fn hold(
     let mut decoder = ReportDecoder::new();
     let mut buf = BytesMut::with_capacity(16 * 1024);
     let mut rejected = 0;
+    // PPS reports whose times overflow i64 ns: decoded, but no edge; counted with the lines
+    // the decoder refused.
+    let mut unusable_pps = 0;
     loop {
         let n = tokio::select! {
             () = cancel.cancelled() => return valid.end("stopped"),
@@ -189,7 +193,10 @@ async fn hold(
                             edge_host_ns,
                         }
                     }
-                    _ => continue,
+                    _ => {
+                        unusable_pps += 1;
+                        continue;
+                    }
                 },
                 Report::Tpv(t) => {
                     valid.saw(host_ns);
@@ -210,7 +217,7 @@ async fn hold(
                 return valid.end("stopped");
             }
         }
-        let now_rejected = decoder.stats().rejected();
+        let now_rejected = decoder.stats().rejected() + unusable_pps;
         if now_rejected != rejected {
             rejected = now_rejected;
             let _ = tx.send(GpsdEvent::Rejected(rejected)).await;
@@ -281,5 +288,73 @@ mod tests {
             why.contains("gpsd 4.0 speaks protocol 4.0, this daemon speaks 3.x"),
             "{why}"
         );
+    }
+
+    /// A `PPS` whose seconds overflow i64 ns gives no edge and is counted; the next one is
+    /// used.
+    #[tokio::test]
+    async fn a_pps_whose_time_overflows_is_counted_and_the_next_is_used() {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let address = listener.local_addr().unwrap();
+        let server = tokio::spawn(async move {
+            let (mut peer, _) = listener.accept().await.unwrap();
+            let mut watch = [0u8; 256];
+            let _ = peer.read(&mut watch).await.unwrap();
+            let lines = concat!(
+                r#"{"class":"VERSION","release":"3.22","rev":"3.22","proto_major":3,"proto_minor":14}"#,
+                "\r\n",
+                r#"{"class":"PPS","real_sec":9223372036854775807,"real_nsec":0,"clock_sec":1,"clock_nsec":0}"#,
+                "\r\n",
+                r#"{"class":"PPS","real_sec":1330212593,"real_nsec":0,"clock_sec":1330212593,"clock_nsec":1000}"#,
+                "\r\n",
+            );
+            peer.write_all(lines.as_bytes()).await.unwrap();
+            let mut rest = Vec::new();
+            let _ = peer.read_to_end(&mut rest).await;
+        });
+        let (tx, mut rx) = mpsc::channel(64);
+        let cancel = CancellationToken::new();
+        let client = tokio::spawn(run(
+            address,
+            None,
+            LinkConfig::default(),
+            Arc::new(SystemClock),
+            tx,
+            cancel.clone(),
+            LinkMeter::default(),
+        ));
+        let mut rejected = 0;
+        let edge = loop {
+            let event = tokio::time::timeout(Duration::from_secs(10), rx.recv())
+                .await
+                .expect("an edge within 10 s")
+                .expect("the client runs");
+            match event {
+                GpsdEvent::Pps {
+                    utc_unix_ns,
+                    edge_host_ns,
+                } => break (utc_unix_ns, edge_host_ns),
+                GpsdEvent::Rejected(n) => rejected = n,
+                GpsdEvent::Link(l) if !l.up => panic!("link down: {}", l.what),
+                _ => {}
+            }
+        };
+        // The counts go out after each read's lines: wait for the one after the edge if the
+        // edge came first.
+        if rejected == 0 {
+            while let Ok(Some(event)) =
+                tokio::time::timeout(Duration::from_secs(10), rx.recv()).await
+            {
+                if let GpsdEvent::Rejected(n) = event {
+                    rejected = n;
+                    break;
+                }
+            }
+        }
+        cancel.cancel();
+        client.await.unwrap();
+        server.abort();
+        assert_eq!(edge, (1_330_212_593_000_000_000, 1_330_212_593_000_001_000));
+        assert_eq!(rejected, 1);
     }
 }
