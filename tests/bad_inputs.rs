@@ -231,6 +231,42 @@ fn daemon_config_nan_inf_and_huge_numbers_are_refused_with_their_key() {
 }
 
 #[test]
+fn daemon_config_scanner_limits_no_scanner_can_have_are_refused_with_their_name() {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml"))
+            .unwrap();
+    let doc: toml::Table = text.parse().unwrap();
+    // Before this check, a NaN or reversed step limit passed and `plan_window` panicked
+    // (`f64::clamp`) at the first coarse detection.
+    for (key, value, name) in [
+        ("theta_step_deg", "[0.0024, nan]", "theta_step_deg"),
+        ("phi_step_deg", "[0.5, 0.0024]", "phi_step_deg"),
+        ("line_field_deg", "[130.0, 30.0]", "line_field_deg"),
+        ("line_rate_min_hz", "inf", "line_rate_min_hz"),
+        ("head_rate_max_deg_s", "0.0", "head_rate_max_deg_s"),
+    ] {
+        let mut bad = doc.clone();
+        let mut limits = bad["scanner"]["limits"].as_table().unwrap().clone();
+        let v: toml::Value = format!("v = {value}").parse::<toml::Table>().unwrap()["v"].clone();
+        limits.insert(key.into(), v);
+        bad["scanner"]
+            .as_table_mut()
+            .unwrap()
+            .insert("limits".into(), limits.into());
+        let e = Config::parse(
+            &toml::to_string(&bad).unwrap(),
+            Path::new("DIR/onesite.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("DIR/onesite.toml") && e.contains(&format!("scanner.limits.{name}")),
+            "{key} = {value}: {e}"
+        );
+    }
+}
+
+#[test]
 fn scan_decoder_given_a_pos_capture_yields_nothing_and_counts_the_garbage() {
     let mut bytes = Vec::new();
     for _ in 0..50 {

@@ -459,3 +459,20 @@ fn headless_chromium_shows_the_plots() {
     );
     assert!(arrow >= 20, "{arrow} arrow pixels");
 }
+
+#[test]
+fn stop_times_at_the_i64_extremes_are_shown_not_an_overflow() {
+    let f = fixture();
+    let mut file = CalibrationFile::read(&f.cal).unwrap();
+    // `[inputs]` is not checked against itself: a hand-edited file can hold any times.
+    let stop = file
+        .inputs
+        .stops
+        .first_mut()
+        .expect("the fixture records its stop");
+    stop.start_gps_ns = i64::MIN;
+    stop.end_gps_ns = i64::MAX;
+    let html = render(&Report::new(&file, "cal.toml"));
+    // 2^64 - 1 ns.
+    assert!(html.contains("18446744073.710"), "{html}");
+}

@@ -34,6 +34,8 @@ struct Scenario {
     false_pulses: Vec<(usize, f64)>,
     /// No pulse after this many seconds from the start.
     pps_until_s: f64,
+    /// `units` packets: (seconds from the start, tick length s).
+    units: Vec<(f64, f64)>,
     seed: u64,
 }
 
@@ -50,6 +52,7 @@ impl Default for Scenario {
             missing: Vec::new(),
             false_pulses: Vec::new(),
             pps_until_s: f64::INFINITY,
+            units: Vec::new(),
             seed: 7,
         }
     }
@@ -65,6 +68,8 @@ enum Event {
         pps_ms: u32,
         is_false: bool,
     },
+    /// A `units` packet giving this tick length, s.
+    Units(f64),
 }
 
 struct Outcome {
@@ -140,6 +145,9 @@ impl Scenario {
             }
             k += 1;
         }
+        for &(at, unit) in &self.units {
+            events.push((at, Event::Units(unit)));
+        }
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
 
         let mut tagger = TimeTagger::new(
@@ -160,6 +168,7 @@ impl Scenario {
                     pps_ms,
                     is_false,
                 } => verdicts.push((is_false, tagger.on_pps_ms(systime, pps_ms.into()))),
+                Event::Units(unit) => tagger.set_time_unit(unit),
             }
         }
         Outcome {
@@ -323,6 +332,37 @@ fn pps_loss_holds_over_then_drops_time() {
     assert!(unlocked_after
         .iter()
         .all(|(_, t)| t.lock == LockState::Unlocked && t.gps.is_none()));
+}
+
+#[test]
+fn a_units_packet_with_a_zero_or_nan_tick_is_ignored_and_pps_loss_still_drops_time() {
+    // Before the check a zero unit made every echo's age 0: locked forever after the PPS
+    // stopped.
+    let out = Scenario {
+        duration_s: 20.0,
+        pps_until_s: 4.0,
+        units: vec![
+            (2.0, 0.0),
+            (3.0, f64::NAN),
+            (5.0, 1e-300),
+            (6.0, TIME_UNIT_S),
+        ],
+        seed: 14,
+        ..Scenario::default()
+    }
+    .run();
+    assert_eq!(out.tagger.clock().stats().bad_time_units, 3);
+    assert_eq!(out.tagger.time_unit_s(), TIME_UNIT_S);
+    let (w, n) = worst(&out, LockState::Locked);
+    assert!(n > 100 && w < 1_000, "worst locked error {w} ns over {n}");
+    let late = out
+        .points
+        .iter()
+        .filter(|(truth, _)| *truth > (342_650.3e9 as i64) + 15 * NS_PER_S);
+    assert!(late
+        .clone()
+        .all(|(_, t)| t.lock == LockState::Unlocked && t.gps.is_none()));
+    assert!(late.count() > 1000);
 }
 
 #[test]

@@ -190,6 +190,55 @@ impl ScannerLimits {
         }
     }
 
+    /// The first limit that cannot be a scanner's: its name (as in `[scanner.limits]`), value
+    /// and why. Every number must be finite and above 0, each pair in order, the lowest line
+    /// rate at most the highest, and the finest zenith step the line rate allows
+    /// ([`Self::theta_step_min_deg`]) at most the coarsest.
+    pub fn invalid(&self) -> Option<(&'static str, String, &'static str)> {
+        let pairs = [
+            ("line_field_deg", self.line_field_deg),
+            ("theta_step_deg", self.theta_step_deg),
+            ("phi_step_deg", self.phi_step_deg),
+        ];
+        for (name, [lo, hi]) in pairs {
+            if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi) {
+                return Some((
+                    name,
+                    format!("[{lo}, {hi}]"),
+                    "must be two finite numbers, at least 0, the first below the second",
+                ));
+            }
+        }
+        for (name, v) in [
+            ("line_rate_max_hz", self.line_rate_max_hz),
+            ("line_rate_min_hz", self.line_rate_min_hz),
+            ("head_rate_max_deg_s", self.head_rate_max_deg_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Some((name, v.to_string(), "must be a finite number above 0"));
+            }
+        }
+        if self.line_rate_min_hz > self.line_rate_max_hz {
+            return Some((
+                "line_rate_min_hz",
+                self.line_rate_min_hz.to_string(),
+                "must be at most line_rate_max_hz",
+            ));
+        }
+        let finest = self.theta_step_min_deg();
+        if finest.is_nan() || finest > self.theta_step_deg[1] {
+            return Some((
+                "theta_step_deg",
+                format!(
+                    "{:?} (finest at this measurement and line rate: {finest} deg)",
+                    self.theta_step_deg
+                ),
+                "the finest zenith step the lowest line rate allows is above the coarsest",
+            ));
+        }
+        None
+    }
+
     /// Whether the scanner can scan `p`: finite angles, steps within the limits, the zenith
     /// range inside the line field, an azimuth range of at most one turn.
     pub fn check(&self, p: &ScanPattern) -> Result<(), PatternError> {

@@ -146,9 +146,13 @@ pub fn plan_window(
     let n = f64::from(config.min_points.max(1));
     let step = (disc * (std::f64::consts::PI * incidence.cos() / n).sqrt()).to_degrees();
     let [theta_step_lo, theta_step_hi] = [limits.theta_step_min_deg(), limits.theta_step_deg[1]];
-    let theta_step = step.clamp(theta_step_lo, theta_step_hi);
+    // max then min, not clamp: clamp panics on a NaN bound or bounds in the wrong order, and
+    // the limits come from a file (the configuration refuses such limits too).
+    let theta_step = step.max(theta_step_lo).min(theta_step_hi);
     let sin_theta = theta.sin().max(1e-3);
-    let phi_step = (theta_step / sin_theta).clamp(limits.phi_step_deg[0], limits.phi_step_deg[1]);
+    let phi_step = (theta_step / sin_theta)
+        .max(limits.phi_step_deg[0])
+        .min(limits.phi_step_deg[1]);
     // The coarse sampling bounds the centre's error from below: a disc sampled by n points at
     // the coarse spacing has its centroid off by about spacing / sqrt(12 n) per axis.
     let spacing = coarse.theta_step_deg.max(coarse.phi_step_deg).to_radians() * range;
@@ -366,5 +370,30 @@ mod tests {
         let (w, errors) = plan_windows(&[d], &coarse(), &config, &limits, 0.0);
         assert!(w.is_empty());
         assert!(matches!(errors[0], WindowError::BadDetection { .. }));
+    }
+
+    #[test]
+    fn limits_no_scanner_has_give_an_error_or_a_window_never_a_panic() {
+        let config = FineScanConfig::default();
+        let bad = [
+            ScannerLimits {
+                theta_step_deg: [0.0024, f64::NAN],
+                ..ScannerLimits::default()
+            },
+            ScannerLimits {
+                phi_step_deg: [0.5, 0.0024],
+                ..ScannerLimits::default()
+            },
+            ScannerLimits {
+                measurement_rate_hz: 1.0,
+                ..ScannerLimits::default()
+            },
+        ];
+        for limits in bad {
+            assert!(limits.invalid().is_some(), "{limits:?}");
+            // Reached only if a caller skipped the check: still no panic.
+            let _ = plan_window(&at("A", 10.0, 90.0, 0.0), &coarse(), &config, &limits);
+        }
+        assert_eq!(ScannerLimits::default().invalid(), None);
     }
 }

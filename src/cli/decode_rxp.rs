@@ -340,6 +340,13 @@ impl Run {
             "pps records {} pulses accepted {} duplicates {} rejected {} reanchored {} drift {drift}",
             t.pps_records, c.accepted, c.duplicates, c.rejected, c.reanchored
         )?;
+        if c.bad_time_units > 0 {
+            writeln!(
+                out,
+                "units packets with a time unit no scanner has (ignored): {}",
+                c.bad_time_units
+            )?;
+        }
         if c.out_of_range > 0 || decoder.gps_out_of_range() > 0 {
             writeln!(
                 out,

@@ -68,6 +68,18 @@ pub enum ConfigError {
         /// Why.
         source: onesite_acquisition::PatternError,
     },
+    /// A scanner limit no scanner can have (NaN, bounds out of order...).
+    #[error("{path}: `scanner.limits.{name}` = {value} cannot be a scanner's: {reason}")]
+    Limit {
+        /// The file.
+        path: PathBuf,
+        /// The limit's name inside `[scanner.limits]`.
+        name: &'static str,
+        /// Its value as found.
+        value: String,
+        /// Why.
+        reason: &'static str,
+    },
     /// A key that another setting requires is absent.
     #[error("{path}: `{key}` is missing: {reason}")]
     Missing {
@@ -645,6 +657,14 @@ impl Config {
             ));
         }
         let limits = self.scanner.limits();
+        if let Some((name, value, reason)) = limits.invalid() {
+            return Err(ConfigError::Limit {
+                path: path.to_owned(),
+                name,
+                value,
+                reason,
+            });
+        }
         for (key, p) in [
             ("scanner.panorama", &self.scanner.panorama),
             ("scanner.coarse", &self.scanner.coarse),

@@ -58,6 +58,8 @@ struct Interval {
     axis: Vector3<f64>,
     /// Its angle, rad.
     angle: f64,
+    /// The records are further apart than the gap limit: no pose inside.
+    gap: bool,
 }
 
 /// A POS trajectory: time-ordered records with their ECEF position and `r_e_from_v`.
@@ -134,6 +136,8 @@ impl Trajectory {
 
     fn interval(&self, i: usize) -> Interval {
         let (t0, t1) = (self.times_ns[i], self.times_ns[i + 1]);
+        // In i128: two records of a hostile recording can be more than i64::MAX ns apart.
+        let dt_ns = i128::from(t1) - i128::from(t0);
         let q0 = self.q_e_from_v[i];
         let rel = q0.inverse() * self.q_e_from_v[i + 1];
         let (axis, angle) = rel
@@ -142,12 +146,13 @@ impl Trajectory {
         Interval {
             i,
             t0_ns: t0,
-            inv_dt_per_ns: 1.0 / (t1 - t0) as f64,
+            inv_dt_per_ns: 1.0 / dt_ns as f64,
             p0: self.p_e_m[i],
             dp: self.p_e_m[i + 1] - self.p_e_m[i],
             q0,
             axis,
             angle,
+            gap: dt_ns > i128::from(self.max_gap_ns),
         }
     }
 
@@ -177,7 +182,7 @@ impl Trajectory {
                 iv
             }
         };
-        if self.times_ns[iv.i + 1] - iv.t0_ns > self.max_gap_ns {
+        if iv.gap {
             return None;
         }
         let s = (t_ns - iv.t0_ns) as f64 * iv.inv_dt_per_ns;
@@ -259,5 +264,15 @@ mod tests {
             Trajectory::from_nav(&nav[..1], 0.1).unwrap_err(),
             TrajectoryError::TooFewRecords { records: 1 }
         );
+    }
+
+    #[test]
+    fn records_further_apart_than_i64_ns_give_no_pose_not_an_overflow() {
+        let mut nav = [rec(10.0, 48.0, 10.0), rec(10.0, 48.0, 10.0)];
+        nav[0].time = GpsTime::from_ns(-5_000_000_000_000_000_000);
+        nav[1].time = GpsTime::from_ns(5_000_000_000_000_000_000);
+        let mut tr = Trajectory::from_nav(&nav, 0.1).unwrap();
+        assert!(tr.pose_at(GpsTime::from_ns(0)).is_none());
+        assert!(tr.pose_at(nav[1].time).is_none());
     }
 }

@@ -487,7 +487,11 @@ pub fn inputs(r: &Report<'_>) -> String {
                     Cell::text(g0),
                     Cell::text(g1),
                     Cell::text(u0),
-                    Cell::num((s.end_gps_ns - s.start_gps_ns) as f64 * 1e-9, 3),
+                    // In i128: the file's numbers are not checked against each other.
+                    Cell::num(
+                        (i128::from(s.end_gps_ns) - i128::from(s.start_gps_ns)) as f64 * 1e-9,
+                        3,
+                    ),
                     Cell::Num(s.nav_records.to_string()),
                     Cell::Num(s.echoes_seen.to_string()),
                     Cell::Num(s.echoes_kept.to_string()),

@@ -139,7 +139,14 @@ pub struct ClockStats {
     /// Pulses rejected because their label was out of range ([`Rejection::LabelOutOfRange`];
     /// also counted in `rejected`).
     pub out_of_range: u64,
+    /// `units` packets whose time unit no scanner has (not finite, or outside
+    /// [`TIME_UNIT_RANGE_S`]); the previous unit is kept.
+    pub bad_time_units: u64,
 }
+
+/// The tick lengths a `units` packet may give, s (the VZ-400's is tens of ns; a zero or
+/// subnormal unit would make every echo's age 0 and so locked forever).
+pub const TIME_UNIT_RANGE_S: std::ops::RangeInclusive<f64> = 1e-12..=1e-3;
 
 /// The PPS clock model (pure: time comes only from its inputs).
 #[derive(Debug, Clone)]
@@ -179,9 +186,16 @@ impl ClockModel {
         }
     }
 
-    /// Replaces the nominal tick length (when the `units` packet is read), s.
-    pub fn set_time_unit(&mut self, time_unit_s: f64) {
+    /// Replaces the nominal tick length (when the `units` packet is read), s; a length outside
+    /// [`TIME_UNIT_RANGE_S`] is counted in [`ClockStats::bad_time_units`] and ignored. Whether
+    /// it was taken.
+    pub fn set_time_unit(&mut self, time_unit_s: f64) -> bool {
+        if !TIME_UNIT_RANGE_S.contains(&time_unit_s) {
+            self.stats.bad_time_units += 1;
+            return false;
+        }
         self.nominal_ns_per_fine = time_unit_s * 1e9 / FINE_PER_TICK as f64;
+        true
     }
 
     /// Counters so far.

@@ -63,10 +63,12 @@ impl TimeTagger {
         }
     }
 
-    /// Sets the nominal tick length when the stream's `units` packet is read, s.
+    /// Sets the nominal tick length when the stream's `units` packet is read, s; one no
+    /// scanner has is counted and ignored ([`clock::ClockModel::set_time_unit`]).
     pub fn set_time_unit(&mut self, time_unit_s: f64) {
-        self.time_unit_s = time_unit_s;
-        self.clock.set_time_unit(time_unit_s);
+        if self.clock.set_time_unit(time_unit_s) {
+            self.time_unit_s = time_unit_s;
+        }
     }
 
     /// Nominal tick length, s.

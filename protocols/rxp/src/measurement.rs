@@ -115,7 +115,7 @@ impl Echo {
 
 /// Unwraps a 32-bit counter into a monotonic 64-bit one, assuming successive values are less
 /// than 2^31 ticks apart (about 276 s at the samples' 7.77 MHz). Steps backwards of less than
-/// 2^31 are kept as such (not a wrap).
+/// 2^31 are kept as such (not a wrap). Restarts from the raw value rather than overflow.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Unwrap32 {
     last: Option<i64>,
@@ -131,7 +131,11 @@ impl Unwrap32 {
     pub fn unwrap(&mut self, ticks: u32) -> i64 {
         let value = match self.last {
             None => i64::from(ticks),
-            Some(last) => last + i64::from(ticks.wrapping_sub(last as u32) as i32),
+            // After about 2^32 forward steps of up to 2^31 ticks the sum would leave i64: it
+            // restarts from the raw value instead (no stream of the scanner's lasts that long).
+            Some(last) => last
+                .checked_add(i64::from(ticks.wrapping_sub(last as u32) as i32))
+                .unwrap_or(i64::from(ticks)),
         };
         self.last = Some(value);
         value
@@ -186,6 +190,16 @@ mod tests {
         assert_eq!(u.unwrap(0x0000_0010), 0x1_0000_0010);
         assert_eq!(u.unwrap(0xFFFF_FFFF), 0xFFFF_FFFF);
         assert_eq!(u.unwrap(0x8000_0000), 0x8000_0000);
+    }
+
+    #[test]
+    fn unwrap32_restarts_instead_of_overflowing() {
+        // As after 2^32 forward steps of 2^31 - 1 ticks (about 4.3e9 shots).
+        let near = i64::MAX - 10;
+        let mut u = Unwrap32 { last: Some(near) };
+        let ticks = (near as u32).wrapping_add(0x7FFF_FFFF);
+        assert_eq!(u.unwrap(ticks), i64::from(ticks));
+        assert_eq!(u.unwrap(ticks.wrapping_add(5)), i64::from(ticks) + 5);
     }
 
     #[test]

@@ -309,7 +309,8 @@ fn transport(link: DataLink, frame: &[u8]) -> Option<Transport<'_>> {
     match proto {
         17 => {
             let len = usize::from(port(4)?);
-            let data = payload.get(8..len.clamp(8, payload.len()))?;
+            // max then min: clamp panics when a short datagram puts its bounds out of order.
+            let data = payload.get(8..len.max(8).min(payload.len()))?;
             Some(Transport::Udp {
                 flow: flow(port(0)?, port(2)?),
                 payload: data,
@@ -328,5 +329,36 @@ fn transport(link: DataLink, frame: &[u8]) -> Option<Transport<'_>> {
             })
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A raw IPv4 packet of 20 header bytes and `udp` as its UDP part.
+    fn raw_ipv4_udp(udp: &[u8]) -> Vec<u8> {
+        let total = (20 + udp.len()) as u16;
+        let mut ip = vec![
+            0x45, 0, 0, 0, 0, 0, 0, 0, 64, 17, 0, 0, 127, 0, 0, 1, 127, 0, 0, 1,
+        ];
+        ip[2..4].copy_from_slice(&total.to_be_bytes());
+        ip.extend_from_slice(udp);
+        ip
+    }
+
+    #[test]
+    fn a_udp_part_shorter_than_its_header_is_skipped_not_a_panic() {
+        // Six bytes of UDP (ports and length, no checksum): before, `clamp(8, 6)` panicked.
+        let short = raw_ipv4_udp(&[0x15, 0xb3, 0x15, 0xb4, 0, 6]);
+        assert!(transport(DataLink::RAW, &short).is_none());
+        let whole = raw_ipv4_udp(&[0x15, 0xb3, 0x15, 0xb4, 0, 12, 0, 0, b'$', b'G', b'R', b'P']);
+        match transport(DataLink::RAW, &whole) {
+            Some(Transport::Udp { flow, payload }) => {
+                assert_eq!(flow, "127.0.0.1:5555 > 127.0.0.1:5556");
+                assert_eq!(payload, b"$GRP");
+            }
+            _ => panic!("the datagram is not read"),
+        }
     }
 }
