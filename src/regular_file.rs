@@ -63,7 +63,18 @@ pub fn read(path: &Path, max_bytes: u64, what: &str) -> io::Result<Vec<u8>> {
     if len > max_bytes {
         return Err(too_large(&format!("{len} bytes")));
     }
-    let mut bytes = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
+    // Reserved fallibly: the length is the file system's word (a sparse file can claim
+    // exabytes), and a failed allocation must be an error, not an abort.
+    let mut bytes = Vec::new();
+    let reserve = usize::try_from(len)
+        .map_err(|_| ())
+        .and_then(|n| bytes.try_reserve_exact(n).map_err(|_| ()));
+    if reserve.is_err() {
+        return Err(io::Error::new(
+            io::ErrorKind::OutOfMemory,
+            format!("{len} bytes: more than this computer can hold in memory"),
+        ));
+    }
     file.take(max_bytes.saturating_add(1))
         .read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max_bytes {
@@ -85,6 +96,36 @@ pub fn read_text(path: &Path, what: &str) -> io::Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sparse_file_claiming_more_than_memory_is_an_error_not_an_abort() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pos.bin");
+        let file = File::create(&path).unwrap();
+        // Holes only (no disk block is used): 4 EiB where the file system takes it, else
+        // 8 TiB (ext4's limit is 16 TiB). With the kernel's heuristic overcommit no allocator
+        // gives either on a machine of this size; with overcommit always on, 8 TiB might be
+        // given, and then read.
+        let always_overcommit = std::fs::read_to_string("/proc/sys/vm/overcommit_memory")
+            .is_ok_and(|v| v.trim() == "1");
+        let len = match [1u64 << 62, 1 << 43]
+            .into_iter()
+            .find(|&n| file.set_len(n).is_ok())
+        {
+            Some(n) if n == 1 << 62 || !always_overcommit => n,
+            Some(_) => {
+                eprintln!("skipping: overcommit is always on and the file system caps at 8 TiB");
+                return;
+            }
+            None => {
+                eprintln!("skipping: this file system takes no sparse file of 8 TiB");
+                return;
+            }
+        };
+        let e = read(&path, u64::MAX, "POS recording").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::OutOfMemory);
+        assert!(e.to_string().contains(&format!("{len} bytes")), "{e}");
+    }
 
     #[test]
     fn folders_devices_and_fifos_are_refused_before_they_are_read() {

@@ -148,7 +148,12 @@ pub fn pos_records_from_bytes(
                         roll_rad: n.roll_deg?.to_radians(),
                         pitch_rad: n.pitch_deg?.to_radians(),
                         heading_rad: n.heading_deg?.to_radians(),
-                        speed_m_s: f64::from(n.speed_m_s.unwrap_or(0.0)),
+                        // Not available (or NaN): unknown, so not proof of standing still;
+                        // infinite, as the daemon's stop detector takes it.
+                        speed_m_s: n
+                            .speed_m_s
+                            .filter(|v| v.is_finite())
+                            .map_or(f64::INFINITY, f64::from),
                         alignment: n.alignment_status.unwrap_or(u8::MAX),
                     })
                 })();
@@ -445,5 +450,24 @@ mod tests {
         assert_eq!(stats.frames, 3);
         let times: Vec<f64> = rec.nav.iter().map(|n| n.time.sow_s()).collect();
         assert_eq!(times, vec![100.0, 101.0]);
+    }
+
+    #[test]
+    fn a_speed_not_available_or_nan_is_not_taken_as_standing_still() {
+        let mut bytes = g3(2400, 18.0);
+        for (sow, speed) in [(100.0, Some(0.01)), (100.5, None), (101.0, Some(f32::NAN))] {
+            let n = NavSolution {
+                speed_m_s: speed,
+                ..nav()
+            };
+            bytes.extend_from_slice(
+                &encode_group(&Group::NavSolution(n), &td(sow, TimeBase::GpsSecondsOfWeek))
+                    .unwrap(),
+            );
+        }
+        let (rec, _) = pos_records_from_bytes(&bytes, None).unwrap();
+        let speeds: Vec<f64> = rec.nav.iter().map(|n| n.speed_m_s).collect();
+        assert_eq!(speeds[0], f64::from(0.01f32));
+        assert_eq!(&speeds[1..], &[f64::INFINITY, f64::INFINITY]);
     }
 }

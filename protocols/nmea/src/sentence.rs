@@ -211,6 +211,27 @@ pub enum ParseError {
     },
 }
 
+/// The UTC time field (the first after the address in ZDA, GGA and RMC) must be empty or
+/// `hhmmss` with an optional fraction. The `nmea` crate reads the seconds as a float, so
+/// `1234nan` would pass its `sec >= 60` check and be taken as 12:34:00.
+fn check_time_field(line: &str, kind: SentenceKind) -> Result<(), ParseError> {
+    let field = line.split(',').nth(1).unwrap_or("");
+    let field = field.split('*').next().unwrap_or("");
+    if field.is_empty() {
+        return Ok(());
+    }
+    let (whole, fraction) = field.split_once('.').unwrap_or((field, "0"));
+    let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());
+    if whole.len() == 6 && digits(whole) && digits(fraction) {
+        Ok(())
+    } else {
+        Err(ParseError::Malformed {
+            kind,
+            detail: format!("time field `{field}` is not hhmmss with an optional fraction"),
+        })
+    }
+}
+
 /// Parses one line (start character through checksum, no terminator).
 ///
 /// Returns `Ok(None)` for any sentence other than ZDA, GGA or RMC (including proprietary
@@ -224,6 +245,7 @@ pub fn parse_time_sentence(line: &str) -> Result<Option<TimeSentence>, ParseErro
         kind,
         detail: e.to_string(),
     };
+    check_time_field(line, kind)?;
     let parsed = nmea::parse_str(line).map_err(malformed)?;
     let sentence = match parsed {
         nmea::ParseResult::ZDA(z) => {

@@ -384,6 +384,42 @@ fn malformed_time_field_is_malformed() {
     ));
 }
 
+/// The nmea crate reads the seconds as a float: `nan`, `inf` or an exponent in the time field
+/// would pass its range check (NaN compares false) and be taken as a whole minute.
+#[test]
+fn non_numeric_seconds_in_the_time_field_are_malformed() {
+    for (body, kind) in [
+        ("GPZDA,1234nan,17,12,2026,00,00", SentenceKind::Zda),
+        ("GPZDA,1234inf,17,12,2026,00,00", SentenceKind::Zda),
+        (
+            "GPGGA,1234e1,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+            SentenceKind::Gga,
+        ),
+        (
+            "GPRMC,12345.5,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
+            SentenceKind::Rmc,
+        ),
+        ("GPZDA,123456.,17,12,2026,00,00", SentenceKind::Zda),
+    ] {
+        let l = common::line(body);
+        match parse_time_sentence(l.trim_end()) {
+            Err(ParseError::Malformed { kind: k, detail }) => {
+                assert_eq!(k, kind, "{body}");
+                assert!(detail.contains("time field"), "{body}: {detail}");
+            }
+            other => panic!("{body}: {other:?}"),
+        }
+    }
+    // Whole seconds and long fractions are times.
+    for body in [
+        "GPZDA,123456,17,12,2026,00,00",
+        "GPZDA,123456.1234,17,12,2026,00,00",
+    ] {
+        let l = common::line(body);
+        assert!(parse_time_sentence(l.trim_end()).is_ok(), "{body}");
+    }
+}
+
 /// Pinned limitation of nmea 0.7: a leap second (`60` seconds) is rejected.
 #[test]
 fn leap_second_is_rejected_by_the_nmea_crate() {
