@@ -160,6 +160,8 @@ pub struct ScanDecoder {
     finished: bool,
     /// Whether [`ScanDecoder::decode_slice`] takes the fused path for shot and echo packets.
     fused: bool,
+    /// The framer's garbage count at the latest [`ScanSink::after_packet`] call.
+    garbage_reported: u64,
 }
 
 impl ScanDecoder {
@@ -179,6 +181,7 @@ impl ScanDecoder {
             gps_out_of_range: 0,
             finished: false,
             fused: true,
+            garbage_reported: 0,
         }
     }
 
@@ -317,10 +320,14 @@ impl ScanDecoder {
     ) {
         self.drain_into(sink);
         loop {
-            if self.fused && !self.config.emit_packets {
+            // Garbage the general framer skipped before a call that ended without a packet is
+            // reported after the next packet, as the general path does: that packet is then
+            // left to the general path (a fused run reports only at its end).
+            let garbage_pending = self.framer.stats().garbage_bytes != self.garbage_reported;
+            if self.fused && !self.config.emit_packets && !garbage_pending {
                 let run = self.decode_hot(data, pos, sink);
                 if run.packets > 0 {
-                    sink.after_packet(self);
+                    self.after_packet(sink);
                 }
             }
             let framed = if eof {
@@ -377,8 +384,13 @@ impl ScanDecoder {
                 sink.error(e, self);
             }
             self.drain_into(sink);
-            sink.after_packet(self);
+            self.after_packet(sink);
         }
+    }
+
+    fn after_packet<S: ScanSink>(&mut self, sink: &mut S) {
+        self.garbage_reported = self.framer.stats().garbage_bytes;
+        sink.after_packet(self);
     }
 
     /// The fused path: shot and echo packets framed, assembled and time-tagged in one loop,
