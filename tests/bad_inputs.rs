@@ -193,12 +193,34 @@ fn daemon_config_duplicate_key_is_refused_with_its_line() {
     assert!(e.contains(&line) && e.contains("duplicate"), "{e}");
 }
 
+/// The example daemon configuration as a TOML table.
+fn example_config() -> toml::Table {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml");
+    std::fs::read_to_string(path).unwrap().parse().unwrap()
+}
+
+/// The example configuration with `table.key = value` (a TOML value), as the daemon refuses it.
+fn refused_with(table: &[&str], key: &str, value: &str) -> String {
+    let mut doc = example_config();
+    let mut t = &mut doc;
+    for name in table {
+        t = t
+            .entry(*name)
+            .or_insert_with(|| toml::Table::new().into())
+            .as_table_mut()
+            .unwrap();
+    }
+    let v = format!("v = {value}").parse::<toml::Table>().unwrap()["v"].clone();
+    t.insert(key.into(), v);
+    let text = toml::to_string(&doc).unwrap();
+    match Config::parse(&text, Path::new("DIR/onesite.toml")) {
+        Ok(_) => panic!("{}.{key} = {value} was accepted", table.join(".")),
+        Err(e) => e.to_string(),
+    }
+}
+
 #[test]
 fn daemon_config_nan_inf_and_huge_numbers_are_refused_with_their_key() {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml"))
-            .unwrap();
-    let doc: toml::Table = text.parse().unwrap();
     for (table, key, value) in [
         ("pos", "keepalive_s", "nan"),
         ("site", "geofence_radius_m", "inf"),
@@ -209,19 +231,7 @@ fn daemon_config_nan_inf_and_huge_numbers_are_refused_with_their_key() {
         ("sessions", "min_free_gb", "nan"),
         ("stop", "settle_s", "inf"),
     ] {
-        let mut bad = doc.clone();
-        let t = bad
-            .entry(table)
-            .or_insert_with(|| toml::Table::new().into())
-            .as_table_mut()
-            .unwrap();
-        t.insert(key.into(), value.parse::<f64>().unwrap().into());
-        let e = Config::parse(
-            &toml::to_string(&bad).unwrap(),
-            Path::new("DIR/onesite.toml"),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = refused_with(&[table], key, value);
         let name = format!("{table}.{key}");
         assert!(
             e.contains("DIR/onesite.toml") && e.contains(&name),
@@ -232,35 +242,18 @@ fn daemon_config_nan_inf_and_huge_numbers_are_refused_with_their_key() {
 
 #[test]
 fn daemon_config_scanner_limits_no_scanner_can_have_are_refused_with_their_name() {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/onesite.toml"))
-            .unwrap();
-    let doc: toml::Table = text.parse().unwrap();
     // Before this check, a NaN or reversed step limit passed and `plan_window` panicked
     // (`f64::clamp`) at the first coarse detection.
-    for (key, value, name) in [
-        ("theta_step_deg", "[0.0024, nan]", "theta_step_deg"),
-        ("phi_step_deg", "[0.5, 0.0024]", "phi_step_deg"),
-        ("line_field_deg", "[130.0, 30.0]", "line_field_deg"),
-        ("line_rate_min_hz", "inf", "line_rate_min_hz"),
-        ("head_rate_max_deg_s", "0.0", "head_rate_max_deg_s"),
+    for (key, value) in [
+        ("theta_step_deg", "[0.0024, nan]"),
+        ("phi_step_deg", "[0.5, 0.0024]"),
+        ("line_field_deg", "[130.0, 30.0]"),
+        ("line_rate_min_hz", "inf"),
+        ("head_rate_max_deg_s", "0.0"),
     ] {
-        let mut bad = doc.clone();
-        let mut limits = bad["scanner"]["limits"].as_table().unwrap().clone();
-        let v: toml::Value = format!("v = {value}").parse::<toml::Table>().unwrap()["v"].clone();
-        limits.insert(key.into(), v);
-        bad["scanner"]
-            .as_table_mut()
-            .unwrap()
-            .insert("limits".into(), limits.into());
-        let e = Config::parse(
-            &toml::to_string(&bad).unwrap(),
-            Path::new("DIR/onesite.toml"),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = refused_with(&["scanner", "limits"], key, value);
         assert!(
-            e.contains("DIR/onesite.toml") && e.contains(&format!("scanner.limits.{name}")),
+            e.contains("DIR/onesite.toml") && e.contains(&format!("scanner.limits.{key}")),
             "{key} = {value}: {e}"
         );
     }

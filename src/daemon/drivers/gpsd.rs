@@ -233,30 +233,33 @@ mod tests {
     use super::*;
     use crate::daemon::clock::SystemClock;
 
-    /// A gpsd of another protocol major ends the connection with its versions named, before
-    /// any of its reports is used.
-    #[tokio::test]
-    async fn a_gpsd_of_another_protocol_major_ends_the_connection() {
+    /// A one-connection gpsd on loopback: reads the watch request, sends `lines`, then holds
+    /// the connection open (the client, not the peer, must end it).
+    async fn fake_gpsd(lines: &'static str) -> (SocketAddr, tokio::task::JoinHandle<()>) {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let address = listener.local_addr().unwrap();
         let server = tokio::spawn(async move {
             let (mut peer, _) = listener.accept().await.unwrap();
             let mut watch = [0u8; 256];
             let _ = peer.read(&mut watch).await.unwrap();
-            let lines = concat!(
-                r#"{"class":"VERSION","release":"4.0","rev":"4.0","proto_major":4,"proto_minor":0}"#,
-                "\r\n",
-                r#"{"class":"PPS","device":"/dev/pps0","real_sec":1330212592,"real_nsec":0,"clock_sec":1330212592,"clock_nsec":92385,"precision":-20}"#,
-                "\r\n",
-            );
             peer.write_all(lines.as_bytes()).await.unwrap();
-            // Held open: the client, not the peer, must end the connection.
             let mut rest = Vec::new();
             let _ = peer.read_to_end(&mut rest).await;
         });
-        let (tx, mut rx) = mpsc::channel(64);
+        (address, server)
+    }
+
+    /// The client on `address`, with its events and its stop.
+    fn client(
+        address: SocketAddr,
+    ) -> (
+        mpsc::Receiver<GpsdEvent>,
+        CancellationToken,
+        tokio::task::JoinHandle<()>,
+    ) {
+        let (tx, rx) = mpsc::channel(64);
         let cancel = CancellationToken::new();
-        let client = tokio::spawn(run(
+        let task = tokio::spawn(run(
             address,
             None,
             LinkConfig::default(),
@@ -265,23 +268,41 @@ mod tests {
             cancel.clone(),
             LinkMeter::default(),
         ));
+        (rx, cancel, task)
+    }
+
+    async fn next(rx: &mut mpsc::Receiver<GpsdEvent>) -> Option<GpsdEvent> {
+        tokio::time::timeout(Duration::from_secs(10), rx.recv())
+            .await
+            .ok()
+            .flatten()
+    }
+
+    /// A gpsd of another protocol major ends the connection with its versions named, before
+    /// any of its reports is used.
+    #[tokio::test]
+    async fn a_gpsd_of_another_protocol_major_ends_the_connection() {
+        let (address, server) = fake_gpsd(concat!(
+            r#"{"class":"VERSION","release":"4.0","rev":"4.0","proto_major":4,"proto_minor":0}"#,
+            "\r\n",
+            r#"{"class":"PPS","device":"/dev/pps0","real_sec":1330212592,"real_nsec":0,"clock_sec":1330212592,"clock_nsec":92385,"precision":-20}"#,
+            "\r\n",
+        ))
+        .await;
+        let (mut rx, cancel, task) = client(address);
         let mut ups = 0;
         let why = loop {
-            let event = tokio::time::timeout(Duration::from_secs(10), rx.recv())
-                .await
-                .expect("a link event within 10 s")
-                .expect("the client runs");
-            match event {
+            match next(&mut rx).await.expect("a link event within 10 s") {
                 GpsdEvent::Link(l) if l.up => ups += 1,
                 GpsdEvent::Link(l) => break l.what,
-                GpsdEvent::Pps { .. } | GpsdEvent::Fix { .. } => {
-                    panic!("a report of an incompatible gpsd was used: {event:?}")
+                e @ (GpsdEvent::Pps { .. } | GpsdEvent::Fix { .. }) => {
+                    panic!("a report of an incompatible gpsd was used: {e:?}")
                 }
                 GpsdEvent::Raw { .. } | GpsdEvent::Rejected(_) => {}
             }
         };
         cancel.cancel();
-        client.await.unwrap();
+        task.await.unwrap();
         server.abort();
         assert_eq!(ups, 1);
         assert!(
@@ -294,67 +315,39 @@ mod tests {
     /// used.
     #[tokio::test]
     async fn a_pps_whose_time_overflows_is_counted_and_the_next_is_used() {
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-        let address = listener.local_addr().unwrap();
-        let server = tokio::spawn(async move {
-            let (mut peer, _) = listener.accept().await.unwrap();
-            let mut watch = [0u8; 256];
-            let _ = peer.read(&mut watch).await.unwrap();
-            let lines = concat!(
-                r#"{"class":"VERSION","release":"3.22","rev":"3.22","proto_major":3,"proto_minor":14}"#,
-                "\r\n",
-                r#"{"class":"PPS","real_sec":9223372036854775807,"real_nsec":0,"clock_sec":1,"clock_nsec":0}"#,
-                "\r\n",
-                r#"{"class":"PPS","real_sec":1330212593,"real_nsec":0,"clock_sec":1330212593,"clock_nsec":1000}"#,
-                "\r\n",
-            );
-            peer.write_all(lines.as_bytes()).await.unwrap();
-            let mut rest = Vec::new();
-            let _ = peer.read_to_end(&mut rest).await;
-        });
-        let (tx, mut rx) = mpsc::channel(64);
-        let cancel = CancellationToken::new();
-        let client = tokio::spawn(run(
-            address,
-            None,
-            LinkConfig::default(),
-            Arc::new(SystemClock),
-            tx,
-            cancel.clone(),
-            LinkMeter::default(),
-        ));
-        let mut rejected = 0;
-        let edge = loop {
-            let event = tokio::time::timeout(Duration::from_secs(10), rx.recv())
+        let (address, server) = fake_gpsd(concat!(
+            r#"{"class":"VERSION","release":"3.22","rev":"3.22","proto_major":3,"proto_minor":14}"#,
+            "\r\n",
+            r#"{"class":"PPS","real_sec":9223372036854775807,"real_nsec":0,"clock_sec":1,"clock_nsec":0}"#,
+            "\r\n",
+            r#"{"class":"PPS","real_sec":1330212593,"real_nsec":0,"clock_sec":1330212593,"clock_nsec":1000}"#,
+            "\r\n",
+        ))
+        .await;
+        let (mut rx, cancel, task) = client(address);
+        let (mut edge, mut rejected) = (None, 0);
+        // The count goes out after the read's lines, so after the edge.
+        while edge.is_none() || rejected == 0 {
+            match next(&mut rx)
                 .await
-                .expect("an edge within 10 s")
-                .expect("the client runs");
-            match event {
+                .expect("an edge and a count within 10 s")
+            {
                 GpsdEvent::Pps {
                     utc_unix_ns,
                     edge_host_ns,
-                } => break (utc_unix_ns, edge_host_ns),
+                } => edge = Some((utc_unix_ns, edge_host_ns)),
                 GpsdEvent::Rejected(n) => rejected = n,
                 GpsdEvent::Link(l) if !l.up => panic!("link down: {}", l.what),
                 _ => {}
             }
-        };
-        // The counts go out after each read's lines: wait for the one after the edge if the
-        // edge came first.
-        if rejected == 0 {
-            while let Ok(Some(event)) =
-                tokio::time::timeout(Duration::from_secs(10), rx.recv()).await
-            {
-                if let GpsdEvent::Rejected(n) = event {
-                    rejected = n;
-                    break;
-                }
-            }
         }
         cancel.cancel();
-        client.await.unwrap();
+        task.await.unwrap();
         server.abort();
-        assert_eq!(edge, (1_330_212_593_000_000_000, 1_330_212_593_000_001_000));
+        assert_eq!(
+            edge,
+            Some((1_330_212_593_000_000_000, 1_330_212_593_000_001_000))
+        );
         assert_eq!(rejected, 1);
     }
 }
