@@ -217,6 +217,28 @@ fn a_station_file_error_after_a_multibyte_character_is_a_typed_error() {
     assert!(message.contains("station.toml"), "{message}");
 }
 
+/// A coordinate file's `crs` directive (the `file_coordinates` target, stop 24): a bare value
+/// with 256 single quotes in a row was quoted through `toml::Value`'s display, whose writer
+/// counts a run of quotes in a `u8` and overflowed. Now quoted by hand: the value reaches the
+/// frame check and is refused as no CRS, naming the file.
+#[test]
+fn a_directive_value_with_256_quotes_in_a_row_is_refused_not_a_panic() {
+    let text = String::from_utf8(read("coordinates_directive_256_quotes.csv")).unwrap();
+    assert!(text.contains(&"'".repeat(256)));
+    let path = std::path::Path::new("DIR/coords.csv");
+    match onesite::survey_io::parse_coordinate_csv(&text, path, None) {
+        Ok(file) => panic!("accepted: {:?}", file.rows.len()),
+        Err(e) => assert!(e.to_string().contains("DIR/coords.csv"), "{e}"),
+    }
+    // The quoting itself round-trips quotes, backslashes and control characters.
+    let odd = format!(
+        "# crs = a{}\\b\u{7f}\u{1}\"c\nid,x_m,y_m,z_m\n",
+        "'".repeat(300)
+    );
+    let e = onesite::survey_io::parse_coordinate_csv(&odd, path, None).unwrap_err();
+    assert!(e.to_string().contains("crs"), "{e}");
+}
+
 #[test]
 #[ignore = "rewrites tests/data/fuzz/scan_*.rxp"]
 fn write_scanner_inputs() {

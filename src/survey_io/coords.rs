@@ -123,10 +123,30 @@ fn quote_bare(body: &str) -> String {
     let v = value.trim();
     let string_key = matches!(key.trim(), "crs" | "height" | "geoid_grid");
     if string_key && !v.starts_with(['"', '\'']) && !v.is_empty() {
-        format!("{} = {}", key.trim(), toml::Value::String(v.to_string()))
+        format!("{} = {}", key.trim(), basic_string(v))
     } else {
         body.to_string()
     }
+}
+
+/// `v` as a TOML basic string (`"..."`, with `"`, backslash and control characters escaped).
+/// Written here rather than by `toml::Value`'s display: its writer (`toml_write` 0.1.2, and
+/// `toml_writer` 1.1.1 alike) counts a run of quotes in a `u8`, so a value with 256 `'` in a
+/// row overflowed (a panic with overflow checks; found by the `file_coordinates` fuzz target).
+fn basic_string(v: &str) -> String {
+    let mut s = String::with_capacity(v.len() + 2);
+    s.push('"');
+    for c in v.chars() {
+        match c {
+            '"' => s.push_str("\\\""),
+            '\\' => s.push_str("\\\\"),
+            '\t' => s.push(c),
+            c if c < ' ' || c == '\u{7f}' => s.push_str(&format!("\\u{:04X}", u32::from(c))),
+            c => s.push(c),
+        }
+    }
+    s.push('"');
+    s
 }
 
 /// Parses a coordinate file's text; `path` names it in errors and anchors a `geoid_grid`.
