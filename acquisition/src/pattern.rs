@@ -230,8 +230,8 @@ impl ScannerLimits {
             return Some((
                 "theta_step_deg",
                 format!(
-                    "{:?} (finest at this measurement and line rate: {finest} deg)",
-                    self.theta_step_deg
+                    "[{}, {}] (finest at this measurement and line rate: {finest} deg)",
+                    self.theta_step_deg[0], self.theta_step_deg[1]
                 ),
                 "the finest zenith step the lowest line rate allows is above the coarsest",
             ));
