@@ -16,7 +16,8 @@ pub struct PosInputStats {
     pub frames: u64,
     /// Frames the framer rejected (bad checksum, garbage...).
     pub bad_frames: u64,
-    /// Groups 1/2/7 dropped: no GPS or UTC time tag, or a field invalid.
+    /// Groups dropped: no GPS or UTC time tag, a time outside the week before to the week
+    /// after the recording's week, or (Groups 1/2/7) a field invalid.
     pub dropped: u64,
     /// The GPS week used.
     pub week: Option<u32>,
@@ -126,11 +127,17 @@ pub fn pos_records_from_bytes(
             }
             continue;
         };
-        // Week rollover inside the recording: keep times near the previous one.
+        // Week rollover inside the recording: keep times near the previous one, but within
+        // the week before and the week after the recording's week, so that tags stepping just
+        // under half a week at a time cannot walk the times away week after week.
         if let Some(prev) = last {
             match GpsTime::nearest_with_sow(prev, t.sow_s()) {
-                Ok(near) => t = near,
-                Err(_) => {
+                Ok(near)
+                    if (week.saturating_sub(1)..=week.saturating_add(1)).contains(&near.week()) =>
+                {
+                    t = near
+                }
+                _ => {
                     stats.dropped += 1;
                     continue;
                 }
@@ -400,6 +407,29 @@ mod tests {
         let (rec, _) = pos_records_from_bytes(&bytes, None).unwrap();
         assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
         assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
+    }
+
+    #[test]
+    fn time_tags_cannot_walk_beyond_the_week_after_the_recordings_week() {
+        // Steps of 250,000 s, each the nearest way forward: 2400 -> 2401 -> 2402 ...
+        let mut bytes = g3_at(2400, 18.0, 0.0);
+        let sows = [
+            250_000.0, 500_000.0, 145_200.0, 395_200.0, 40_400.0, 290_400.0, 540_400.0,
+        ];
+        for sow in sows {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        let (rec, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        let weeks: Vec<u32> = rec.nav.iter().map(|n| n.time.week()).collect();
+        // 40,400 s would be in week 2402: dropped; the next two are nearest to 2401's last.
+        assert_eq!(weeks, vec![2400, 2400, 2401, 2401, 2401, 2401]);
+        assert_eq!(stats.dropped, 1);
     }
 
     #[test]
