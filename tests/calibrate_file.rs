@@ -199,6 +199,62 @@ fn exports_reproduce_the_transformation_on_points() {
 }
 
 #[test]
+fn inputs_that_contradict_themselves_are_refused_with_their_numbers() {
+    use onesite::calib::provenance::{InputFile, StopInput};
+    let stop = StopInput {
+        stop: 3,
+        start_gps_ns: 1_500_000_000_000_000_000,
+        end_gps_ns: 1_500_000_030_000_000_000,
+        nav_records: 6000,
+        echoes_seen: 900,
+        echoes_kept: 120,
+        small_clusters: 0,
+        scanner: None,
+    };
+    let digest = "0123456789abcdef".repeat(4);
+    let file_row = |sha256: &str| InputFile {
+        role: "pos".into(),
+        path: "pos.bin".into(),
+        bytes: 10,
+        sha256: sha256.into(),
+    };
+    let mut good = paper_example("2026-12-12T22:00:00Z");
+    good.inputs.stops = vec![stop.clone()];
+    good.inputs.files = vec![file_row(&digest)];
+    good.check_consistency(1e-9).unwrap();
+
+    let mut file = good.clone();
+    file.inputs.stops[0].end_gps_ns = stop.start_gps_ns - 1;
+    let e = file.check_consistency(1e-9).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "calibration file inconsistent: [[inputs.stops]] row 0 (stop 3): end_gps_ns \
+         1499999999999999999 is before start_gps_ns 1500000000000000000"
+    );
+    let mut file = good.clone();
+    file.inputs.stops[0].echoes_kept = 901;
+    let e = file.check_consistency(1e-9).unwrap_err().to_string();
+    assert!(
+        e.contains("echoes_kept 901 is more than echoes_seen 900"),
+        "{e}"
+    );
+    for bad in [
+        &digest[1..],
+        &digest.to_uppercase(),
+        &format!("{}g", &digest[1..]),
+        "",
+    ] {
+        let mut file = good.clone();
+        file.inputs.files[0] = file_row(bad);
+        let e = file.check_consistency(1e-9).unwrap_err().to_string();
+        assert!(
+            e.contains("[[inputs.files]] row 0 (pos.bin)") && e.contains(&format!("\"{bad}\"")),
+            "{e}"
+        );
+    }
+}
+
+#[test]
 fn inconsistent_files_are_refused() {
     let mut file = paper_example("2026-12-12T22:00:00Z");
     file.mounting.boresight_deg[2] += 0.01;

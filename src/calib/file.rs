@@ -215,6 +215,28 @@ pub enum CalibFileError {
     /// An export that cannot be read back.
     #[error("calibration file: {0}")]
     Export(#[from] ExportParseError),
+    /// A `[[inputs.stops]]` row contradicts itself.
+    #[error("calibration file inconsistent: [[inputs.stops]] row {row} (stop {stop}): {what}")]
+    InputsStop {
+        /// Row index (0-based).
+        row: usize,
+        /// The row's stop.
+        stop: u32,
+        /// What is wrong, with the numbers.
+        what: String,
+    },
+    /// A `[[inputs.files]]` digest that is not a SHA-256 in lowercase hex.
+    #[error(
+        "calibration file inconsistent: [[inputs.files]] row {row} ({path}): sha256 \"{found}\" is not 64 lowercase hex digits"
+    )]
+    InputsDigest {
+        /// Row index (0-based).
+        row: usize,
+        /// The file's path as recorded.
+        path: String,
+        /// The digest as written.
+        found: String,
+    },
     /// Two representations of the transformation disagree.
     #[error("calibration file inconsistent: {what} differs by {difference:e}")]
     Inconsistent {
@@ -359,6 +381,45 @@ impl CalibrationFile {
         let exports = self.exports.read_back().map_err(CalibFileError::Export)?;
         for (what, m) in exports {
             check(what, max_diff(m.as_slice(), reference.as_slice()))?;
+        }
+        self.check_inputs()
+    }
+
+    /// Checks that `[inputs]` agrees with itself: each stop's window runs forward and keeps no
+    /// more echoes than it saw; each file's digest is a SHA-256 in lowercase hex.
+    fn check_inputs(&self) -> Result<(), CalibFileError> {
+        for (row, s) in self.inputs.stops.iter().enumerate() {
+            let what = if s.end_gps_ns < s.start_gps_ns {
+                format!(
+                    "end_gps_ns {} is before start_gps_ns {}",
+                    s.end_gps_ns, s.start_gps_ns
+                )
+            } else if s.echoes_kept > s.echoes_seen {
+                format!(
+                    "echoes_kept {} is more than echoes_seen {}",
+                    s.echoes_kept, s.echoes_seen
+                )
+            } else {
+                continue;
+            };
+            return Err(CalibFileError::InputsStop {
+                row,
+                stop: s.stop,
+                what,
+            });
+        }
+        for (row, f) in self.inputs.files.iter().enumerate() {
+            let hex = f.sha256.len() == 64
+                && f.sha256
+                    .bytes()
+                    .all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'));
+            if !hex {
+                return Err(CalibFileError::InputsDigest {
+                    row,
+                    path: f.path.clone(),
+                    found: f.sha256.clone(),
+                });
+            }
         }
         Ok(())
     }

@@ -284,7 +284,7 @@ pub fn calibrations(
             });
         }
         let stop = file.inputs.stops.first().and_then(|s| {
-            let t = (s.start_gps_ns - start_ns) as f64 * 1e-9;
+            let t = (i128::from(s.start_gps_ns) - i128::from(start_ns)) as f64 * 1e-9;
             lines
                 .iter()
                 .find(|l| t >= l.plan.from_s && t < l.plan.from_s + l.plan.duration_s)
