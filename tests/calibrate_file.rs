@@ -99,10 +99,9 @@ fn round_trips_and_every_representation_agrees() {
     assert!(back.mounting.quaternion_wxyz[0] >= 0.0);
 }
 
-/// toml's writer (toml_write 0.1.2, and toml_writer 1.1.1 alike) counts a run of quotes in a
-/// `u8`: a name with 256 quotes in a row overflowed it in builds with overflow checks (this one).
-/// The workspace builds that crate with wrapping arithmetic, which saturates the count at 255 and
-/// writes the same, valid, file as a release build.
+/// toml 0.8's writer (toml_write 0.1.2; toml_writer up to 1.1.1 alike) counted a run of quotes
+/// in a `u8`: a name with 256 quotes in a row overflowed it in builds with overflow checks (this
+/// one). toml 1.2 writes through toml_writer 1.2, whose count saturates.
 #[test]
 fn names_with_hundreds_of_quotes_in_a_row_are_written_and_read_back() {
     let mut file = paper_example("2026-12-12T22:00:00Z");

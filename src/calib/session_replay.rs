@@ -701,8 +701,8 @@ mod tests {
         for (case, bad, says) in [
             ("duplicate", dup.as_str(), "duplicate key"),
             ("unknown", unknown.as_str(), "unknown field `stop_number`"),
-            ("a site file", site, "unknown field `name`"),
-            ("binary", "\u{1}\u{2}RXP", "invalid"),
+            ("a site file", site, "unknown field `"),
+            ("binary", "\u{1}\u{2}RXP", "TOML parse error"),
         ] {
             match StopReplay::from_toml_str(bad, p) {
                 Err(e @ SessionReplayError::Parse { .. }) => {
