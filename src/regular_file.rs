@@ -4,7 +4,7 @@
 //! for a writer; the callers wrap it with the path in their own typed errors.
 
 use std::fs::File;
-use std::io::{self, Read};
+use std::io::{self, Read, Seek, SeekFrom};
 use std::path::Path;
 
 /// The largest text file read (a site, survey CSV, configuration, stop record or calibration
@@ -83,6 +83,44 @@ pub fn read(path: &Path, max_bytes: u64, what: &str) -> io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// A file holding fewer bytes than a range asked of it (or a range that ends before it starts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ShortFile {
+    /// The file's length, bytes.
+    pub len: u64,
+}
+
+/// Bytes `start..end` of the regular file `path` (a stop's part of a POS recording), and only
+/// those: a session's recording of hours is not held whole for the minutes of one stop.
+/// `Ok(Err(ShortFile))` when the file holds fewer than `end` bytes or `end < start`.
+pub fn read_range(path: &Path, start: u64, end: u64) -> io::Result<Result<Vec<u8>, ShortFile>> {
+    let mut file = open(path)?;
+    let len = file.metadata()?.len();
+    if end < start || end > len {
+        return Ok(Err(ShortFile { len }));
+    }
+    let n = end - start;
+    let mut bytes = Vec::new();
+    let reserve = usize::try_from(n)
+        .map_err(|_| ())
+        .and_then(|n| bytes.try_reserve_exact(n).map_err(|_| ()));
+    if reserve.is_err() {
+        return Err(io::Error::new(
+            io::ErrorKind::OutOfMemory,
+            format!("{n} bytes: more than this computer can hold in memory"),
+        ));
+    }
+    file.seek(SeekFrom::Start(start))?;
+    file.take(n).read_to_end(&mut bytes)?;
+    if (bytes.len() as u64) < n {
+        // Shortened while read.
+        return Ok(Err(ShortFile {
+            len: start + bytes.len() as u64,
+        }));
+    }
+    Ok(Ok(bytes))
+}
+
 /// The UTF-8 text of the regular file `path`, of at most [`MAX_TEXT_BYTES`].
 pub fn read_text(path: &Path, what: &str) -> io::Result<String> {
     String::from_utf8(read(path, MAX_TEXT_BYTES, what)?).map_err(|e| {
@@ -144,6 +182,24 @@ mod tests {
             assert_eq!(e.kind(), io::ErrorKind::InvalidInput, "{}", path.display());
             assert_eq!(e.to_string(), format!("not a regular file but {kind}"));
         }
+    }
+
+    #[test]
+    fn a_range_is_read_alone_and_a_range_beyond_the_file_says_its_length() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("pos.bin");
+        std::fs::write(&p, b"0123456789").unwrap();
+        assert_eq!(read_range(&p, 2, 5).unwrap().unwrap(), b"234");
+        assert_eq!(read_range(&p, 0, 10).unwrap().unwrap(), b"0123456789");
+        assert_eq!(read_range(&p, 10, 10).unwrap().unwrap(), b"");
+        for (start, end) in [(0, 11), (5, 4), (u64::MAX - 1, u64::MAX)] {
+            assert_eq!(
+                read_range(&p, start, end).unwrap(),
+                Err(ShortFile { len: 10 })
+            );
+        }
+        let e = read_range(Path::new("/dev/zero"), 0, 1).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
     }
 
     #[test]

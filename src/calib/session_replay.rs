@@ -111,15 +111,21 @@ fn open_regular(path: &Path) -> Result<fs::File, SessionReplayError> {
     })
 }
 
-/// The bytes of `path` if it is a regular file (a POS recording: no size limit beyond the
-/// memory it takes).
-fn read_regular(path: &Path) -> Result<Vec<u8>, SessionReplayError> {
-    crate::regular_file::read(path, u64::MAX, "POS recording").map_err(|source| {
-        SessionReplayError::Read {
+/// The bytes a stop's live calibration read of the POS recording `path`, and only those.
+fn read_pos_range(path: &Path, [start, end]: [u64; 2]) -> Result<Vec<u8>, SessionReplayError> {
+    match crate::regular_file::read_range(path, start, end) {
+        Ok(Ok(bytes)) => Ok(bytes),
+        Ok(Err(short)) => Err(SessionReplayError::PosTooShort {
+            path: path.to_owned(),
+            len: short.len,
+            start,
+            end,
+        }),
+        Err(source) => Err(SessionReplayError::Read {
             path: path.to_owned(),
             source,
-        }
-    })
+        }),
+    }
 }
 
 /// A recorded stop's scenes by role: the first the panorama or coarse panorama, the rest its
@@ -457,8 +463,6 @@ pub fn replay_session(
             dir: dir.to_owned(),
         });
     }
-    let read = read_regular;
-    let mut pos_cache: Option<(PathBuf, Vec<u8>)> = None;
     let mut out = Vec::with_capacity(files.len());
     for file in files {
         let record = StopReplay::read(&file)?;
@@ -466,23 +470,8 @@ pub fn replay_session(
         let site = SiteFile::read(&site_path)?;
         let survey = site.surveyed_targets(&site_path)?;
         let pos_path = dir.join(&record.pos);
-        if pos_cache.as_ref().is_none_or(|(p, _)| *p != pos_path) {
-            pos_cache = Some((pos_path.clone(), read(&pos_path)?));
-        }
-        let pos = pos_cache.as_ref().map_or(&[][..], |(_, b)| b.as_slice());
-        let [start, end] = record.pos_bytes;
-        let Some(pos) = usize::try_from(start)
-            .ok()
-            .zip(usize::try_from(end).ok())
-            .and_then(|(s, e)| pos.get(s..e))
-        else {
-            return Err(SessionReplayError::PosTooShort {
-                path: pos_path,
-                len: pos.len() as u64,
-                start,
-                end,
-            });
-        };
+        let pos_bytes = read_pos_range(&pos_path, record.pos_bytes)?;
+        let pos = pos_bytes.as_slice();
         let mut decode_errors = 0;
         // Each stop's recordings' digests, taken as they are read (earlier stops first).
         let mut digests: Vec<Vec<StreamDigest>> = Vec::with_capacity(record.earlier.len() + 1);
@@ -677,7 +666,7 @@ mod tests {
     fn a_folder_or_a_device_in_the_session_is_not_read() {
         let dir = tempfile::tempdir().unwrap();
         for path in [dir.path(), Path::new("/dev/zero")] {
-            match read_regular(path) {
+            match read_pos_range(path, [0, 1]) {
                 Err(SessionReplayError::Read { path: p, source }) => {
                     assert_eq!(p, path);
                     assert_eq!(source.kind(), io::ErrorKind::InvalidInput);
@@ -687,7 +676,15 @@ mod tests {
         }
         let file = dir.path().join("pos.bin");
         fs::write(&file, b"abc").unwrap();
-        assert_eq!(read_regular(&file).unwrap(), b"abc");
+        assert_eq!(read_pos_range(&file, [1, 3]).unwrap(), b"bc");
+        let e = read_pos_range(&file, [1, 4]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{} holds 3 bytes, the live calibration read bytes 1 to 4",
+                file.display()
+            )
+        );
     }
 
     #[test]

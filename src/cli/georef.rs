@@ -264,24 +264,21 @@ fn session_jobs(dir: &Path, max_gap_s: f64) -> anyhow::Result<(Vec<Trajectory>, 
     for file in files {
         let record = StopReplay::read(&file)?;
         let pos_path = dir.join(&record.pos);
-        let bytes = crate::regular_file::read(&pos_path, u64::MAX, "POS recording")
-            .with_context(|| format!("reading {}", pos_path.display()))?;
         let [start, end] = record.pos_bytes;
-        let Some(range) = usize::try_from(start)
-            .ok()
-            .zip(usize::try_from(end).ok())
-            .and_then(|(s, e)| bytes.get(s..e))
-        else {
-            bail!(
+        let range = crate::regular_file::read_range(&pos_path, start, end)
+            .with_context(|| format!("reading {}", pos_path.display()))?;
+        let range = match range {
+            Ok(range) => range,
+            Err(short) => bail!(
                 "{} holds {} bytes, stop {} read bytes {start} to {end}",
                 pos_path.display(),
-                bytes.len(),
+                short.len,
                 record.stop
-            );
+            ),
         };
-        let (pos, _) = pos_records_from_bytes(range, record.pos_week)
+        let (pos, _) = pos_records_from_bytes(&range, record.pos_week)
             .with_context(|| format!("{}, stop {}", pos_path.display(), record.stop))?;
-        drop(bytes);
+        drop(range);
         let trajectory = Trajectory::from_nav(&pos.nav, max_gap_s)
             .with_context(|| format!("{}, stop {}", pos_path.display(), record.stop))?;
         trajectories.push(trajectory);
