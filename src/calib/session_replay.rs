@@ -698,7 +698,7 @@ mod tests {
         for (case, bad, says) in [
             ("duplicate", dup.as_str(), "duplicate key"),
             ("unknown", unknown.as_str(), "unknown field `stop_number`"),
-            ("a site file", site, "unknown field `"),
+            ("a site file", site, "unknown field `name`"),
             ("binary", "\u{1}\u{2}RXP", "TOML parse error"),
         ] {
             match StopReplay::from_toml_str(bad, p) {
