@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # fuzz/run.sh SECONDS [TARGET...]: runs each fuzz target in turn (all when none is named) for
-# SECONDS of wall time or RUNS executions (default 10^7), whichever comes first, one at a time,
+# SECONDS of the fuzzer's own CPU time or RUNS executions (default 10^7), whichever comes first
+# (a fuzzer sharing its core with builds is not cut short by the wall clock; 4 x SECONDS of wall
+# time is the backstop), one at a time,
 # and prints executions, executions per second, CPU seconds and findings (new files in
 # fuzz/artifacts/<target>/) per target. `fuzz/run.sh 3600` is issue 16's campaign: 10^7
 # executions or one CPU-hour per target. Needs the nightly toolchain and
@@ -32,6 +34,23 @@ mkdir -p logs
 rm -f STOP
 stopped=
 runs=${RUNS:-10000000}
+# Sends SIGINT (libFuzzer then prints its final stats and exits) to process $1 once it has used
+# $2 seconds of CPU time.
+stop_at_cpu_seconds() {
+    local pid=$1 limit=$2 tck
+    tck=$(getconf CLK_TCK)
+    while kill -0 "$pid" 2>/dev/null; do
+        local stat
+        stat=$(sed 's/.*) //' "/proc/$pid/stat" 2>/dev/null) || return 0
+        # After the name: state is field 1, utime field 12, stime field 13 (clock ticks).
+        set -- $stat
+        if [ $(((${12} + ${13}) / tck)) -ge "$limit" ]; then
+            kill -INT "$pid" 2>/dev/null
+            return 0
+        fi
+        sleep 1
+    done
+}
 printf '%-20s %12s %9s %9s %9s  %s\n' target executions exec/s cpu_s findings artifacts
 total_findings=0
 for t in "${targets[@]}"; do
@@ -48,9 +67,17 @@ for t in "${targets[@]}"; do
     # The binary built above, run directly: `cargo fuzz run` would rebuild first whenever a
     # source changed since, on the fuzzing core's time.
     TIMEFORMAT='%U %S'
-    { time "$bin_dir/$t" -artifact_prefix="artifacts/$t/" "corpus/$t" "seeds/$t" \
-        -max_total_time="$secs" -runs="$runs" -max_len="$max_len" -timeout=10 \
-        -rss_limit_mb=2048 -print_final_stats=1 >"logs/$t.log" 2>&1; } 2>"logs/$t.time"
+    { time {
+        "$bin_dir/$t" -artifact_prefix="artifacts/$t/" "corpus/$t" "seeds/$t" \
+            -max_total_time="$((4 * secs))" -runs="$runs" -max_len="$max_len" -timeout=10 \
+            -rss_limit_mb=2048 -print_final_stats=1 >"logs/$t.log" 2>&1 &
+        fuzzer=$!
+        stop_at_cpu_seconds "$fuzzer" "$secs" &
+        watcher=$!
+        wait "$fuzzer"
+        kill "$watcher" 2>/dev/null
+        wait "$watcher" 2>/dev/null
+    }; } 2>"logs/$t.time"
     cpu=$(awk '{printf "%.0f", $1 + $2}' "logs/$t.time" 2>/dev/null)
     execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
     rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "logs/$t.log" | grep -o '[0-9]*$' | tail -1)
