@@ -49,6 +49,22 @@ pub fn open(path: &Path) -> io::Result<File> {
     Ok(file)
 }
 
+/// An empty buffer with room for `len` bytes, reserved fallibly: a failed allocation is an
+/// `OutOfMemory` error naming the length, not an abort.
+fn with_capacity(len: u64) -> io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    usize::try_from(len)
+        .map_err(|_| ())
+        .and_then(|n| bytes.try_reserve_exact(n).map_err(|_| ()))
+        .map_err(|()| {
+            io::Error::new(
+                io::ErrorKind::OutOfMemory,
+                format!("{len} bytes: more than this computer can hold in memory"),
+            )
+        })?;
+    Ok(bytes)
+}
+
 /// The bytes of the regular file `path`, of at most `max_bytes` (`what` names the kind of file
 /// in the error: "a GTX grid").
 pub fn read(path: &Path, max_bytes: u64, what: &str) -> io::Result<Vec<u8>> {
@@ -65,16 +81,7 @@ pub fn read(path: &Path, max_bytes: u64, what: &str) -> io::Result<Vec<u8>> {
     }
     // Reserved fallibly: the length is the file system's word (a sparse file can claim
     // exabytes), and a failed allocation must be an error, not an abort.
-    let mut bytes = Vec::new();
-    let reserve = usize::try_from(len)
-        .map_err(|_| ())
-        .and_then(|n| bytes.try_reserve_exact(n).map_err(|_| ()));
-    if reserve.is_err() {
-        return Err(io::Error::new(
-            io::ErrorKind::OutOfMemory,
-            format!("{len} bytes: more than this computer can hold in memory"),
-        ));
-    }
+    let mut bytes = with_capacity(len)?;
     file.take(max_bytes.saturating_add(1))
         .read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max_bytes {
@@ -100,16 +107,7 @@ pub fn read_range(path: &Path, start: u64, end: u64) -> io::Result<Result<Vec<u8
         return Ok(Err(ShortFile { len }));
     }
     let n = end - start;
-    let mut bytes = Vec::new();
-    let reserve = usize::try_from(n)
-        .map_err(|_| ())
-        .and_then(|n| bytes.try_reserve_exact(n).map_err(|_| ()));
-    if reserve.is_err() {
-        return Err(io::Error::new(
-            io::ErrorKind::OutOfMemory,
-            format!("{n} bytes: more than this computer can hold in memory"),
-        ));
-    }
+    let mut bytes = with_capacity(n)?;
     file.seek(SeekFrom::Start(start))?;
     file.take(n).read_to_end(&mut bytes)?;
     if (bytes.len() as u64) < n {
