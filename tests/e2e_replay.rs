@@ -190,4 +190,27 @@ fn the_live_calibration_equals_calibrate_session_on_the_recorded_session() {
     assert!(pos.starts_with("onesite-sim POS LV,V5,SIM0001"), "{pos:?}");
     assert_eq!(a.inputs, b.inputs);
     assert_eq!(a.tolerances, b.tolerances);
+
+    // A refusal names the stop by its number in the session, not by its index in the
+    // adjustment (before: "stop 1: refused: stop 0: ..."): the record asks for more matches
+    // than the site has targets.
+    let mut strict = record.clone();
+    strict.calibration.min_matches = 1000;
+    let record_path = session.join(StopReplay::file_name(done.stop.0));
+    std::fs::write(&record_path, strict.to_toml().unwrap()).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_onesite"))
+        .arg("calibrate")
+        .arg("--session")
+        .arg(&session)
+        .arg("-o")
+        .arg(dir.path().join("offline/strict.toml"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let n = done.stop.0;
+    assert_ne!(n, 0);
+    assert!(
+        stderr.contains(&format!("stop {n}: refused: stop {n}: ")),
+        "{stderr}"
+    );
 }

@@ -254,6 +254,39 @@ pub enum CalibrateError {
     GimbalLock,
 }
 
+impl CalibrateError {
+    /// Index of the stop the error is about (in the order the stops were added), if it is
+    /// about one.
+    pub fn stop_index(&self) -> Option<usize> {
+        match self {
+            Self::Stop { stop, .. }
+            | Self::EmptyScene { stop }
+            | Self::SceneOverflow { stop, .. }
+            | Self::Correspondence { stop, .. }
+            | Self::TooFewMatches { stop, .. }
+            | Self::StopSolver { stop, .. } => Some(*stop),
+            Self::NoStops | Self::Solver(_) | Self::GimbalLock => None,
+        }
+    }
+
+    /// The error as one sentence naming its stop `numbers[index]` (the session's stop
+    /// numbers, in the order the stops were added) instead of its index: what the daemon and
+    /// `calibrate --session` show, where "stop 0" would not be the operator's stop 42.
+    pub fn naming_stops(&self, numbers: &[u32]) -> String {
+        let text = self.to_string();
+        let Some(index) = self.stop_index() else {
+            return text;
+        };
+        match (
+            numbers.get(index),
+            text.strip_prefix(&format!("stop {index}: ")),
+        ) {
+            (Some(number), Some(rest)) => format!("stop {number}: {rest}"),
+            _ => text,
+        }
+    }
+}
+
 /// One stop ready for the adjustment.
 #[derive(Debug, Clone)]
 pub struct PreparedStop {
@@ -929,4 +962,55 @@ pub fn calibrate_stop(
     let mut c = Calibrator::new(config, survey);
     c.add_stop(scene, pos)?;
     c.solve()
+}
+
+#[cfg(test)]
+mod naming_tests {
+    use super::*;
+
+    fn stop_errors(stop: usize) -> Vec<CalibrateError> {
+        let solver = SolverError::TooFewPoints {
+            found: 2,
+            required: 3,
+        };
+        vec![
+            CalibrateError::Stop {
+                stop,
+                source: StopError::TimeNotSynchronised { status: 1 },
+            },
+            CalibrateError::EmptyScene { stop },
+            CalibrateError::SceneOverflow {
+                stop,
+                dropped: 7,
+                cap: 100,
+            },
+            CalibrateError::TooFewMatches {
+                stop,
+                matched: 2,
+                min: 3,
+            },
+            CalibrateError::StopSolver {
+                stop,
+                source: solver,
+            },
+        ]
+    }
+
+    /// Every error about a stop starts with "stop {index}: ", which `naming_stops` replaces
+    /// with the session's number; the others, and an index with no number, keep their text.
+    #[test]
+    fn errors_about_a_stop_name_it_by_the_sessions_number() {
+        for e in stop_errors(1) {
+            let text = e.to_string();
+            assert!(text.starts_with("stop 1: "), "{text}");
+            let named = e.naming_stops(&[41, 42]);
+            assert_eq!(named, format!("stop 42: {}", &text["stop 1: ".len()..]));
+            assert_eq!(e.naming_stops(&[41]), text, "no number for index 1");
+        }
+        assert_eq!(
+            CalibrateError::NoStops.naming_stops(&[3]),
+            "no stop to calibrate from"
+        );
+        assert_eq!(CalibrateError::GimbalLock.stop_index(), None);
+    }
 }

@@ -228,9 +228,15 @@ pub enum StopCalibrationError {
     /// The POS bytes could not be decoded.
     #[error("POS recording: {0}")]
     Pos(#[from] PosInputError),
-    /// The calibration was refused or failed.
-    #[error(transparent)]
-    Calibrate(#[from] CalibrateError),
+    /// The calibration was refused or failed. The sentence names the stop by its number in
+    /// the session ([`CalibrateError::naming_stops`]), not by its index in the adjustment.
+    #[error("{}", error.naming_stops(stop_numbers))]
+    Calibrate {
+        /// The calibrator's error.
+        error: CalibrateError,
+        /// The session's number of each stop the calibrator held, by its index there.
+        stop_numbers: Vec<u32>,
+    },
 }
 
 impl StopReplay {
@@ -315,30 +321,48 @@ impl StopReplay {
 }
 
 /// Calibrates one stop from its scenes and the POS bytes: the daemon's calibration and
-/// `onesite calibrate --session`'s, so that the two cannot diverge.
+/// `onesite calibrate --session`'s, so that the two cannot diverge. `numbers`: the session's
+/// number of each of `stops` (an error names its stop by it).
 pub fn calibrate_recorded_stop(
     stops: &[StopScans<'_>],
     pos_bytes: &[u8],
     pos_week: Option<u32>,
     survey: Vec<SurveyedTarget>,
     config: CalibrationConfig,
+    numbers: &[u32],
 ) -> Result<Calibration, StopCalibrationError> {
     let (records, pos_stats) = pos_records_from_bytes(pos_bytes, pos_week)?;
     let options = config.multi_stop_options();
     let mut calibrator = Calibrator::new(config, survey);
-    for scans in stops {
+    // The session's number of each stop the calibrator holds (a panorama stop of several
+    // scans is one calibrator stop a scan).
+    let mut stop_numbers = Vec::with_capacity(stops.len());
+    let refused = |error, stop_numbers: &Vec<u32>| StopCalibrationError::Calibrate {
+        error,
+        stop_numbers: stop_numbers.clone(),
+    };
+    for (k, scans) in stops.iter().enumerate() {
+        let number = numbers.get(k).copied().unwrap_or(k as u32);
         match scans {
             StopScans::Panorama(scenes) => {
                 for scene in scenes {
-                    calibrator.add_stop(scene, &records)?;
+                    stop_numbers.push(number);
+                    calibrator
+                        .add_stop(scene, &records)
+                        .map_err(|e| refused(e, &stop_numbers))?;
                 }
             }
             StopScans::CoarseFine { coarse, windows } => {
-                calibrator.add_stop_windows(coarse, windows, &records)?;
+                stop_numbers.push(number);
+                calibrator
+                    .add_stop_windows(coarse, windows, &records)
+                    .map_err(|e| refused(e, &stop_numbers))?;
             }
         }
     }
-    let mut calibration = calibrator.solve_session(&options)?;
+    let mut calibration = calibrator
+        .solve_session(&options)
+        .map_err(|e| refused(e, &stop_numbers))?;
     calibration.pos_identity = pos_stats.system_version;
     Ok(calibration)
 }
@@ -521,25 +545,30 @@ pub fn replay_session(
             .filter_map(|e| e.stop_scan_s)
             .chain(record.stop_scan_s)
             .reduce(f64::max);
-        let result =
-            calibrate_recorded_stop(&all, pos, record.pos_week, survey, record.calibration).map(
-                |mut c| {
-                    c.stop_scan_s = stop_scan_s;
-                    let numbers: Vec<u32> = record
-                        .earlier
-                        .iter()
-                        .map(|e| e.stop)
-                        .chain([record.stop])
-                        .collect();
-                    c.list_missed_stops(&numbers, &record.missed);
-                    let (mut files, scanners) = recorded_inputs(&record, &digests);
-                    files.push(pos_input(&record.pos, record.pos_bytes, pos));
-                    files.extend(site_inputs(dir, &record.site, site.survey_csv.as_deref()));
-                    c.inputs = files;
-                    c.scanner_identity = scanners;
-                    c
-                },
-            );
+        let numbers: Vec<u32> = record
+            .earlier
+            .iter()
+            .map(|e| e.stop)
+            .chain([record.stop])
+            .collect();
+        let result = calibrate_recorded_stop(
+            &all,
+            pos,
+            record.pos_week,
+            survey,
+            record.calibration,
+            &numbers,
+        )
+        .map(|mut c| {
+            c.stop_scan_s = stop_scan_s;
+            c.list_missed_stops(&numbers, &record.missed);
+            let (mut files, scanners) = recorded_inputs(&record, &digests);
+            files.push(pos_input(&record.pos, record.pos_bytes, pos));
+            files.extend(site_inputs(dir, &record.site, site.survey_csv.as_deref()));
+            c.inputs = files;
+            c.scanner_identity = scanners;
+            c
+        });
         drop(all);
         out.push(ReplayedStop {
             site_name: site.name.clone(),

@@ -1065,7 +1065,8 @@ impl Hub {
             let result = tokio::task::spawn_blocking(move || {
                 let (records, _) = crate::calib::pos_input::pos_records_from_bytes(&bytes, week)
                     .map_err(|e| e.to_string())?;
-                find_targets(&scene, &records, &survey, &config, &coarse).map_err(|e| e.to_string())
+                find_targets(&scene, &records, &survey, &config, &coarse)
+                    .map_err(|e| e.naming_stops(&[stop.0]))
             })
             .await
             .unwrap_or_else(|e| Err(format!("the target search failed: {e}")));
@@ -1191,7 +1192,7 @@ impl Hub {
                         }
                     })
                     .collect();
-                calibrate_recorded_stop(&scans, &bytes, week, survey, config)
+                calibrate_recorded_stop(&scans, &bytes, week, survey, config, &numbers)
                     .map(|mut c| {
                         c.stop_scan_s = stop_scan_s;
                         c.list_missed_stops(&numbers, &missed);
