@@ -11,6 +11,10 @@ use std::path::Path;
 /// file): 256 MiB, far above any real one.
 pub const MAX_TEXT_BYTES: u64 = 256 << 20;
 
+/// The largest POS recording read whole (`calibrate --pos`, `georef --pos`): 16 GiB, about
+/// four days of logging at 200 Hz.
+pub const MAX_POS_BYTES: u64 = 16 << 30;
+
 fn not_a_file(kind: &str) -> io::Error {
     io::Error::new(
         io::ErrorKind::InvalidInput,

@@ -218,7 +218,8 @@ pub fn sniff_file(path: &Path) -> Result<FileKind, SniffError> {
         path: path.to_owned(),
         source,
     };
-    let file = std::fs::File::open(path).map_err(io)?;
+    // Only a regular file: opening a FIFO would wait for a writer, then take its first bytes.
+    let file = crate::regular_file::open(path).map_err(io)?;
     let mut head = Vec::with_capacity(HEAD_BYTES);
     file.take(HEAD_BYTES as u64)
         .read_to_end(&mut head)

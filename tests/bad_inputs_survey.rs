@@ -189,3 +189,47 @@ fn a_gsi_block_with_a_word_given_twice_is_refused_with_its_line() {
         .to_string();
     assert!(e.contains("DIR/obs.gsi:1"), "{e}");
 }
+
+/// A control file that gives a point twice is refused where a setup names that point (before:
+/// the first row was taken silently), with both lines; a column given twice in a coordinate
+/// or targets CSV is refused naming it (before: the first was taken).
+#[test]
+fn control_points_or_coordinate_columns_given_twice_are_refused_naming_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let station = dir.path().join("station.toml");
+    std::fs::write(&station, example("config/survey/grid_control_station.toml")).unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/survey/example_geoid.gtx"),
+        dir.path().join("example_geoid.gtx"),
+    )
+    .unwrap();
+    let control = example("config/survey/grid_control.csv");
+    let twice = format!("{control}A,601234.0,5340123.0,180.0\n");
+    std::fs::write(dir.path().join("grid_control.csv"), &twice).unwrap();
+    let e = match parse_station_toml(&std::fs::read_to_string(&station).unwrap(), &station) {
+        Ok(s) => panic!("accepted: {s:?}"),
+        Err(e) => chain(&e),
+    };
+    let last = twice.lines().count();
+    assert!(
+        e.contains("point `A` is given twice") && e.contains(&format!("and {last}")),
+        "{e}"
+    );
+
+    let columns = "id,e_m,n_m,h_m,h_m\nA,601234.5678,5340123.4567,180.123,0\n\
+                   B,601456.1234,5340333.2222,181.000,0\nC,601262.0,5340101.0,180.45,0\n";
+    std::fs::write(dir.path().join("grid_control.csv"), &columns).unwrap();
+    let e = match parse_station_toml(&std::fs::read_to_string(&station).unwrap(), &station) {
+        Ok(s) => panic!("accepted: {s:?}"),
+        Err(e) => chain(&e),
+    };
+    assert!(e.contains("h_m") && e.contains("column given twice"), "{e}");
+
+    let e = parse_targets_csv("id,x_m,y_m,z_m,x_m\nT1,1,2,3,4\n", Path::new("DIR/t.csv"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("DIR/t.csv:1") && e.contains("x_m") && e.contains("column given twice"),
+        "{e}"
+    );
+}

@@ -76,3 +76,53 @@ fn refuses_an_unaligned_pos_with_exit_status_2() {
     );
     assert!(!out.exists());
 }
+
+/// A device named as the POS recording or the scene is refused by name before it is read
+/// (before: `--pos /dev/zero` read until memory ran out, `--scene /dev/zero` decoded zeros
+/// for ever); so is a FIFO, which would otherwise wait for a writer.
+#[test]
+fn a_pos_or_scene_that_is_a_device_or_a_fifo_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    capture(&small(), 1).unwrap().write_to(dir.path()).unwrap();
+    let mut specials = vec![std::path::PathBuf::from("/dev/zero")];
+    let fifo = dir.path().join("pos.fifo");
+    match Command::new("mkfifo").arg(&fifo).status() {
+        Ok(s) if s.success() => specials.push(fifo),
+        _ => eprintln!("skipping the FIFO case: mkfifo is not available"),
+    }
+    for special in &specials {
+        for (scene, pos) in [
+            (dir.path().join("scan.rxp"), special.clone()),
+            (special.clone(), dir.path().join("pos.bin")),
+        ] {
+            let mut child = Command::new(env!("CARGO_BIN_EXE_onesite"))
+                .arg("calibrate")
+                .arg("--scene")
+                .arg(&scene)
+                .arg("--pos")
+                .arg(&pos)
+                .arg("--targets")
+                .arg(dir.path().join("targets_ecef.csv"))
+                .arg("-o")
+                .arg(dir.path().join("cal.toml"))
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap();
+            // A read without end would hang here: give it 60 s, then fail.
+            let mut waited = 0;
+            while child.try_wait().unwrap().is_none() {
+                assert!(waited < 600, "{} still running", special.display());
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                waited += 1;
+            }
+            let out = child.wait_with_output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "{stderr}");
+            assert!(
+                stderr.contains("not a regular file"),
+                "{}: {stderr}",
+                special.display()
+            );
+        }
+    }
+}

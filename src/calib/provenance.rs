@@ -6,7 +6,6 @@
 //! Every section is optional in the file (serde defaults): a file written before these existed,
 //! or by a writer that could not know a value, still reads, and the report says "not recorded".
 
-use std::fs::File;
 use std::io::{self, Read};
 use std::path::Path;
 
@@ -219,7 +218,7 @@ impl StreamHasher {
 
 /// The [`StreamDigest`] of a file.
 fn digest(path: &Path) -> io::Result<StreamDigest> {
-    let mut file = File::open(path)?;
+    let mut file = crate::regular_file::open(path)?;
     let mut hasher = StreamHasher::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {

@@ -15,6 +15,7 @@ use crate::calib::{
     SurveyedTarget,
 };
 use crate::extract::Threshold;
+use crate::regular_file::MAX_POS_BYTES;
 use crate::scan::ScanConfig;
 use crate::timetag::TimeLabel;
 
@@ -95,8 +96,8 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         };
     }
 
-    let pos_bytes =
-        std::fs::read(pos_path).with_context(|| format!("reading {}", pos_path.display()))?;
+    let pos_bytes = crate::regular_file::read(pos_path, MAX_POS_BYTES, "POS recording")
+        .with_context(|| format!("reading {}", pos_path.display()))?;
     let (pos, pos_stats) = pos_records_from_bytes(&pos_bytes, args.week)
         .with_context(|| format!("{}", pos_path.display()))?;
     let week = pos_stats.week.unwrap_or_default();
@@ -300,7 +301,8 @@ fn read_one_scene(
     scan: ScanConfig,
     buffer: SceneBufferConfig,
 ) -> anyhow::Result<(crate::calib::Scene, StreamDigest)> {
-    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let file =
+        crate::regular_file::open(path).with_context(|| format!("opening {}", path.display()))?;
     let bar = super::progress::FileProgress::of_file(path, true);
     let read = read_scene(file, scan, buffer, |n| bar.set(n))
         .with_context(|| format!("reading {}", path.display()))?;

@@ -22,6 +22,7 @@ use crate::georef::cloud::compressed_by_extension;
 use crate::georef::stream::{georef_stream, GeorefSink, GeorefStats};
 use crate::georef::trajectory::DEFAULT_MAX_GAP_S;
 use crate::georef::{CloudHeader, CloudWriter, Mounting, OutputCrs, Trajectory};
+use crate::regular_file::MAX_POS_BYTES;
 use crate::scan::ScanConfig;
 use crate::timetag::TimeLabel;
 
@@ -230,8 +231,8 @@ fn scene_jobs(args: &GeorefArgs) -> anyhow::Result<(Vec<Trajectory>, Vec<Job>)> 
     let Some(pos_path) = &args.pos else {
         bail!("give --pos POS.bin with --scene (or --session DIR)");
     };
-    let bytes =
-        std::fs::read(pos_path).with_context(|| format!("reading {}", pos_path.display()))?;
+    let bytes = crate::regular_file::read(pos_path, MAX_POS_BYTES, "POS recording")
+        .with_context(|| format!("reading {}", pos_path.display()))?;
     let (pos, stats) = pos_records_from_bytes(&bytes, args.week)
         .with_context(|| format!("{}", pos_path.display()))?;
     drop(bytes);

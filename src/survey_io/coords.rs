@@ -186,6 +186,16 @@ pub fn parse_coordinate_csv(
     };
     let header = reader.headers().map_err(malformed)?.clone();
     let header_line = pos_line(header.position());
+    for (i, name) in header.iter().enumerate() {
+        if header.iter().take(i).any(|n| n == name) {
+            return Err(SurveyFileError::Header {
+                path: path.to_path_buf(),
+                line: header_line,
+                field: name.into(),
+                message: "column given twice".into(),
+            });
+        }
+    }
     let col = |name: &str| header.iter().position(|n| n == name);
     let id = col("id").ok_or_else(|| SurveyFileError::Header {
         path: path.to_path_buf(),

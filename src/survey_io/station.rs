@@ -278,12 +278,25 @@ pub fn parse_station_file(text: &str, path: &Path) -> Result<StationFile, Survey
                     "needs a file-level `control` coordinate file".into(),
                 ));
             };
-            let Some(row) = c.rows.iter().find(|r| r.id == id) else {
+            let mut rows = c.rows.iter().filter(|r| r.id == id);
+            let Some(row) = rows.next() else {
                 return Err(err(
                     field,
                     format!("no point `{id}` in {}", c.path.display()),
                 ));
             };
+            // Two rows of one id: which is the point is not the file's to say silently.
+            if let Some(again) = rows.next() {
+                return Err(err(
+                    field,
+                    format!(
+                        "point `{id}` is given twice in {}, at lines {} and {}",
+                        c.path.display(),
+                        row.line,
+                        again.line
+                    ),
+                ));
+            }
             match c.ecef_of(row)? {
                 Some(e) => Ok(ControlPoint::Ecef(e)),
                 None => Err(err(

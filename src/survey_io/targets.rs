@@ -149,6 +149,16 @@ pub fn parse_targets_csv(text: &str, path: &Path) -> Result<Vec<SurveyedTarget>,
         message: e.to_string(),
     };
     let header = reader.headers().map_err(malformed)?.clone();
+    for (i, name) in header.iter().enumerate() {
+        if header.iter().take(i).any(|n| n == name) {
+            return Err(SurveyFileError::Header {
+                path: path.to_path_buf(),
+                line: pos_line(header.position()),
+                field: name.into(),
+                message: "column given twice".into(),
+            });
+        }
+    }
     let find = |name: &str| {
         header
             .iter()
