@@ -580,6 +580,15 @@ impl Config {
             value,
             reason,
         };
+        // Every stop is tested with these: without one, no stop would ever be declared (1: the
+        // motion, 3: the GPS week) or calibrated (2: the reported errors, 7: the time sync).
+        if [1, 2, 3, 7].iter().any(|g| !self.pos.groups.contains(g)) {
+            return Err(invalid(
+                "pos.groups",
+                format!("{:?}", self.pos.groups),
+                "must include groups 1, 2, 3 and 7 (navigation, performance, GPS week, time sync)",
+            ));
+        }
         if ![1, 2, 10, 20, 25, 50, 100, 200].contains(&self.pos.rate_hz) {
             return Err(invalid(
                 "pos.rate_hz",
@@ -610,6 +619,18 @@ impl Config {
         ] {
             if !v.is_finite() || !(-360.0..=1e6).contains(&v) {
                 return Err(invalid(key, v.to_string(), "must be a finite number"));
+            }
+        }
+        // Limits a stop is tested against: a negative one would never be met (the daemon idle,
+        // with no error).
+        for (key, v) in [
+            ("stop.speed_max_m_s", self.stop.speed_max_m_s),
+            ("stop.rate_max_deg_s", self.stop.rate_max_deg_s),
+            ("stop.settle_s", self.stop.settle_s),
+            ("site.geofence_radius_m", self.site.geofence_radius_m),
+        ] {
+            if v < 0.0 {
+                return Err(invalid(key, v.to_string(), "must not be negative"));
             }
         }
         if self.stop.resume_speed_m_s <= self.stop.speed_max_m_s {
@@ -954,6 +975,64 @@ calibration_file = "calibration.toml"
         assert!(
             matches!(&err, ConfigError::OldKey { new, line: 5, .. } if new == "data_port"),
             "{err}"
+        );
+    }
+
+    /// Settings that would leave the daemon idle for ever, with no error, are refused: a
+    /// negative stop limit (never met), a group list without 1, 2, 3 or 7 (no stop declared or
+    /// none calibrated).
+    #[test]
+    fn settings_that_would_never_let_a_stop_happen_are_refused() {
+        for (table, line, key) in [
+            ("stop", "speed_max_m_s = -1", "stop.speed_max_m_s"),
+            ("stop", "rate_max_deg_s = -0.5", "stop.rate_max_deg_s"),
+            ("stop", "settle_s = -3", "stop.settle_s"),
+        ] {
+            let full = "speed_max_m_s = 0.05\nrate_max_deg_s = 0.5\nsettle_s = 5\nresume_speed_m_s = 0.5\n";
+            let field = line.split(' ').next().unwrap();
+            let others: String = full
+                .lines()
+                .filter(|l| !l.starts_with(field))
+                .map(|l| format!("{l}\n"))
+                .collect();
+            let text = format!("{GOOD}\n[{table}]\n{others}{line}\n");
+            let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+            assert!(
+                matches!(&err, ConfigError::Invalid { key: k, .. } if *k == key),
+                "{line}: {err}"
+            );
+            assert!(err.to_string().contains("negative"), "{err}");
+        }
+        let text = GOOD.replace("[site]\n", "[site]\ngeofence_radius_m = -10\n");
+        let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+        assert!(err.to_string().contains("site.geofence_radius_m"), "{err}");
+        for groups in ["[1, 2, 7, 10]", "[2, 3, 7]", "[1, 3, 7]", "[1, 2, 3]", "[]"] {
+            let text = GOOD.replace(
+                "data = \"127.0.0.1:5602\"",
+                &format!("data = \"127.0.0.1:5602\"\ngroups = {groups}"),
+            );
+            let err = Config::parse(&text, Path::new("x.toml")).unwrap_err();
+            assert!(
+                matches!(
+                    &err,
+                    ConfigError::Invalid {
+                        key: "pos.groups",
+                        ..
+                    }
+                ),
+                "{groups}: {err}"
+            );
+        }
+        let text = GOOD.replace(
+            "data = \"127.0.0.1:5602\"",
+            "data = \"127.0.0.1:5602\"\ngroups = [7, 3, 2, 1]",
+        );
+        assert_eq!(
+            Config::parse(&text, Path::new("x.toml"))
+                .unwrap()
+                .pos
+                .groups,
+            [7, 3, 2, 1]
         );
     }
 
