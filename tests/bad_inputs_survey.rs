@@ -218,7 +218,7 @@ fn control_points_or_coordinate_columns_given_twice_are_refused_naming_them() {
 
     let columns = "id,e_m,n_m,h_m,h_m\nA,601234.5678,5340123.4567,180.123,0\n\
                    B,601456.1234,5340333.2222,181.000,0\nC,601262.0,5340101.0,180.45,0\n";
-    std::fs::write(dir.path().join("grid_control.csv"), &columns).unwrap();
+    std::fs::write(dir.path().join("grid_control.csv"), columns).unwrap();
     let e = match parse_station_toml(&std::fs::read_to_string(&station).unwrap(), &station) {
         Ok(s) => panic!("accepted: {s:?}"),
         Err(e) => chain(&e),

@@ -45,9 +45,10 @@ use crate::timetag::PpsVerdict;
 /// oldest are dropped and the replay is no longer exact.
 pub const MAX_REPLAY_BYTES: usize = 1 << 20;
 
-/// Raw PPS packets whose verdict has not come yet: the assembler may hold a PPS event behind
-/// an open shot for a few packets.
-const MAX_PENDING: usize = 16;
+/// Raw PPS packets whose verdict has not come yet: the assembler holds events behind an open
+/// plain shot (up to 32, `onesite_rxp`'s `MAX_DEFERRED`), so this holds more than that. One
+/// dropped still makes the replay incomplete.
+const MAX_PENDING: usize = 64;
 
 #[derive(Debug, Clone)]
 struct Entry {
@@ -95,6 +96,7 @@ impl PpsReplay {
     pub fn on_packet(&mut self, offset: u64, raw: &[u8]) {
         if self.pending.len() == MAX_PENDING {
             self.pending.pop_front();
+            self.complete = false;
         }
         self.pending.push_back((offset, raw.to_vec()));
     }
@@ -107,7 +109,11 @@ impl PpsReplay {
             match self.pending.pop_front() {
                 Some((o, raw)) if o == stream_offset => break raw,
                 Some(_) => {}
-                None => return,
+                None => {
+                    // A verdict on a packet not held: the replay cannot give that pulse.
+                    self.complete = false;
+                    return;
+                }
             }
         };
         let entry = Entry {
@@ -286,5 +292,33 @@ mod tests {
         r.clear();
         assert_eq!(r.packets(), 0);
         assert!(r.is_complete());
+    }
+
+    /// 33 PPS packets held behind an open plain shot (more than the assembler's 32 cause it
+    /// to close the shot) all get their verdicts, in order; one more than the replay can hold,
+    /// or a verdict on a packet it never held, makes it incomplete (before: 16 were held, the
+    /// 17th pushed the first out, its verdict then found nothing and the replay still said
+    /// complete).
+    #[test]
+    fn a_burst_of_pulses_behind_an_open_shot_is_replayed_or_reported_incomplete() {
+        let mut r = PpsReplay::new();
+        for k in 0..33u64 {
+            r.on_packet(10 * k, &[k as u8]);
+        }
+        for k in 0..33u64 {
+            r.on_pps(10 * k, PpsVerdict::Duplicate, 0);
+        }
+        assert!(r.is_complete());
+        assert_eq!(r.prefix(), (0..33u8).collect::<Vec<u8>>());
+
+        let mut r = PpsReplay::new();
+        for k in 0..=MAX_PENDING as u64 {
+            r.on_packet(10 * k, &[1]);
+        }
+        assert!(!r.is_complete());
+
+        let mut r = PpsReplay::new();
+        r.on_pps(7, PpsVerdict::First, 0);
+        assert!(!r.is_complete());
     }
 }
