@@ -156,8 +156,8 @@ pub struct ClockModel {
     nominal_ns_per_fine: f64,
     /// Label period, ns (a week or a day); labels are unwrapped across it.
     period_ns: i64,
+    /// What was added to the newest accepted pulse's raw label to unwrap it, ns.
     label_offset_ns: i64,
-    last_label_raw: Option<i64>,
     older: Option<PpsPulse>,
     newest: Option<PpsPulse>,
     /// `rate(older, newest)` once both are there (computed once per pulse, not per tag).
@@ -176,7 +176,6 @@ impl ClockModel {
             nominal_ns_per_fine: time_unit_s * 1e9 / FINE_PER_TICK as f64,
             period_ns: period_ns.max(1),
             label_offset_ns: 0,
-            last_label_raw: None,
             older: None,
             newest: None,
             rate: f64::NAN,
@@ -203,8 +202,9 @@ impl ClockModel {
         self.stats
     }
 
-    /// What has been added to the raw labels so far to unwrap them across label periods, ns
-    /// (a multiple of the period: one week after a week rollover of `pps_sync` labels).
+    /// What was added to the newest accepted pulse's raw label to unwrap it across label
+    /// periods, ns (a multiple of the period: one week after a week rollover of `pps_sync`
+    /// labels).
     pub fn label_offset_ns(&self) -> i64 {
         self.label_offset_ns
     }
@@ -234,8 +234,10 @@ impl ClockModel {
             counter: raw.counter,
             label_ns,
         };
+        let offset_ns = label_ns - raw.label_ns;
         let Some(newest) = self.newest else {
             self.newest = Some(pulse);
+            self.label_offset_ns = offset_ns;
             self.stats.accepted += 1;
             return PpsVerdict::First;
         };
@@ -244,6 +246,7 @@ impl ClockModel {
             Ok(()) => {
                 self.older = Some(newest);
                 self.newest = Some(pulse);
+                self.label_offset_ns = offset_ns;
                 self.rate = Self::rate(newest, pulse);
                 self.candidate = None;
                 self.stats.accepted += 1;
@@ -254,6 +257,7 @@ impl ClockModel {
                     if self.check(c, pulse, None).is_ok() {
                         self.older = Some(c);
                         self.newest = Some(pulse);
+                        self.label_offset_ns = offset_ns;
                         self.rate = Self::rate(c, pulse);
                         self.candidate = None;
                         self.stats.reanchored += 1;
@@ -298,19 +302,21 @@ impl ClockModel {
         }
     }
 
-    /// The label unwrapped across label periods; `None` (nothing changed) when it, or the
-    /// arithmetic, falls outside ±[`MAX_LABEL_NS`].
-    fn unwrap_label(&mut self, raw_ns: i64) -> Option<i64> {
+    /// The label unwrapped across label periods: within half a period of the newest accepted
+    /// pulse's (not of the last pulse seen: rejected pulses with false labels must not walk
+    /// the unwrapping, as two could by a week); `None` when it, or the arithmetic, falls
+    /// outside ±[`MAX_LABEL_NS`].
+    fn unwrap_label(&self, raw_ns: i64) -> Option<i64> {
         if raw_ns.unsigned_abs() > MAX_LABEL_NS as u64 {
             return None;
         }
-        let half = self.period_ns / 2;
         let mut offset = self.label_offset_ns;
-        if let Some(last) = self.last_label_raw {
-            // |last|, |raw| <= MAX_LABEL_NS and half <= i64::MAX / 2: no overflow.
-            if raw_ns < last - half {
+        if let Some(newest) = self.newest {
+            let half = self.period_ns / 2;
+            let label = raw_ns.checked_add(offset)?;
+            if label < newest.label_ns.saturating_sub(half) {
                 offset = offset.checked_add(self.period_ns)?;
-            } else if raw_ns > last + half {
+            } else if label > newest.label_ns.saturating_add(half) {
                 offset = offset.checked_sub(self.period_ns)?;
             }
         }
@@ -318,8 +324,6 @@ impl ClockModel {
         if label.unsigned_abs() > MAX_LABEL_NS as u64 {
             return None;
         }
-        self.label_offset_ns = offset;
-        self.last_label_raw = Some(raw_ns);
         Some(label)
     }
 
@@ -459,22 +463,63 @@ mod tests {
 
     #[test]
     fn label_wraps_cannot_accumulate_past_the_range() {
-        // Raw labels stepping by 0.4 of a period wrap forward every few pulses; the offset
-        // would grow by a week each time. It stops at MAX_LABEL_NS instead of overflowing.
+        // Pairs of pulses consistent with each other, each pair's raw labels 0.6 of a period
+        // after the last pair's: every pair reanchors the model 0.4 of a period back, the
+        // offset walking down by a week each time. It stops at MAX_LABEL_NS instead of
+        // overflowing.
         let mut m = model();
         let mut raw = 0_i64;
         let mut last = None;
-        for i in 0..2_000_i64 {
-            raw = (raw + NS_PER_WEEK * 2 / 5) % NS_PER_WEEK;
-            if let PpsVerdict::Rejected(Rejection::LabelOutOfRange { .. }) =
-                m.on_pps(pulse(i * FINE_PER_S, raw))
-            {
-                last = Some(i);
-                break;
+        'pairs: for k in 0..2_000_i64 {
+            raw = (raw + NS_PER_WEEK * 3 / 5) % NS_PER_WEEK;
+            for j in 0..2 {
+                let verdict = m.on_pps(pulse((2 * k + j) * FINE_PER_S, raw + j * 1_000_000_000));
+                if let PpsVerdict::Rejected(Rejection::LabelOutOfRange { .. }) = verdict {
+                    last = Some(k);
+                    break 'pairs;
+                }
             }
         }
         assert!(last.is_some(), "the offset never reached the bound");
         assert_eq!(m.stats().out_of_range, 1);
+        assert!(m.stats().reanchored > 100, "{:?}", m.stats());
+    }
+
+    /// Two false pulses whose labels step by 0.4 of a period each, then the true ones: the
+    /// true pulses are accepted at once with the week they had (before, each rejected pulse
+    /// moved the unwrapping reference, and the true pulses came back a week late, locked).
+    #[test]
+    fn rejected_pulses_do_not_walk_the_label_unwrapping() {
+        let s = 1_000_000_000_i64;
+        let mut m = model();
+        assert_eq!(m.on_pps(pulse(0, 100 * s)), PpsVerdict::First);
+        assert_eq!(m.on_pps(pulse(FINE_PER_S, 101 * s)), PpsVerdict::Accepted);
+        assert!(matches!(
+            m.on_pps(pulse(2 * FINE_PER_S, 242_021 * s)),
+            PpsVerdict::Rejected(_)
+        ));
+        assert!(matches!(
+            m.on_pps(pulse(3 * FINE_PER_S, 483_941 * s)),
+            PpsVerdict::Rejected(_)
+        ));
+        assert_eq!(
+            m.on_pps(pulse(4 * FINE_PER_S, 104 * s)),
+            PpsVerdict::Accepted
+        );
+        assert_eq!(
+            m.on_pps(pulse(5 * FINE_PER_S, 105 * s)),
+            PpsVerdict::Accepted
+        );
+        assert_eq!(m.label_offset_ns(), 0);
+        assert_eq!(m.tag(Ticks(5 * FINE_PER_S)).0, Some(105 * s));
+        // A true week rollover still unwraps forward.
+        let mut m = model();
+        let end = NS_PER_WEEK - s;
+        assert_eq!(m.on_pps(pulse(0, end - s)), PpsVerdict::First);
+        assert_eq!(m.on_pps(pulse(FINE_PER_S, end)), PpsVerdict::Accepted);
+        assert_eq!(m.on_pps(pulse(2 * FINE_PER_S, 0)), PpsVerdict::Accepted);
+        assert_eq!(m.label_offset_ns(), NS_PER_WEEK);
+        assert_eq!(m.tag(Ticks(2 * FINE_PER_S)).0, Some(NS_PER_WEEK));
     }
 
     #[test]
