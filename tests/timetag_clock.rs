@@ -343,6 +343,8 @@ fn a_units_packet_with_a_zero_or_nan_tick_is_ignored_and_pps_loss_still_drops_ti
         pps_until_s: 4.0,
         units: vec![
             (2.0, 0.0),
+            // In range, but 64,000 times shorter than the tick the pulses measured.
+            (2.5, 2e-12),
             (3.0, f64::NAN),
             (5.0, 1e-300),
             (6.0, TIME_UNIT_S),
@@ -351,7 +353,7 @@ fn a_units_packet_with_a_zero_or_nan_tick_is_ignored_and_pps_loss_still_drops_ti
         ..Scenario::default()
     }
     .run();
-    assert_eq!(out.tagger.clock().stats().bad_time_units, 3);
+    assert_eq!(out.tagger.clock().stats().bad_time_units, 4);
     assert_eq!(out.tagger.time_unit_s(), TIME_UNIT_S);
     let (w, n) = worst(&out, LockState::Locked);
     assert!(n > 100 && w < 1_000, "worst locked error {w} ns over {n}");

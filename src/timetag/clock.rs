@@ -186,14 +186,24 @@ impl ClockModel {
     }
 
     /// Replaces the nominal tick length (when the `units` packet is read), s; a length outside
-    /// [`TIME_UNIT_RANGE_S`] is counted in [`ClockStats::bad_time_units`] and ignored. Whether
-    /// it was taken.
+    /// [`TIME_UNIT_RANGE_S`], or more than `max_drift_ppm` from the tick the pulses measured, is
+    /// counted in [`ClockStats::bad_time_units`] and ignored. Whether it was taken.
     pub fn set_time_unit(&mut self, time_unit_s: f64) -> bool {
         if !TIME_UNIT_RANGE_S.contains(&time_unit_s) {
             self.stats.bad_time_units += 1;
             return false;
         }
-        self.nominal_ns_per_fine = time_unit_s * 1e9 / FINE_PER_TICK as f64;
+        let nominal = time_unit_s * 1e9 / FINE_PER_TICK as f64;
+        // Once the pulses have measured the tick, a unit that contradicts them beyond the
+        // drift limit is refused: the ages of the echoes are reckoned with it (a unit 64,000
+        // times too small kept echoes locked for a day on a stale pulse).
+        if self.rate.is_finite()
+            && ((self.rate / nominal - 1.0) * 1e6).abs() > self.config.max_drift_ppm
+        {
+            self.stats.bad_time_units += 1;
+            return false;
+        }
+        self.nominal_ns_per_fine = nominal;
         true
     }
 
