@@ -44,11 +44,13 @@ pub enum PosInputError {
 }
 
 /// The GPS time of a frame's time tags: Time 1 or Time 2 in GPS seconds of week, or in UTC
-/// seconds of week plus the GPS-UTC offset. A tag whose seconds are out of range (checked
-/// [`GpsTime::try_from_week_sow`]) counts as absent.
+/// seconds of week plus the GPS-UTC offset. A tag whose seconds are not within a week counts
+/// as absent.
 fn frame_time(td: &TimeDistance, week: u32, gps_minus_utc_s: Option<f64>) -> Option<GpsTime> {
     for tag in [td.time1, td.time2] {
-        let Some(s) = tag.seconds.filter(|s| s.is_finite()) else {
+        // Seconds of week, so within one week (a second's margin): a tag far outside carried
+        // the time by weeks (1e8 s: 165 weeks).
+        let Some(s) = tag.seconds.filter(|s| (-1.0..=604_801.0).contains(s)) else {
             continue;
         };
         match tag.base {
@@ -70,7 +72,44 @@ fn frame_time(td: &TimeDistance, week: u32, gps_minus_utc_s: Option<f64>) -> Opt
     None
 }
 
-/// Decodes a whole POS recording. `week` overrides the week of Group 3.
+/// [`pos_records_from_bytes`] with the recording's own Group 3 week, and `fallback_week` only
+/// when no Group 3 carries one: how the daemon and a session's replay decode a stop's POS
+/// bytes (the week the daemon knows when a stop ends may be the one after a rollover that the
+/// bytes began before: given as an override, it put every time of that week a week late).
+pub fn pos_records_own_week(
+    bytes: &[u8],
+    fallback_week: Option<u32>,
+) -> Result<(PosRecords, PosInputStats), PosInputError> {
+    match pos_records_from_bytes(bytes, None) {
+        Err(PosInputError::NoWeek) => pos_records_from_bytes(bytes, fallback_week),
+        other => other,
+    }
+}
+
+/// Most seconds between the first two timed frames that place the recording in time: a
+/// first frame further from the next one (a wild tag) does not anchor it.
+const ANCHOR_STEP_S: f64 = 10.0;
+
+/// Index of the first timed frame within [`ANCHOR_STEP_S`] of the next timed one (the first
+/// timed frame when no two are), or `times.len()` when none is timed.
+fn anchor_frame(times: &[Option<GpsTime>]) -> usize {
+    let timed: Vec<(usize, GpsTime)> = times
+        .iter()
+        .enumerate()
+        .filter_map(|(k, t)| t.map(|t| (k, t)))
+        .collect();
+    timed
+        .windows(2)
+        .find(|w| {
+            GpsTime::nearest_with_sow(w[0].1, w[1].1.sow_s())
+                .is_ok_and(|next| next.seconds_since(w[0].1).abs() <= ANCHOR_STEP_S)
+        })
+        .or(timed.first().map(std::slice::from_ref))
+        .map_or(times.len(), |w| w[0].0)
+}
+
+/// Decodes a whole POS recording. `week` overrides the week of Group 3 (the first Group 3
+/// whose week GPS time can hold); it is the week of the recording's first frames.
 pub fn pos_records_from_bytes(
     bytes: &[u8],
     week: Option<u32>,
@@ -93,10 +132,15 @@ pub fn pos_records_from_bytes(
     // Week and leap seconds from the first Group 3 that has them.
     let mut gps_minus_utc = None;
     let mut g3_week = None;
+    let mut g3_bad_week = None;
     for f in &frames {
         if let Group::PrimaryGnssStatus(g) = &f.group {
-            if g3_week.is_none() {
-                g3_week = g.gps_utc_week.filter(|&w| w > 0);
+            match g.gps_utc_week.filter(|&w| w > 0) {
+                Some(w) if g3_week.is_none() && GpsTime::try_from_week_sow(w, 0.0).is_ok() => {
+                    g3_week = Some(w)
+                }
+                Some(w) if g3_bad_week.is_none() => g3_bad_week = Some(w),
+                _ => {}
             }
             if gps_minus_utc.is_none() {
                 gps_minus_utc = g.gps_utc_time_offset_s;
@@ -111,14 +155,28 @@ pub fn pos_records_from_bytes(
             }
         }
     }
-    let week = week.or(g3_week).ok_or(PosInputError::NoWeek)?;
+    // A Group 3 week GPS time cannot hold is passed over for a later one; with none other it
+    // is refused with its number below.
+    let week = week
+        .or(g3_week)
+        .or(g3_bad_week)
+        .ok_or(PosInputError::NoWeek)?;
     GpsTime::try_from_week_sow(week, 0.0).map_err(|source| PosInputError::Week { week, source })?;
     stats.week = Some(week);
 
+    let times: Vec<Option<GpsTime>> = frames
+        .iter()
+        .map(|f| frame_time(&f.time, week, gps_minus_utc))
+        .collect();
+    let anchor = anchor_frame(&times);
+    let anchor_time = times.get(anchor).copied().flatten();
     let mut out = PosRecords::default();
     let mut last: Option<GpsTime> = None;
-    for f in &frames {
-        let Some(mut t) = frame_time(&f.time, week, gps_minus_utc) else {
+    for (k, f) in frames.iter().enumerate() {
+        // Frames before the anchor are placed near it, and do not move the reference: a wild
+        // first tag costs its own frame, not the week of every frame after it.
+        let reference = if k < anchor { anchor_time } else { last };
+        let Some(mut t) = times[k] else {
             if matches!(
                 f.group,
                 Group::NavSolution(_) | Group::NavPerformance(_) | Group::PpsTimeRecovery(_)
@@ -130,7 +188,7 @@ pub fn pos_records_from_bytes(
         // Week rollover inside the recording: keep times near the previous one, but within
         // the week before and the week after the recording's week, so that tags stepping just
         // under half a week at a time cannot walk the times away week after week.
-        if let Some(prev) = last {
+        if let Some(prev) = reference {
             match GpsTime::nearest_with_sow(prev, t.sow_s()) {
                 Ok(near)
                     if (week.saturating_sub(1)..=week.saturating_add(1)).contains(&near.week()) =>
@@ -143,7 +201,9 @@ pub fn pos_records_from_bytes(
                 }
             }
         }
-        last = Some(t);
+        if k >= anchor {
+            last = Some(t);
+        }
         match &f.group {
             Group::NavSolution(n) => {
                 let rec = (|| {
@@ -407,6 +467,81 @@ mod tests {
         let (rec, _) = pos_records_from_bytes(&bytes, None).unwrap();
         assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
         assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
+    }
+
+    /// Bytes that began before a rollover, decoded with the week the daemon knew after it:
+    /// the recording's own Group 3 week places them (before, the given week put the first
+    /// frames a week late and the window check then dropped the rest).
+    #[test]
+    fn a_stops_bytes_across_a_rollover_keep_their_own_week_over_the_daemons() {
+        let mut bytes = g3_at(2400, 18.0, 604_798.0);
+        for sow in [604_799.0, 0.5] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        let (rec, stats) = pos_records_own_week(&bytes, Some(2401)).unwrap();
+        assert_eq!(stats.week, Some(2400));
+        assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
+        assert_eq!(rec.nav[1].time, GpsTime::from_week_sow(2401, 0.5));
+        // Without any Group 3 the week given is taken.
+        let nav_only = &bytes[g3_at(2400, 18.0, 604_798.0).len()..];
+        let (rec, stats) = pos_records_own_week(nav_only, Some(2401)).unwrap();
+        assert_eq!(stats.week, Some(2401));
+        assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2401, 604_799.0));
+    }
+
+    /// One frame with a wild but checksum-valid time tag at the start costs that frame, not
+    /// the recording (before, it anchored the times 165 weeks away and every good frame after
+    /// it was dropped); a first Group 3 with a week GPS time cannot hold is passed over.
+    #[test]
+    fn a_wild_first_time_tag_or_week_costs_that_frame_only() {
+        let mut bytes = g3_at(60_000, 18.0, 99.0);
+        bytes.extend_from_slice(&g3_at(2400, 18.0, 99.5));
+        // Out of a week: no time. In the week but 3.5 days from the rest: placed near them,
+        // not their anchor.
+        for wild in [1e8, 400_000.0] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(wild, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        for sow in [100.0, 100.5, 101.0] {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        let wild_first = &bytes[2 * g3_at(2400, 18.0, 0.0).len()..];
+        for input in [&bytes[..], wild_first] {
+            let (rec, stats) = pos_records_from_bytes(input, Some(2400)).unwrap();
+            let times: Vec<GpsTime> = rec.nav.iter().map(|n| n.time).collect();
+            // 400,000 s is nearest to 100 s in the week before.
+            assert_eq!(
+                times,
+                [
+                    (2399, 400_000.0),
+                    (2400, 100.0),
+                    (2400, 100.5),
+                    (2400, 101.0)
+                ]
+                .map(|(w, s)| GpsTime::from_week_sow(w, s)),
+                "{stats:?}"
+            );
+            assert_eq!(stats.dropped, 1, "{stats:?}");
+        }
+        let (_, stats) = pos_records_from_bytes(&bytes, None).unwrap();
+        assert_eq!(stats.week, Some(2400));
     }
 
     #[test]

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::fine::FineWindow;
 use super::joint::MissedStop;
 use super::pipeline::{CalibrateError, Calibration, CalibrationConfig, Calibrator, InvalidSetting};
-use super::pos_input::{pos_records_from_bytes, PosInputError};
+use super::pos_input::{pos_records_own_week, PosInputError};
 use super::provenance::{rxp_identity, InputFile, StreamDigest};
 use super::scene::{Scene, SceneBufferConfig, SceneStats};
 use super::scene_rxp::{read_scene_gated, FrameGate};
@@ -331,7 +331,7 @@ pub fn calibrate_recorded_stop(
     config: CalibrationConfig,
     numbers: &[u32],
 ) -> Result<Calibration, StopCalibrationError> {
-    let (records, pos_stats) = pos_records_from_bytes(pos_bytes, pos_week)?;
+    let (records, pos_stats) = pos_records_own_week(pos_bytes, pos_week)?;
     let options = config.multi_stop_options();
     let mut calibrator = Calibrator::new(config, survey);
     // The session's number of each stop the calibrator holds (a panorama stop of several

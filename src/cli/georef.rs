@@ -277,7 +277,7 @@ fn session_jobs(dir: &Path, max_gap_s: f64) -> anyhow::Result<(Vec<Trajectory>, 
                 record.stop
             ),
         };
-        let (pos, _) = pos_records_from_bytes(&range, record.pos_week)
+        let (pos, _) = crate::calib::pos_input::pos_records_own_week(&range, record.pos_week)
             .with_context(|| format!("{}, stop {}", pos_path.display(), record.stop))?;
         drop(range);
         let trajectory = Trajectory::from_nav(&pos.nav, max_gap_s)

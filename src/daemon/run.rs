@@ -1063,7 +1063,7 @@ impl Hub {
         let tx = self.done_tx.clone();
         tokio::spawn(async move {
             let result = tokio::task::spawn_blocking(move || {
-                let (records, _) = crate::calib::pos_input::pos_records_from_bytes(&bytes, week)
+                let (records, _) = crate::calib::pos_input::pos_records_own_week(&bytes, week)
                     .map_err(|e| e.to_string())?;
                 find_targets(&scene, &records, &survey, &config, &coarse)
                     .map_err(|e| e.naming_stops(&[stop.0]))
