@@ -758,7 +758,8 @@ impl Hub {
             }
             Group::NavSolution(n) => {
                 let Some(week) = self.week else { return };
-                let Some(time) = frame_gps_time(&g, week) else {
+                let previous = self.core.last_nav().map(|n| n.time);
+                let Some(time) = frame_gps_time(&g, week, previous) else {
                     return;
                 };
                 let (Some(lat), Some(lon), Some(alt)) =
@@ -1711,13 +1712,24 @@ fn fix_name(mode: onesite_gpsd::FixMode) -> &'static str {
 }
 
 /// GPS time of a group frame from its time tags.
-fn frame_gps_time(g: &GroupFrame, week: u32) -> Option<GpsTime> {
-    [g.time.time1, g.time.time2]
+/// The GPS time of a frame's GPS seconds-of-week tag: in `week` (the latest Group 3's), or
+/// the week after it when that is nearer the `previous` navigation time (a rollover before
+/// the next Group 3: before, those samples were a week early, and the stop detector took the
+/// next one for a week of standing still).
+fn frame_gps_time(g: &GroupFrame, week: u32, previous: Option<GpsTime>) -> Option<GpsTime> {
+    let s = [g.time.time1, g.time.time2]
         .into_iter()
         .find_map(|t| match (t.base, t.seconds) {
-            (TimeBase::GpsSecondsOfWeek, Some(s)) => GpsTime::try_from_week_sow(week, s).ok(),
+            (TimeBase::GpsSecondsOfWeek, Some(s)) => Some(s),
             _ => None,
-        })
+        })?;
+    let in_week = GpsTime::try_from_week_sow(week, s).ok()?;
+    Some(
+        previous
+            .and_then(|p| GpsTime::nearest_with_sow(p, in_week.sow_s()).ok())
+            .filter(|near| (week..=week.saturating_add(1)).contains(&near.week()))
+            .unwrap_or(in_week),
+    )
 }
 
 /// RFC 3339 UTC of a host time in ns since the Unix epoch.
@@ -1756,7 +1768,39 @@ type StopScenes = (Arc<Scene>, Vec<(FineWindow, Arc<Scene>)>);
 
 #[cfg(test)]
 mod tests {
-    use super::trim_pos_ring;
+    use super::{frame_gps_time, trim_pos_ring};
+    use onesite_core::GpsTime;
+    use onesite_poslv::{Group, GroupFrame, TimeDistance};
+
+    fn nav_at(sow: f64) -> GroupFrame {
+        GroupFrame {
+            time: TimeDistance::gps_pos(sow, 1.0, 0.0),
+            group: Group::NavSolution(Default::default()),
+        }
+    }
+
+    /// Navigation samples after a week rollover, before the next Group 3, are in the new week.
+    #[test]
+    fn navigation_times_follow_a_rollover_before_the_next_group_3() {
+        let previous = GpsTime::from_week_sow(2400, 604_799.98);
+        let t = frame_gps_time(&nav_at(0.0), 2400, Some(previous)).unwrap();
+        assert_eq!(t, GpsTime::from_week_sow(2401, 0.0));
+        // Without a previous sample, or one days old, the Group 3 week.
+        assert_eq!(
+            frame_gps_time(&nav_at(0.0), 2400, None),
+            Some(GpsTime::from_week_sow(2400, 0.0))
+        );
+        let stale = GpsTime::from_week_sow(2400, 100.0);
+        assert_eq!(
+            frame_gps_time(&nav_at(400_000.0), 2400, Some(stale)),
+            Some(GpsTime::from_week_sow(2400, 400_000.0))
+        );
+        // A Group 3 of the new week already read: the same week.
+        assert_eq!(
+            frame_gps_time(&nav_at(0.02), 2401, Some(previous)),
+            Some(GpsTime::from_week_sow(2401, 0.02))
+        );
+    }
 
     #[test]
     fn the_pos_ring_is_cut_at_a_group_start_within_the_tail() {
