@@ -84,3 +84,76 @@ async fn a_peer_that_accepts_and_closes_is_retried_ever_more_slowly() {
     // Each attempt is one link up and one link down in the event log, no more.
     assert_eq!(link_events, 2 * times.len(), "{gaps:?}");
 }
+
+/// The UDP display port takes datagrams from the POS's address only, and hands their frames
+/// out as display frames (status only: before, a datagram from anyone on the network fed the
+/// stop detector and could set the GPS week).
+#[tokio::test]
+async fn the_display_port_takes_the_pos_datagrams_only_and_for_the_status() {
+    use onesite_poslv::{encode_group, Frame, Group, PrimaryGnssStatus, TimeDistance};
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let listen: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let pos_ip: std::net::IpAddr = "127.0.0.2".parse().unwrap();
+    let (tx, mut rx) = mpsc::channel::<PosEvent>(16);
+    let cancel = CancellationToken::new();
+    let task = tokio::spawn(pos::run_display(
+        listen,
+        pos_ip,
+        Arc::new(SystemClock),
+        tx,
+        cancel.clone(),
+    ));
+    let datagram = |week: u32| {
+        let g = PrimaryGnssStatus {
+            gps_utc_week: Some(week),
+            ..PrimaryGnssStatus::default()
+        };
+        encode_group(
+            &Group::PrimaryGnssStatus(g),
+            &TimeDistance::gps_pos(100.0, 1.0, 0.0),
+        )
+        .unwrap()
+    };
+    let stranger = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    let pos_side = tokio::net::UdpSocket::bind("127.0.0.2:0").await.unwrap();
+    // Until the listener is up, datagrams are lost: repeat both until one arrives.
+    let got = tokio::time::timeout(Duration::from_secs(10), async {
+        loop {
+            stranger.send_to(&datagram(9999), listen).await.unwrap();
+            pos_side.send_to(&datagram(2400), listen).await.unwrap();
+            match tokio::time::timeout(Duration::from_millis(200), rx.recv()).await {
+                Ok(Some(ev)) => return ev,
+                Ok(None) => panic!("the display task ended"),
+                Err(_) => continue,
+            }
+        }
+    })
+    .await
+    .expect("no display frame in 10 s");
+    match got {
+        PosEvent::Display { frame, .. } => match *frame {
+            Frame::Group(g) => match g.group {
+                Group::PrimaryGnssStatus(s) => assert_eq!(s.gps_utc_week, Some(2400)),
+                other => panic!("{other:?}"),
+            },
+            other => panic!("{other:?}"),
+        },
+        other => panic!("not a display frame: {other:?}"),
+    }
+    // Nothing from the stranger at all.
+    while let Ok(ev) = rx.try_recv() {
+        if let PosEvent::Display { frame, .. } = ev {
+            if let Frame::Group(g) = *frame {
+                if let Group::PrimaryGnssStatus(s) = g.group {
+                    assert_eq!(s.gps_utc_week, Some(2400));
+                }
+            }
+        }
+    }
+    cancel.cancel();
+    task.await.unwrap();
+}

@@ -169,7 +169,9 @@ pub struct PosConfig {
     /// Which data port `data` is, so the right group-selection message (52 or 61) is sent.
     #[serde(default = "default_pos_port")]
     pub data_port: PosDataPort,
-    /// Optional UDP display port to listen on (5600), for monitoring only.
+    /// Optional UDP display port to listen on (5600), for monitoring only: its frames show in
+    /// the status; they are not recorded, declare no stop and give no week; datagrams from
+    /// another address than `control`'s are dropped.
     #[serde(default)]
     pub display_listen: Option<SocketAddr>,
     /// Groups selected on the data port.

@@ -406,6 +406,7 @@ pub async fn run(
     if let Some(listen) = config.pos.display_listen {
         handles.push(tokio::spawn(pos::run_display(
             listen,
+            config.pos.control.ip(),
             clock.clone(),
             pos_tx.clone(),
             tasks.clone(),
@@ -703,6 +704,11 @@ impl Hub {
                 }
             }
             PosEvent::Frame { frame, .. } => self.on_pos_frame(*frame).await,
+            PosEvent::Display { frame, .. } => {
+                if let Frame::Group(g) = *frame {
+                    self.show_pos_status(&g.group);
+                }
+            }
             PosEvent::Stats(stats) => {
                 self.status.pos_rejected = stats.rejected.total();
                 self.log(LogEvent::Rejections {
@@ -719,20 +725,12 @@ impl Hub {
         }
     }
 
-    async fn on_pos_frame(&mut self, frame: Frame) {
-        let Frame::Group(g) = frame else { return };
-        match &g.group {
+    /// The status fields a POS group shows (data or display port alike).
+    fn show_pos_status(&mut self, group: &Group) {
+        match group {
             Group::PrimaryGnssStatus(s) => {
                 self.status.satellites = s.sv_tracked;
                 self.status.gnss_solution = Some(s.nav_solution_status);
-                // A week the GPS time cannot hold is refused here, before any label uses it.
-                let valid = |w: &u32| (1..=onesite_core::time::MAX_WEEK).contains(w);
-                if let Some(w) = s.gps_utc_week.filter(valid) {
-                    if self.week != Some(w) {
-                        self.week = Some(w);
-                        let _ = self.week_tx.send(Some(w));
-                    }
-                }
             }
             Group::NavPerformance(p) => {
                 let f = |v: Option<f32>| v.map_or(f64::NAN, f64::from);
@@ -743,6 +741,24 @@ impl Hub {
                 ]);
                 self.status.pos_attitude_rms_deg =
                     Some([f(p.roll_rms_deg), f(p.pitch_rms_deg), f(p.heading_rms_deg)]);
+            }
+            _ => {}
+        }
+    }
+
+    async fn on_pos_frame(&mut self, frame: Frame) {
+        let Frame::Group(g) = frame else { return };
+        self.show_pos_status(&g.group);
+        match &g.group {
+            Group::PrimaryGnssStatus(s) => {
+                // A week the GPS time cannot hold is refused here, before any label uses it.
+                let valid = |w: &u32| (1..=onesite_core::time::MAX_WEEK).contains(w);
+                if let Some(w) = s.gps_utc_week.filter(valid) {
+                    if self.week != Some(w) {
+                        self.week = Some(w);
+                        let _ = self.week_tx.send(Some(w));
+                    }
+                }
             }
             Group::PpsTimeRecovery(p) if p.time_sync_status != self.status.pos_time_sync => {
                 self.status.pos_time_sync = p.time_sync_status;

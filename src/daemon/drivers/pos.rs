@@ -46,6 +46,14 @@ pub enum PosEvent {
         /// Host receive time, ns.
         host_ns: i64,
     },
+    /// A decoded frame from the UDP display port: for the status only (it is not recorded,
+    /// so it neither feeds the stop detector nor gives the week).
+    Display {
+        /// The frame.
+        frame: Box<Frame>,
+        /// Host receive time, ns.
+        host_ns: i64,
+    },
     /// The data-port framer's counts after a read that changed them.
     Stats(FramerStats),
     /// The POS answered a control message.
@@ -293,9 +301,12 @@ async fn hold_control(
     }
 }
 
-/// Listens on the UDP display port (monitoring only) and forwards its frames.
+/// Listens on the UDP display port (monitoring only) and forwards the frames of datagrams sent
+/// from `pos_ip` (the POS's address: a datagram is taken from anyone who can reach the port
+/// otherwise) as [`PosEvent::Display`]; others are dropped and counted in the log.
 pub async fn run_display(
     listen: SocketAddr,
+    pos_ip: std::net::IpAddr,
     clock: SharedClock,
     tx: mpsc::Sender<PosEvent>,
     cancel: CancellationToken,
@@ -318,15 +329,23 @@ pub async fn run_display(
         };
         let mut decoder = onesite_poslv::DatagramDecoder::new();
         let mut buf = vec![0u8; 65_536];
+        let mut strangers = 0u64;
         loop {
-            let n = tokio::select! {
+            let (n, from) = tokio::select! {
                 () = cancel.cancelled() => return,
-                r = socket.recv(&mut buf) => match r { Ok(n) => n, Err(_) => continue },
+                r = socket.recv_from(&mut buf) => match r { Ok(r) => r, Err(_) => continue },
             };
             let host_ns = clock.now_ns();
+            if from.ip() != pos_ip {
+                strangers += 1;
+                if strangers.is_power_of_two() {
+                    tracing::warn!(%from, %pos_ip, datagrams = strangers, "display datagrams from another address than the POS's dropped");
+                }
+                continue;
+            }
             for frame in decoder.decode(&buf[..n]).into_iter().flatten() {
                 if tx
-                    .send(PosEvent::Frame {
+                    .send(PosEvent::Display {
                         frame: Box::new(frame),
                         host_ns,
                     })
