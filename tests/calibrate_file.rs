@@ -400,3 +400,30 @@ fn a_failure_at_each_step_of_the_write_leaves_a_valid_file() {
         assert_eq!(CalibrationFile::read(&path).unwrap(), new);
     }
 }
+
+/// A lever arm written consistently in every representation but longer than any vehicle's
+/// mounting is refused with its length (before: 1e15 m passed, and georef used it).
+#[test]
+fn a_consistent_but_impossible_lever_arm_is_refused_with_its_length() {
+    let r = Rotation3::identity();
+    for (t, ok) in [
+        (Vector3::new(99.0, 0.0, 0.0), true),
+        (Vector3::new(1e15, 0.0, 0.0), false),
+        (Vector3::new(0.0, -80.0, 80.0), false),
+    ] {
+        let mut file = paper_example("2026-12-12T22:00:00Z");
+        file.mounting = MountingSection::new(&r, &t);
+        file.exports = ExportsSection::new(&r, &t);
+        match file.check_consistency(1e-6) {
+            Ok(()) => assert!(ok, "{t:?} accepted"),
+            Err(e) => {
+                assert!(!ok, "{t:?}: {e}");
+                let text = e.to_string();
+                assert!(
+                    text.contains(&format!("{:.3} m long", t.norm())) && text.contains("100 m"),
+                    "{text}"
+                );
+            }
+        }
+    }
+}

@@ -189,6 +189,10 @@ pub struct CalibrationFile {
     pub stops: Vec<StopRow>,
 }
 
+/// The longest lever arm a calibration file may give, m: a vehicle's IMU-to-scanner offset is
+/// a few metres; 100 m is beyond any vehicle.
+pub const MAX_LEVER_ARM_M: f64 = 100.0;
+
 /// Errors reading, checking or writing a calibration file.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -236,6 +240,15 @@ pub enum CalibFileError {
         path: String,
         /// The digest as written.
         found: String,
+    },
+    /// A lever arm no vehicle's mounting can have (consistent in every representation, but
+    /// georeferencing with it would move every point by that much).
+    #[error(
+        "calibration file: the lever arm is {length_m:.3} m long, more than the {MAX_LEVER_ARM_M} m any mounting on a vehicle can be"
+    )]
+    LeverArm {
+        /// Its length, m.
+        length_m: f64,
     },
     /// Two representations of the transformation disagree.
     #[error("calibration file inconsistent: {what} differs by {difference:e}")]
@@ -381,6 +394,10 @@ impl CalibrationFile {
         let exports = self.exports.read_back().map_err(CalibFileError::Export)?;
         for (what, m) in exports {
             check(what, max_diff(m.as_slice(), reference.as_slice()))?;
+        }
+        let length_m = t.norm();
+        if length_m.is_nan() || length_m > MAX_LEVER_ARM_M {
+            return Err(CalibFileError::LeverArm { length_m });
         }
         self.check_inputs()
     }
