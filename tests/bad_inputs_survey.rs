@@ -233,3 +233,45 @@ fn control_points_or_coordinate_columns_given_twice_are_refused_naming_them() {
         "{e}"
     );
 }
+
+/// Ids and setup names that need CSV quoting (a comma, a quote, a leading `#`, a line break)
+/// come back as written, through the targets reader and the site's survey reader (before: the
+/// row got a field too many, or became a comment line, or a note line broke out of its `#`).
+#[test]
+fn ids_and_setups_that_need_quoting_survive_the_targets_file() {
+    use onesite::survey_io::{format_targets_csv, SurveyedTarget};
+    use onesite_core::geodesy::Ecef;
+    let ecef = Ecef::new(4_000_000.0, 500_000.0, 4_900_000.0);
+    let names = [
+        ("T,01", "Pillar 3, north"),
+        ("#T5", "plain"),
+        ("\"T1\"", "a \"quoted\" setup"),
+        ("T9", "two\nlines"),
+    ];
+    let targets: Vec<SurveyedTarget> = names
+        .iter()
+        .map(|(id, setup)| SurveyedTarget {
+            id: id.to_string(),
+            setup: setup.to_string(),
+            ecef,
+            geodetic: ecef.to_geodetic(),
+            frame: None,
+        })
+        .collect();
+    let text = format_targets_csv(&["setup two\nlines: station A".to_string()], &targets);
+    let back =
+        parse_targets_csv(&text, Path::new("t.csv")).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let got: Vec<(String, String)> = back
+        .iter()
+        .map(|t| (t.id.clone(), t.setup.clone()))
+        .collect();
+    let want: Vec<(String, String)> = names
+        .iter()
+        .map(|(i, s)| (i.to_string(), s.to_string()))
+        .collect();
+    assert_eq!(got, want, "{text}");
+    let (_dir, path) = written("survey.csv", text.as_bytes());
+    let site = read_survey_csv(&path, 0.002).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let ids: Vec<&str> = site.iter().map(|t| t.id.as_str()).collect();
+    assert_eq!(ids, ["T,01", "#T5", "\"T1\"", "T9"], "{text}");
+}

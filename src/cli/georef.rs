@@ -219,6 +219,10 @@ fn stats_line(s: &GeorefStats) -> String {
         (s.projection_failed, "outside the projection"),
         (s.holdover, "written with a GPS time in holdover"),
         (s.decode_errors, "packets could not be decoded"),
+        (
+            s.returns_clamped,
+            "written with their return number clamped to LAS's 15",
+        ),
     ] {
         if n > 0 {
             line.push_str(&format!(", {n} {what}"));

@@ -144,13 +144,30 @@ pub fn encode_record(
         rec[4 * axis..4 * axis + 4].copy_from_slice(&(v as i32).to_le_bytes());
     }
     rec[12..14].copy_from_slice(&intensity_of(p.reflectance_db).to_le_bytes());
-    rec[14] = (p.return_number & 0x0f) | ((p.num_returns & 0x0f) << 4);
+    let (number, count, _) = las_returns(p.return_number, p.num_returns);
+    rec[14] = number | (count << 4);
     // 15: classification flags, channel, scan direction, edge: 0; 16 classification 0;
     // 17 user data 0; 18-19 scan angle 0.
     rec[20..22].copy_from_slice(&p.source_id.to_le_bytes());
     rec[22..30].copy_from_slice(&adjusted_gps_time_s(p.gps_ns).to_le_bytes());
     out.extend_from_slice(&rec);
     Ok(())
+}
+
+/// The most returns of a shot a LAS 1.4 point of format 6 can say (4-bit fields).
+pub const MAX_LAS_RETURNS: u8 = 15;
+
+/// A shot's return number and count as LAS can hold them, and whether they had to be clamped:
+/// a plain RXP shot may carry up to 255 echoes; beyond [`MAX_LAS_RETURNS`] both are clamped
+/// to it (the 16th and later returns are all written as return 15 of 15) rather than wrapped
+/// (16 of 16 became 0 of 0, an invalid return number).
+pub fn las_returns(number: u8, count: u8) -> (u8, u8, bool) {
+    let clamped = number > MAX_LAS_RETURNS || count > MAX_LAS_RETURNS;
+    (
+        number.min(MAX_LAS_RETURNS),
+        count.min(MAX_LAS_RETURNS),
+        clamped,
+    )
 }
 
 /// A cloud being written: points in, batches to the `las` writer.
@@ -284,6 +301,18 @@ impl<W: 'static + Write + Seek + Send + Sync> CloudWriter<W> {
 
 #[cfg(test)]
 mod tests {
+    /// Return numbers and counts beyond 15 are clamped, not wrapped (16 of 16 was written as
+    /// 0 of 0), and said to be.
+    #[test]
+    fn returns_beyond_fifteen_are_clamped_and_flagged() {
+        use super::las_returns;
+        assert_eq!(las_returns(1, 1), (1, 1, false));
+        assert_eq!(las_returns(15, 15), (15, 15, false));
+        assert_eq!(las_returns(3, 16), (3, 15, true));
+        assert_eq!(las_returns(16, 16), (15, 15, true));
+        assert_eq!(las_returns(255, 255), (15, 15, true));
+    }
+
     use super::*;
 
     fn header() -> CloudHeader {

@@ -34,6 +34,9 @@ pub struct GeorefStats {
     pub projection_failed: u64,
     /// Packets the decoder rejected.
     pub decode_errors: u64,
+    /// Written with their return number or count clamped to LAS's 15 (a plain shot of more
+    /// than 15 echoes).
+    pub returns_clamped: u64,
 }
 
 impl GeorefStats {
@@ -47,6 +50,7 @@ impl GeorefStats {
         self.holdover += o.holdover;
         self.projection_failed += o.projection_failed;
         self.decode_errors += o.decode_errors;
+        self.returns_clamped += o.returns_clamped;
     }
 }
 
@@ -112,8 +116,12 @@ impl<W: 'static + Write + Seek + Send + Sync> ScanSink for GeorefSink<'_, W> {
             num_returns: e.num_returns,
             source_id: self.source_id,
         };
+        let clamped = super::cloud::las_returns(e.return_number, e.num_returns).2;
         match self.cloud.push(&point) {
-            Ok(()) => self.stats.written += 1,
+            Ok(()) => {
+                self.stats.written += 1;
+                self.stats.returns_clamped += u64::from(clamped);
+            }
             Err(err) => self.failed = Some(err),
         }
     }
@@ -180,5 +188,6 @@ pub fn georef_stream<R: Read + Send, W: 'static + Write + Seek + Send + Sync>(
         holdover: s.holdover - before.holdover,
         projection_failed: s.projection_failed - before.projection_failed,
         decode_errors: s.decode_errors - before.decode_errors,
+        returns_clamped: s.returns_clamped - before.returns_clamped,
     })
 }

@@ -68,11 +68,23 @@ pub fn columns_note(frame: &InputFrame) -> String {
     s
 }
 
-/// The whole output file as text: `notes` as `#` lines, the header row, one row per target.
+/// `text` as one CSV field: quoted (inner quotes doubled) when it holds a comma, a quote or a
+/// line break, or starts with `#` (which the readers take for a comment line).
+fn csv_field(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) || text.starts_with('#') {
+        format!("\"{}\"", text.replace('"', "\"\"")).into()
+    } else {
+        text.into()
+    }
+}
+
+/// The whole output file as text: `notes` as `#` lines (a line break in a note, from a setup
+/// name, becomes a space), the header row, one row per target (ids and setup names quoted as
+/// CSV needs).
 pub fn format_targets_csv(notes: &[String], targets: &[SurveyedTarget]) -> String {
     let mut s = String::new();
     for n in notes {
-        let _ = writeln!(s, "# {n}");
+        let _ = writeln!(s, "# {}", n.replace(['\n', '\r'], " "));
     }
     let grid = targets
         .iter()
@@ -89,14 +101,14 @@ pub fn format_targets_csv(notes: &[String], targets: &[SurveyedTarget]) -> Strin
         let _ = write!(
             s,
             "{},{:.4},{:.4},{:.4},{:.10},{:.10},{:.4},{}",
-            t.id,
+            csv_field(&t.id),
             t.ecef.0.x,
             t.ecef.0.y,
             t.ecef.0.z,
             t.geodetic.lat_deg(),
             t.geodetic.lon_deg(),
             t.geodetic.h_m,
-            t.setup
+            csv_field(&t.setup)
         );
         let f = t.frame.unwrap_or(FramePoint {
             en_m: None,
