@@ -576,6 +576,13 @@ impl Acquisition {
                     })
                 }
                 State::Calibrating { .. } | State::Writing { .. } => {}
+                // A stop's end holds through an alignment blip: released to `WaitingForPos`,
+                // the next aligned sample found the vehicle still at the site and the stop
+                // was tried again in place.
+                State::Done { .. }
+                | State::Kept { .. }
+                | State::Refused { .. }
+                | State::Abandoned { .. } => {}
                 State::WaitingForPos { alignment } => *alignment = Some(nav.alignment),
                 _ => self.go(State::WaitingForPos {
                     alignment: Some(nav.alignment),

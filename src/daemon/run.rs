@@ -928,6 +928,9 @@ impl Hub {
                         targets_used: cal.targets.iter().filter(|t| t.used).count(),
                         residual_rms_m: cal.residual_rms_m,
                     };
+                    // Only the latest: one that came after its stop's deadline (the core
+                    // ignores it, no write takes it out) is not kept for ever.
+                    self.calibrations.clear();
                     self.calibrations.insert(stop, cal);
                     self.feed(Event::Calibrated {
                         stop,
