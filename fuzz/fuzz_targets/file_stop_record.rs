@@ -48,7 +48,10 @@ fuzz_target!(|data: &[u8]| {
             let _ = std::fs::write(dir.join(p), bytes);
         }
     };
-    let scans = parsed.scans.iter().chain(parsed.earlier.iter().flat_map(|e| &e.scans));
+    let scans = parsed
+        .scans
+        .iter()
+        .chain(parsed.earlier.iter().flat_map(|e| &e.scans));
     for name in scans.take(32) {
         write(name, scan);
     }

@@ -7,22 +7,12 @@ use bytes::BytesMut;
 use libfuzzer_sys::fuzz_target;
 use onesite::scan::{ScanConfig, ScanDecoder, ScanEvent};
 use onesite::timetag::{LockState, TimeLabel};
-use onesite_fuzz::rxp_gen::{generate, Control, LabelChoice, ScanInput};
-
-fn label(c: LabelChoice) -> TimeLabel {
-    match c {
-        LabelChoice::Week(n) => TimeLabel::GpsWeek {
-            week: 2000 + u32::from(n),
-        },
-        LabelChoice::AnyWeek(week) => TimeLabel::GpsWeek { week },
-        LabelChoice::UtcDay(unix_day, leap_s) => TimeLabel::UtcDay { unix_day, leap_s },
-    }
-}
+use onesite_fuzz::rxp_gen::{generate, Control, ScanInput};
 
 fuzz_target!(|input: ScanInput| {
     let g = generate(&input);
     let mut decoder = ScanDecoder::new(ScanConfig {
-        label: label(input.label),
+        label: input.label.label(),
         ..ScanConfig::default()
     });
     let lens: Vec<usize> = input

@@ -8,18 +8,8 @@ use bytes::BytesMut;
 use libfuzzer_sys::fuzz_target;
 use onesite::scan::{ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use onesite::timetag::TimeLabel;
-use onesite_fuzz::rxp_gen::{generate, Control, LabelChoice, ScanInput};
+use onesite_fuzz::rxp_gen::{generate, Control, ScanInput};
 use onesite_rxp::RxpError;
-
-fn label(c: LabelChoice) -> TimeLabel {
-    match c {
-        LabelChoice::Week(n) => TimeLabel::GpsWeek {
-            week: 2000 + u32::from(n),
-        },
-        LabelChoice::AnyWeek(week) => TimeLabel::GpsWeek { week },
-        LabelChoice::UtcDay(unix_day, leap_s) => TimeLabel::UtcDay { unix_day, leap_s },
-    }
-}
 
 /// Events as text (NaN amplitudes compare equal so), and the error count.
 #[derive(Default)]
@@ -57,7 +47,7 @@ fn stats(d: &ScanDecoder) -> String {
 fuzz_target!(|input: ScanInput| {
     let g = generate(&input);
     let config = ScanConfig {
-        label: label(input.label),
+        label: input.label.label(),
         ..ScanConfig::default()
     };
     let lens: Vec<usize> = input
@@ -108,7 +98,11 @@ fuzz_target!(|input: ScanInput| {
     }
     let mut pos = 0;
     slice.decode_slice(&buf, &mut pos, true, &mut by_slice);
-    assert_eq!(pos, buf.len(), "decode_slice left bytes at the end of the stream");
+    assert_eq!(
+        pos,
+        buf.len(),
+        "decode_slice left bytes at the end of the stream"
+    );
     while take(general.decode_eof(&mut bytes_mut), &mut by_general) {}
 
     assert_eq!(by_slice.errors, by_general.errors, "error counts differ");

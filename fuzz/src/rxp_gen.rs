@@ -24,6 +24,20 @@ pub enum LabelChoice {
     UtcDay(i64, Option<i32>),
 }
 
+impl LabelChoice {
+    /// The decoder's label meaning.
+    pub fn label(self) -> onesite::timetag::TimeLabel {
+        use onesite::timetag::TimeLabel;
+        match self {
+            LabelChoice::Week(n) => TimeLabel::GpsWeek {
+                week: 2000 + u32::from(n),
+            },
+            LabelChoice::AnyWeek(week) => TimeLabel::GpsWeek { week },
+            LabelChoice::UtcDay(unix_day, leap_s) => TimeLabel::UtcDay { unix_day, leap_s },
+        }
+    }
+}
+
 /// One step of the scan.
 #[derive(Debug, Clone, Arbitrary)]
 pub enum Op {

@@ -77,6 +77,12 @@ fn read_status(path: &Path) -> anyhow::Result<Status> {
 /// `--watch`: the status again every `interval_s`, in place on a terminal.
 fn watch(path: &Path, args: &StatusArgs) -> anyhow::Result<ExitCode> {
     use std::io::{IsTerminal, Write};
+    if !args.interval_s.is_finite() {
+        anyhow::bail!(
+            "--interval-s {} is not a number of seconds",
+            args.interval_s
+        );
+    }
     let interval = std::time::Duration::from_secs_f64(args.interval_s.clamp(0.05, 3600.0));
     let terminal = std::io::stdout().is_terminal();
     let mut last: Option<Status> = None;

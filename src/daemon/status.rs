@@ -3,7 +3,23 @@
 
 use std::fmt;
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// Three numbers as `serde_json` writes them, NaN as `null`, read back with NaN (before, one
+/// value the POS marks not available made the whole status file unreadable).
+fn nullable_triple<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+    let v: Option<[Option<f64>; 3]> = Option::deserialize(d)?;
+    Ok(v.map(|a| a.map(|x| x.unwrap_or(f64::NAN))))
+}
+
+/// `v` with `decimals`, or `-` when it is not a number.
+fn number_or_dash(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        "-".into()
+    }
+}
 
 /// The daemon's status as written to `status.json` and printed by `onesite status`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -52,11 +68,20 @@ pub struct Status {
     /// The running scan's progress reported by the scanner, percent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scan_progress_percent: Option<f64>,
-    /// POS position RMS (north, east, down), m (Group 2).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// POS position RMS (north, east, down), m (Group 2; NaN where the POS marks a value not
+    /// available, written `null`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "nullable_triple"
+    )]
     pub pos_position_rms_m: Option<[f64; 3]>,
-    /// POS attitude RMS (roll, pitch, heading), deg (Group 2).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// POS attitude RMS (roll, pitch, heading), deg (Group 2; NaN as above).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "nullable_triple"
+    )]
     pub pos_attitude_rms_deg: Option<[f64; 3]>,
     /// Satellites the POS's primary receiver tracks (Group 3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -94,10 +119,11 @@ impl Status {
         }
         s.push('\n');
         if let (Some(p), Some(a)) = (self.pos_position_rms_m, self.pos_attitude_rms_deg) {
+            let [p0, p1, p2] = p.map(|v| number_or_dash(v, 3));
+            let [a0, a1, a2] = a.map(|v| number_or_dash(v, 4));
             let _ = writeln!(
                 s,
-                "POS RMS    position {:.3}/{:.3}/{:.3} m (N/E/D), attitude {:.4}/{:.4}/{:.4} deg (R/P/H)",
-                p[0], p[1], p[2], a[0], a[1], a[2]
+                "POS RMS    position {p0}/{p1}/{p2} m (N/E/D), attitude {a0}/{a1}/{a2} deg (R/P/H)"
             );
         }
         if self.satellites.is_some() || self.gnss_solution.is_some() {
@@ -256,5 +282,27 @@ mod tests {
         };
         let back: Status = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert_eq!(back, s);
+    }
+
+    /// A Group 2 value the POS marks not available (NaN, written `null`) reads back as NaN and
+    /// shows as `-` (before, the status file could not be read at all).
+    #[test]
+    fn rms_values_not_available_round_trip_and_show_as_a_dash() {
+        let s = Status {
+            state: "driving".into(),
+            pos_position_rms_m: Some([0.02, f64::NAN, 0.03]),
+            pos_attitude_rms_deg: Some([f64::NAN; 3]),
+            ..Status::default()
+        };
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(json.contains("[0.02,null,0.03]"), "{json}");
+        let back: Status = serde_json::from_str(&json).unwrap();
+        assert!(back.pos_position_rms_m.unwrap()[1].is_nan());
+        assert_eq!(back.pos_position_rms_m.unwrap()[2], 0.03);
+        let text = back.watch_view();
+        assert!(
+            text.contains("position 0.020/-/0.030 m") && text.contains("attitude -/-/- deg"),
+            "{text}"
+        );
     }
 }
