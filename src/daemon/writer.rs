@@ -6,7 +6,7 @@
 //! A capture that fails (disk full, folder gone) is reported once on the failure channel and
 //! stops growing; what was written before stays on disk.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -100,8 +100,9 @@ impl Writer {
             .name("onesite-writer".into())
             .spawn(move || {
                 let mut files: HashMap<u64, Open> = HashMap::new();
+                let mut failing = HashSet::new();
                 while let Some(job) = rx.blocking_recv() {
-                    run_job(job, &mut files, &fail_tx);
+                    run_job(job, &mut files, &mut failing, &fail_tx);
                 }
                 sync_captures(&mut files);
             })?;
@@ -118,14 +119,15 @@ impl Writer {
         let (fail_tx, fail_rx) = mpsc::channel(64);
         tokio::spawn(async move {
             let mut files: HashMap<u64, Open> = HashMap::new();
+            let mut failing = HashSet::new();
             while let Some(job) = rx.recv().await {
                 let fail = fail_tx.clone();
                 let done = tokio::task::spawn_blocking(move || {
-                    run_job(job, &mut files, &fail);
-                    files
+                    run_job(job, &mut files, &mut failing, &fail);
+                    (files, failing)
                 });
                 match done.await {
-                    Ok(f) => files = f,
+                    Ok(f) => (files, failing) = f,
                     Err(_) => return,
                 }
             }
@@ -257,7 +259,14 @@ fn sync_captures(files: &mut HashMap<u64, Open>) {
     }
 }
 
-fn run_job(job: Job, files: &mut HashMap<u64, Open>, failures: &mpsc::Sender<WriteFailure>) {
+/// Runs one job. `failing`: the replaced files whose last write failed (each failure is
+/// reported once, until a write succeeds again: the status file is replaced every second).
+fn run_job(
+    job: Job,
+    files: &mut HashMap<u64, Open>,
+    failing: &mut HashSet<PathBuf>,
+    failures: &mpsc::Sender<WriteFailure>,
+) {
     match job {
         Job::OpenCapture { id, path, reply } => {
             let result = Capture::create(path).map(|c| {
@@ -320,11 +329,17 @@ fn run_job(job: Job, files: &mut HashMap<u64, Open>, failures: &mpsc::Sender<Wri
                 durability: fsio::Durability::Cached,
                 keep_previous: None,
             };
-            if let Err(e) = fsio::write(&path, &bytes, options) {
-                let _ = failures.try_send(WriteFailure {
-                    message: e.to_string(),
-                    path,
-                });
+            match fsio::write(&path, &bytes, options) {
+                Err(e) if failing.insert(path.clone()) => {
+                    let _ = failures.try_send(WriteFailure {
+                        message: e.to_string(),
+                        path,
+                    });
+                }
+                Err(_) => {}
+                Ok(_) => {
+                    failing.remove(&path);
+                }
             }
         }
         Job::Run(f) => f(),
@@ -405,6 +420,36 @@ mod tests {
         assert!(f.message.contains("/dev/full"), "{}", f.message);
         w.run(|| ()).await.unwrap();
         assert!(fail.try_recv().is_err());
+    }
+
+    /// A replaced file (the status, every second) that cannot be written is reported once,
+    /// and again only after a write of it succeeded in between (before: every second).
+    #[tokio::test]
+    async fn a_failing_replacement_is_reported_once_until_it_succeeds() {
+        let dir = tempfile::tempdir().unwrap();
+        // A file where the status's folder should be: every write fails.
+        let sub = dir.path().join("sub");
+        let path = sub.join("status.json");
+        std::fs::write(&sub, b"").unwrap();
+        let (w, mut fail) = Writer::start(8).unwrap();
+        for _ in 0..5 {
+            w.replace(&path, b"{}".to_vec()).await.unwrap();
+        }
+        w.run(|| ()).await.unwrap();
+        assert!(fail.try_recv().is_ok());
+        assert!(fail.try_recv().is_err(), "reported more than once");
+        std::fs::remove_file(&sub).unwrap();
+        w.replace(&path, b"{}".to_vec()).await.unwrap();
+        w.run(|| ()).await.unwrap();
+        assert!(path.exists());
+        std::fs::remove_dir_all(&sub).unwrap();
+        std::fs::write(&sub, b"").unwrap();
+        w.replace(&path, b"{}".to_vec()).await.unwrap();
+        w.run(|| ()).await.unwrap();
+        assert!(
+            fail.try_recv().is_ok(),
+            "a new failure after a success is reported"
+        );
     }
 
     #[tokio::test]
