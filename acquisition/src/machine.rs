@@ -915,7 +915,12 @@ impl Acquisition {
         stop: StopId,
         result: Result<crate::event::CalibrationSummary, ExternalError>,
     ) {
-        let State::Calibrating { stop: current, .. } = self.state else {
+        let State::Calibrating {
+            stop: current,
+            scan,
+            ..
+        } = self.state
+        else {
             self.ignored_events += 1;
             return;
         };
@@ -928,7 +933,11 @@ impl Acquisition {
                 let deadline_ns = self
                     .now_ns
                     .saturating_add(seconds_to_ns(self.config.deadlines.write_s));
-                self.go(State::Writing { stop, deadline_ns });
+                self.go(State::Writing {
+                    stop,
+                    scan,
+                    deadline_ns,
+                });
                 self.commands.push_back(Command::WriteCalibration { stop });
             }
             Err(e) => self.refuse(Refusal::Calibration(e)),
@@ -936,18 +945,22 @@ impl Acquisition {
     }
 
     fn on_written(&mut self, stop: StopId, result: Result<(), ExternalError>) {
-        match self.state {
-            State::Writing { stop: current, .. } if current == stop => {}
+        let scan = match self.state {
+            State::Writing {
+                stop: current,
+                scan,
+                ..
+            } if current == stop => scan,
             _ => {
                 self.ignored_events += 1;
                 return;
             }
-        }
+        };
         match result {
             Ok(()) => {
                 self.calibrated_this_visit = true;
                 self.calibrations += 1;
-                self.end_stop(stop, None, StopOutcome::Done);
+                self.end_stop(stop, Some(scan), StopOutcome::Done);
             }
             Err(e) => self.abandon(Abandonment::Write(e)),
         }
@@ -968,7 +981,7 @@ impl Acquisition {
             State::Scanning(run) => (run.stop, first.or(Some(run.scan))),
             State::FindingTargets { stop, scan, .. } => (*stop, Some(*scan)),
             State::Calibrating { stop, scan, .. } => (*stop, Some(*scan)),
-            State::Writing { stop, .. } => (*stop, None),
+            State::Writing { stop, scan, .. } => (*stop, Some(*scan)),
             _ => return,
         };
         if let State::Scanning(run) = &self.state {

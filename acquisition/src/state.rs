@@ -128,6 +128,8 @@ pub enum State {
     Writing {
         /// The stop.
         stop: StopId,
+        /// The scan it calibrated from (its first).
+        scan: ScanId,
         /// Host time after which it is abandoned, ns.
         deadline_ns: i64,
     },

@@ -79,7 +79,17 @@ fn a_stop_settles_scans_calibrates_and_writes() {
     assert_eq!(h.core.armed(), Some(ScanId(1)));
     complete(&mut h, ScanId(1), StopId(1));
     assert_eq!(h.core.state(), &State::Done { stop: StopId(1) });
-    assert_eq!(stop_outcomes(&h.take()), vec![StopOutcome::Done]);
+    let cmds = h.take();
+    assert_eq!(stop_outcomes(&cmds), vec![StopOutcome::Done]);
+    // The done stop's record names its scan (it had none before).
+    let scans: Vec<Option<ScanId>> = cmds
+        .iter()
+        .filter_map(|c| match c {
+            Command::Log(Notice::StopEnded(r)) => Some(r.scan),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(scans, vec![Some(ScanId(1))]);
     assert_eq!(h.core.armed(), None);
     // Stopping again on the same visit does not calibrate twice.
     h.drive(1.0, 2.0);
