@@ -322,59 +322,41 @@ fn refusals_carry_their_numbers() {
     );
 }
 
+/// A refused stop's end holds until the vehicle drives on, also through a POS alignment blip
+/// (or a Group 1 without its alignment field): the vehicle still at the site is not a new
+/// stop (before, the blip released it and the stop was tried again in place).
 #[test]
 fn a_refusal_waits_for_the_next_stop() {
-    let mut h = Harness::new(config());
-    h.stop_and_scan();
-    h.event(Event::SceneComplete {
-        scan: ScanId(1),
-        report: locked_scene(),
-    });
-    h.event(Event::Calibrated {
-        stop: StopId(1),
-        result: Err(ExternalError::new("only 3 targets matched, need 4")),
-    });
-    assert_eq!(
-        h.core.state().to_string(),
-        "refused (calibration refused: only 3 targets matched, need 4)"
-    );
-    h.take();
-    h.drive(30.0, 0.0);
-    assert!(
-        scans_started(&h.take()).is_empty(),
-        "retried on the same stop"
-    );
-    let cmds = h.stop_and_scan();
-    assert_eq!(scans_started(&cmds), vec![ScanId(2)]);
-}
-
-/// A POS alignment blip (or a Group 1 without its alignment field) while a stop's end holds
-/// does not release it: the vehicle still at the site is not a new stop.
-#[test]
-fn an_alignment_blip_does_not_release_a_stops_end() {
-    let mut h = Harness::new(config());
-    h.stop_and_scan();
-    h.event(Event::SceneComplete {
-        scan: ScanId(1),
-        report: locked_scene(),
-    });
-    h.event(Event::Calibrated {
-        stop: StopId(1),
-        result: Err(ExternalError::new("only 3 targets matched, need 4")),
-    });
-    assert_eq!(h.core.state().name(), "refused");
-    h.take();
-    h.advance(S / 10);
-    let blip = h.nav_sample(0.0, 10.0, u8::MAX);
-    h.event(Event::Nav(blip));
-    assert_eq!(h.core.state().name(), "refused");
-    h.drive(30.0, 0.0);
-    assert!(
-        scans_started(&h.take()).is_empty(),
-        "retried on the same stop after an alignment blip"
-    );
-    let cmds = h.stop_and_scan();
-    assert_eq!(scans_started(&cmds), vec![ScanId(2)]);
+    for blip in [false, true] {
+        let mut h = Harness::new(config());
+        h.stop_and_scan();
+        h.event(Event::SceneComplete {
+            scan: ScanId(1),
+            report: locked_scene(),
+        });
+        h.event(Event::Calibrated {
+            stop: StopId(1),
+            result: Err(ExternalError::new("only 3 targets matched, need 4")),
+        });
+        assert_eq!(
+            h.core.state().to_string(),
+            "refused (calibration refused: only 3 targets matched, need 4)"
+        );
+        h.take();
+        if blip {
+            h.advance(S / 10);
+            let unaligned = h.nav_sample(0.0, 10.0, u8::MAX);
+            h.event(Event::Nav(unaligned));
+            assert_eq!(h.core.state().name(), "refused");
+        }
+        h.drive(30.0, 0.0);
+        assert!(
+            scans_started(&h.take()).is_empty(),
+            "retried on the same stop (alignment blip: {blip})"
+        );
+        let cmds = h.stop_and_scan();
+        assert_eq!(scans_started(&cmds), vec![ScanId(2)]);
+    }
 }
 
 #[test]

@@ -393,6 +393,21 @@ mod tests {
         g3_at(week, offset_s, 1.0)
     }
 
+    /// Group 1 records at these GPS seconds of week, one after the other.
+    fn navs(sows: &[f64]) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        for &sow in sows {
+            bytes.extend_from_slice(
+                &encode_group(
+                    &Group::NavSolution(nav()),
+                    &td(sow, TimeBase::GpsSecondsOfWeek),
+                )
+                .unwrap(),
+            );
+        }
+        bytes
+    }
+
     fn g3_at(week: u32, offset_s: f64, sow: f64) -> Vec<u8> {
         let g = PrimaryGnssStatus {
             gps_utc_week: Some(week),
@@ -475,15 +490,7 @@ mod tests {
     #[test]
     fn a_stops_bytes_across_a_rollover_keep_their_own_week_over_the_daemons() {
         let mut bytes = g3_at(2400, 18.0, 604_798.0);
-        for sow in [604_799.0, 0.5] {
-            bytes.extend_from_slice(
-                &encode_group(
-                    &Group::NavSolution(nav()),
-                    &td(sow, TimeBase::GpsSecondsOfWeek),
-                )
-                .unwrap(),
-            );
-        }
+        bytes.extend_from_slice(&navs(&[604_799.0, 0.5]));
         let (rec, stats) = pos_records_own_week(&bytes, Some(2401)).unwrap();
         assert_eq!(stats.week, Some(2400));
         assert_eq!(rec.nav[0].time, GpsTime::from_week_sow(2400, 604_799.0));
@@ -504,24 +511,7 @@ mod tests {
         bytes.extend_from_slice(&g3_at(2400, 18.0, 99.5));
         // Out of a week: no time. In the week but 3.5 days from the rest: placed near them,
         // not their anchor.
-        for wild in [1e8, 400_000.0] {
-            bytes.extend_from_slice(
-                &encode_group(
-                    &Group::NavSolution(nav()),
-                    &td(wild, TimeBase::GpsSecondsOfWeek),
-                )
-                .unwrap(),
-            );
-        }
-        for sow in [100.0, 100.5, 101.0] {
-            bytes.extend_from_slice(
-                &encode_group(
-                    &Group::NavSolution(nav()),
-                    &td(sow, TimeBase::GpsSecondsOfWeek),
-                )
-                .unwrap(),
-            );
-        }
+        bytes.extend_from_slice(&navs(&[1e8, 400_000.0, 100.0, 100.5, 101.0]));
         let wild_first = &bytes[2 * g3_at(2400, 18.0, 0.0).len()..];
         for input in [&bytes[..], wild_first] {
             let (rec, stats) = pos_records_from_bytes(input, Some(2400)).unwrap();

@@ -587,7 +587,15 @@ impl Config {
         if [1, 2, 3, 7].iter().any(|g| !self.pos.groups.contains(g)) {
             return Err(invalid(
                 "pos.groups",
-                format!("{:?}", self.pos.groups),
+                format!(
+                    "[{}]",
+                    self.pos
+                        .groups
+                        .iter()
+                        .map(u16::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
                 "must include groups 1, 2, 3 and 7 (navigation, performance, GPS week, time sync)",
             ));
         }
