@@ -284,6 +284,33 @@ impl SceneBuffer {
         &self.points
     }
 
+    /// Appends `later`, a buffer of the same settings that was offered the echoes right after
+    /// this one's (the next byte range of a file, [`crate::scan::ranges`]): the result is the
+    /// buffer that would have been offered both in turn, the cap applied to the kept points
+    /// in that order.
+    pub fn append(&mut self, later: SceneBuffer) {
+        let room = self
+            .config
+            .max_kept_points
+            .saturating_sub(self.points.len());
+        let taken = later.points.len().min(room);
+        let dropped = (later.points.len() - taken) as u64;
+        // Warned already if either buffer overflowed on its own.
+        let warned = self.stats.echoes_over_cap > 0 || later.stats.echoes_over_cap > 0;
+        let mut stats = SceneStats::merged(&[&self.stats, &later.stats]);
+        stats.echoes_kept -= dropped;
+        stats.echoes_over_cap += dropped;
+        self.points.extend(later.points.into_iter().take(taken));
+        self.stats = stats;
+        if !warned && dropped > 0 {
+            tracing::warn!(
+                cap = self.config.max_kept_points,
+                "scene buffer full: further echoes above the threshold are dropped; \
+                 raise the threshold"
+            );
+        }
+    }
+
     /// Ends the scene.
     pub fn finish(self) -> Scene {
         Scene {

@@ -17,6 +17,7 @@ use onesite_rxp::packet::PpsUtc;
 use onesite_rxp::{Packet, PacketId, RxpError};
 
 use crate::scan::feed::{read_ahead, SliceFeeder};
+use crate::scan::ranges::{decode_ranges, RangePlan, RangeSink};
 use crate::scan::{
     echo_type_name, lock_name, EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho,
 };
@@ -111,7 +112,31 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         week_given: args.week.is_some() || args.utc_date.is_some(),
         tally: Tally::default(),
         line: String::with_capacity(512),
+        live: true,
     };
+    // The summary of a regular file is decoded in byte ranges on every CPU.
+    let plan = RangePlan::for_this_machine();
+    let len = file
+        .metadata()
+        .map_or(None, |m| m.is_file().then_some(m.len()));
+    if let (Mode::Summary, Some(len), true) = (mode, len, plan.ranges > 1) {
+        let bar = super::progress::FileProgress::new(&args.file, len, true);
+        let make = || SummaryRange {
+            run: Run {
+                tally: Tally::default(),
+                line: String::new(),
+                ..run.clone_settings()
+            },
+            garbage_base: 0,
+            inconsistent_base: 0,
+        };
+        let (decoder, range, report) =
+            decode_ranges(&file, len, config, &plan, make, |n| bar.set(n))
+                .with_context(|| format!("cannot read {name}"))?;
+        bar.finish();
+        tracing::debug!(?report, "decoded in byte ranges");
+        return finish_summary(range.run, &decoder, &name, report.bytes, &mut out);
+    }
     let mut decoder = ScanDecoder::new(config);
     let mut feeder = SliceFeeder::new();
     let mut failed = None;
@@ -149,12 +174,35 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         out.flush()
     })();
     let read_total = read.with_context(|| format!("cannot read {name}"))?;
+    finish(&run, &decoder, &name, read_total, written)
+}
+
+/// Writes the summary of a file decoded in byte ranges, then the report.
+fn finish_summary(
+    run: Run,
+    decoder: &ScanDecoder,
+    name: &str,
+    read_total: u64,
+    out: &mut impl Write,
+) -> anyhow::Result<ExitCode> {
+    let written = run.write_summary(decoder, out).and_then(|()| out.flush());
+    finish(&run, decoder, name, read_total, written)
+}
+
+/// The end of a decoding: stdout's fate, the report on stderr, a file of no packet refused.
+fn finish(
+    run: &Run,
+    decoder: &ScanDecoder,
+    name: &str,
+    read_total: u64,
+    written: std::io::Result<()>,
+) -> anyhow::Result<ExitCode> {
     match written {
         Ok(()) => {}
         Err(e) if e.kind() == ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
         Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
     }
-    eprintln!("{}", run.report(&decoder, &name, read_total));
+    eprintln!("{}", run.report(decoder, name, read_total));
     let packets = decoder.framer().stats().packets;
     anyhow::ensure!(
         packets > 0,
@@ -182,6 +230,9 @@ struct Run {
     week_given: bool,
     tally: Tally,
     line: String,
+    /// Whether damage reports are printed as they are met (not in a later byte range, whose
+    /// reports are printed when it is appended).
+    live: bool,
 }
 
 /// The decoder's output into a [`Run`] and stdout; the first write error stops the writing.
@@ -210,11 +261,7 @@ impl<W: Write> ScanSink for Sink<'_, W> {
     }
 
     fn error(&mut self, error: RxpError, decoder: &ScanDecoder) {
-        self.run.tally.errors += 1;
-        self.run.damage(format!(
-            "damaged at byte offset {}: {error}",
-            decoder.framer().stream_offset()
-        ));
+        self.run.rejected(error, decoder);
     }
 
     fn after_packet(&mut self, decoder: &ScanDecoder) {
@@ -223,7 +270,84 @@ impl<W: Write> ScanSink for Sink<'_, W> {
     }
 }
 
+/// The summary of one byte range of a file ([`crate::scan::ranges`]): nothing is written
+/// while decoding; a later range's damage reports are printed when it is appended.
+struct SummaryRange {
+    run: Run,
+    /// The decoder's garbage and inconsistency counts where a later range began.
+    garbage_base: u64,
+    inconsistent_base: u64,
+}
+
+impl ScanSink for SummaryRange {
+    #[inline]
+    fn echo(&mut self, echo: &TaggedEcho<'_>) {
+        // The summary writes nothing per echo (no error to keep).
+        let _ = self.run.echo(echo, &mut std::io::sink());
+    }
+
+    fn event(&mut self, event: ScanEvent) {
+        let _ = self.run.event(event, &mut std::io::sink());
+    }
+
+    fn error(&mut self, error: RxpError, decoder: &ScanDecoder) {
+        self.run.rejected(error, decoder);
+    }
+
+    fn after_packet(&mut self, decoder: &ScanDecoder) {
+        self.run.note_garbage(decoder);
+        self.run.note_inconsistency(decoder);
+    }
+}
+
+impl RangeSink for SummaryRange {
+    fn begin(&mut self, decoder: &ScanDecoder) {
+        self.run.live = false;
+        self.garbage_base = decoder.framer().stats().garbage_bytes;
+        self.inconsistent_base = decoder.assembler().stats().inconsistencies();
+        self.run.tally.garbage_seen = self.garbage_base;
+        self.run.tally.inconsistent_seen = self.inconsistent_base;
+    }
+
+    fn append(&mut self, later: Self) {
+        let (t, l) = (&mut self.run.tally, later.run.tally);
+        t.echoes += l.echoes;
+        t.emitted += l.emitted;
+        for (a, b) in t.by_lock.iter_mut().zip(l.by_lock) {
+            *a += b;
+        }
+        t.pps_records += l.pps_records;
+        t.last_utc = l.last_utc.or(t.last_utc);
+        t.errors += l.errors;
+        t.garbage_seen += l.garbage_seen - later.garbage_base;
+        t.inconsistent_seen += l.inconsistent_seen - later.inconsistent_base;
+        for text in l.damage {
+            self.run.damage(text);
+        }
+    }
+}
+
 impl Run {
+    /// A run of the same settings with nothing counted yet.
+    fn clone_settings(&self) -> Run {
+        Run {
+            mode: self.mode,
+            require_pps: self.require_pps,
+            week_given: self.week_given,
+            tally: Tally::default(),
+            line: String::new(),
+            live: self.live,
+        }
+    }
+
+    fn rejected(&mut self, error: RxpError, decoder: &ScanDecoder) {
+        self.tally.errors += 1;
+        self.damage(format!(
+            "damaged at byte offset {}: {error}",
+            decoder.framer().stream_offset()
+        ));
+    }
+
     fn note_garbage(&mut self, decoder: &ScanDecoder) {
         let garbage = decoder.framer().stats().garbage_bytes;
         if garbage > self.tally.garbage_seen {
@@ -253,7 +377,7 @@ impl Run {
     }
 
     fn damage(&mut self, text: String) {
-        if (self.tally.damage.len() as u64) < MAX_REPORTED {
+        if self.live && (self.tally.damage.len() as u64) < MAX_REPORTED {
             eprintln!("onesite: rxp: {text}");
         }
         self.tally.damage.push(text);

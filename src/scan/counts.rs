@@ -77,6 +77,29 @@ impl PacketCounts {
     pub fn other(&self) -> u64 {
         self.other
     }
+
+    /// `earlier + (self - base)`: the counts of a stream decoded in two ranges, `self` having
+    /// counted `base` before its own range began. `None` when that cannot be the table one
+    /// decoder would have filled (ids beyond [`MAX_COUNTED_IDS`] in either range).
+    pub fn joined(&self, earlier: &Self, base: &Self) -> Option<Self> {
+        if self.other != base.other {
+            return None;
+        }
+        let mut joined = earlier.clone();
+        let before = base.map();
+        let known = earlier.map();
+        for (id, n) in self.map() {
+            let added = n - before.get(&id).copied().unwrap_or(0);
+            if added == 0 {
+                continue;
+            }
+            if !known.contains_key(&id) && joined.distinct >= MAX_COUNTED_IDS {
+                return None;
+            }
+            joined.add_n(id, added);
+        }
+        Some(joined)
+    }
 }
 
 #[cfg(test)]

@@ -246,6 +246,83 @@ impl ScanDecoder {
         }
     }
 
+    /// Continues at stream offset `offset`, the bytes from the last ones decoded up to there
+    /// not given (a byte range of a file decoded on its own, [`crate::scan::ranges`]): see
+    /// [`RxpFramer::resume_at`]. Assembly and time-tagging go on from where they were.
+    pub fn resume_at(&mut self, offset: u64) {
+        self.framer.resume_at(offset);
+    }
+
+    /// What decides how this decoder decodes the bytes that follow, as text to compare:
+    /// settings, framer, assembler and tagger continuations, the beam model, and the garbage
+    /// not reported yet; without anything that only counts. Counter values are taken less the
+    /// start of the current counter period. Two decoders with the same continuation, given the
+    /// same later bytes, hand the same echoes and events to their sinks but for the running
+    /// counts in them: [`TimeTag::ticks`], [`TimeTag::internal_s`], [`Echo::shot_index`] and
+    /// [`Echo::internal_time_s`] may differ by whole counter periods and shots.
+    pub fn continuation(&self) -> String {
+        let base = self.tagger.period_start();
+        format!(
+            "config {:?}\nframer {}\nassembler {}\ntagger {}\nbefore_pps {:?}\n\
+             beam {:?}\ngeometry {:?}\npending {:?}\nfinished {} fused {} unreported {}",
+            self.config,
+            self.framer.continuation(),
+            self.assembler.continuation(),
+            self.tagger.continuation(base),
+            self.before_pps
+                .as_ref()
+                .map(|(offset, before)| (offset, before.continuation(base))),
+            self.beam,
+            self.geometry,
+            self.pending_packet,
+            self.finished,
+            self.fused,
+            self.framer
+                .stats()
+                .garbage_bytes
+                .wrapping_sub(self.garbage_reported),
+        )
+    }
+
+    /// Takes the statistics of `earlier`, which decoded the stream up to where this decoder's
+    /// own range began; `base` is this decoder as it was there (its counts before its range
+    /// are dropped). Every counter becomes `earlier + (this one's - base)`. `false`, and
+    /// nothing changed, when a per-id table cannot be joined as one decoder would have filled
+    /// it. Only the statistics are joined: the running counts of the tagger and assembler stay
+    /// this decoder's own (see [`ScanDecoder::continuation`]).
+    pub fn join_earlier(&mut self, earlier: &ScanDecoder, base: &ScanDecoder) -> bool {
+        let Some(counts) = self.counts.joined(&earlier.counts, &base.counts) else {
+            return false;
+        };
+        if !self
+            .assembler
+            .join_stats(earlier.assembler.stats(), base.assembler.stats())
+        {
+            return false;
+        }
+        self.counts = counts;
+        self.framer
+            .join_stats(earlier.framer.stats(), base.framer.stats());
+        self.tagger.join_stats(&earlier.tagger, &base.tagger);
+        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        self.decode_errors = since(
+            self.decode_errors,
+            base.decode_errors,
+            earlier.decode_errors,
+        );
+        self.gps_out_of_range = since(
+            self.gps_out_of_range,
+            base.gps_out_of_range,
+            earlier.gps_out_of_range,
+        );
+        self.garbage_reported = since(
+            self.garbage_reported,
+            base.garbage_reported,
+            earlier.garbage_reported,
+        );
+        true
+    }
+
     /// Feeds one framed packet (from [`crate::codec::rxp::RxpCodec`] or any
     /// [`RxpFramer`]); drain the results with [`ScanDecoder::next_event`]. A packet that fails
     /// to decode is dropped and reported.

@@ -6,12 +6,14 @@
 //! - [`ScanDecoder::decode_slice`] + [`ScanSink`]: the zero-copy path (echoes handed out
 //!   before their SOCS position, so a threshold can skip it); [`feed`] drives it from reads;
 //! - [`geometry`]: the beam models (polar, mirror from `device_geometry`);
+//! - [`ranges`]: one file decoded in byte ranges on several threads, with one decoder's result;
 //! - [`replay`]: the PPS packets a scan recording starts with, so that it decodes exactly as live.
 
 pub mod counts;
 pub mod decoder;
 pub mod feed;
 pub mod geometry;
+pub mod ranges;
 pub mod record;
 pub mod replay;
 

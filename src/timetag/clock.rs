@@ -212,6 +212,51 @@ impl ClockModel {
         self.stats
     }
 
+    /// What decides how this model tags and judges what follows, as text to compare: its
+    /// pulses with their counters less `base` (so that two models whose counters differ by a
+    /// whole number of counter periods compare equal), without the counters of
+    /// [`ClockStats`] (they only grow).
+    pub(crate) fn continuation(&self, base: i64) -> String {
+        let mut m = self.clone();
+        m.stats = ClockStats::default();
+        for p in [
+            &mut m.older,
+            &mut m.newest,
+            &mut m.candidate,
+            &mut m.last_seen,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            p.counter.0 = p.counter.0.wrapping_sub(base);
+        }
+        format!("{m:?}")
+    }
+
+    /// This model's counters become `earlier + (this one's - base)` (a stream decoded in two
+    /// ranges; `base`: this model's counters where its own range began).
+    pub(crate) fn join_stats(&mut self, earlier: &ClockStats, base: &ClockStats) {
+        let ClockStats {
+            pulses,
+            duplicates,
+            accepted,
+            rejected,
+            reanchored,
+            out_of_range,
+            bad_time_units,
+        } = self.stats;
+        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        self.stats = ClockStats {
+            pulses: since(pulses, base.pulses, earlier.pulses),
+            duplicates: since(duplicates, base.duplicates, earlier.duplicates),
+            accepted: since(accepted, base.accepted, earlier.accepted),
+            rejected: since(rejected, base.rejected, earlier.rejected),
+            reanchored: since(reanchored, base.reanchored, earlier.reanchored),
+            out_of_range: since(out_of_range, base.out_of_range, earlier.out_of_range),
+            bad_time_units: since(bad_time_units, base.bad_time_units, earlier.bad_time_units),
+        };
+    }
+
     /// What was added to the newest accepted pulse's raw label to unwrap it across label
     /// periods, ns (a multiple of the period: one week after a week rollover of `pps_sync`
     /// labels).

@@ -81,6 +81,25 @@ impl CounterUnwrapper {
         self.restarts
     }
 
+    /// Start of the counter period the last value is in, fine ticks (0 before any value):
+    /// two unwrappers that unwrap alike less a whole number of periods differ by as much here.
+    pub(crate) fn period_start(&self) -> i64 {
+        self.last
+            .map_or(0, |l| l.wrapping_sub(l.rem_euclid(COUNTER_MODULUS)))
+    }
+
+    /// The last value less `base` (what decides how later values unwrap).
+    pub(crate) fn last_less(&self, base: i64) -> Option<i64> {
+        self.last.map(|l| l.wrapping_sub(base))
+    }
+
+    /// This unwrapper's counts become `earlier + (this one's - base)` (see
+    /// [`crate::timetag::TimeTagger::join_stats`]).
+    pub(crate) fn join_stats(&mut self, earlier: &Self, base: &Self) {
+        self.wraps = earlier.wraps + self.wraps.saturating_sub(base.wraps);
+        self.restarts = earlier.restarts + self.restarts.saturating_sub(base.restarts);
+    }
+
     fn unwrap_fine(&mut self, value: i64) -> Ticks {
         let unwrapped = match self.last {
             None => value,

@@ -92,6 +92,35 @@ impl TimeTagger {
         &self.clock
     }
 
+    /// Start of the counter period of the last value unwrapped, fine ticks: the `base` of
+    /// [`TimeTagger::continuation`].
+    pub(crate) fn period_start(&self) -> i64 {
+        self.unwrapper.period_start()
+    }
+
+    /// What decides how this tagger tags what follows, as text to compare: counter values less
+    /// `base` (a [`TimeTagger::period_start`]), so that taggers whose unwrapped counts differ by
+    /// whole counter periods compare equal; no counters of what was seen. Two taggers with the
+    /// same continuation give the same GPS times and lock states for the same later input.
+    pub(crate) fn continuation(&self, base: i64) -> String {
+        format!(
+            "{:?} {:?} {} {}",
+            self.unwrapper.last_less(base),
+            self.label,
+            self.time_unit_s.to_bits(),
+            self.clock.continuation(base),
+        )
+    }
+
+    /// This tagger's counters (clock model and unwrapper) become `earlier + (this one's -
+    /// base)`: a stream decoded in two ranges, `base` being this tagger where its range began.
+    pub(crate) fn join_stats(&mut self, earlier: &TimeTagger, base: &TimeTagger) {
+        self.clock
+            .join_stats(&earlier.clock.stats(), &base.clock.stats());
+        self.unwrapper
+            .join_stats(&earlier.unwrapper, &base.unwrapper);
+    }
+
     /// Unwraps a 32-bit counter value.
     pub fn counter(&mut self, systime: u32) -> Ticks {
         self.unwrapper.unwrap_coarse(systime)

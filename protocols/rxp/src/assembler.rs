@@ -188,6 +188,68 @@ pub struct AssemblerStats {
 }
 
 impl AssemblerStats {
+    /// `earlier + (later - base)`: the counters of a stream assembled in two ranges, `later`
+    /// having counted `base` before its own range began. `None` when the per-id table of
+    /// unknown packets cannot be joined as one assembler would have filled it (the later
+    /// range overflowed its table, or brought ids beyond [`MAX_COUNTED_IDS`]).
+    pub fn joined(earlier: &Self, later: &Self, base: &Self) -> Option<Self> {
+        let Self {
+            shots,
+            echoes,
+            echoes_without_units,
+            echoes_without_shot,
+            missing_echoes,
+            orphan_shot_frames,
+            orphan_echo_frames,
+            voids,
+            unknown,
+            unknown_other,
+        } = later;
+        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        let mut joined_unknown = earlier.unknown.clone();
+        if *unknown_other != base.unknown_other {
+            return None;
+        }
+        for (id, &n) in unknown {
+            let added = n - base.unknown.get(id).copied().unwrap_or(0);
+            if added == 0 {
+                continue;
+            }
+            if !joined_unknown.contains_key(id) && joined_unknown.len() >= MAX_COUNTED_IDS {
+                return None;
+            }
+            *joined_unknown.entry(*id).or_insert(0) += added;
+        }
+        Some(Self {
+            shots: since(*shots, base.shots, earlier.shots),
+            echoes: since(*echoes, base.echoes, earlier.echoes),
+            echoes_without_units: since(
+                *echoes_without_units,
+                base.echoes_without_units,
+                earlier.echoes_without_units,
+            ),
+            echoes_without_shot: since(
+                *echoes_without_shot,
+                base.echoes_without_shot,
+                earlier.echoes_without_shot,
+            ),
+            missing_echoes: since(*missing_echoes, base.missing_echoes, earlier.missing_echoes),
+            orphan_shot_frames: since(
+                *orphan_shot_frames,
+                base.orphan_shot_frames,
+                earlier.orphan_shot_frames,
+            ),
+            orphan_echo_frames: since(
+                *orphan_echo_frames,
+                base.orphan_echo_frames,
+                earlier.orphan_echo_frames,
+            ),
+            voids: since(*voids, base.voids, earlier.voids),
+            unknown: joined_unknown,
+            unknown_other: earlier.unknown_other,
+        })
+    }
+
     /// Shots and echoes that did not add up so far (damaged payloads show as these): echoes
     /// without shot + missing echoes + orphan shot and echo frames.
     #[inline]
@@ -303,6 +365,44 @@ impl MeasurementAssembler {
     /// The last `units` packet of the stream.
     pub fn units(&self) -> Option<&Units> {
         self.units.as_ref()
+    }
+
+    /// What decides how this assembler assembles the packets that follow, as text to
+    /// compare: units, the open group and shot, held events, and the unwrapped shot counter
+    /// modulo its period; without the counters (they only grow), the running shot index and
+    /// the open shot's internal time (they are not used to decide anything), and buffers
+    /// whose content is not used any more. Two assemblers with the same continuation make the
+    /// same echoes of the same later packets, but for [`Echo::shot_index`] and
+    /// [`Echo::internal_time_s`].
+    pub fn continuation(&self) -> String {
+        let mut a = self.clone();
+        a.stats = AssemblerStats::default();
+        a.shot_counter = 0;
+        a.unwrap = a.unwrap.reduced();
+        if let Some(c) = &mut a.cur {
+            c.index = 0;
+            c.internal_time_s = 0.0;
+        }
+        if !matches!(&a.group, Group::Packed(g) if g.frame.is_some()) {
+            a.frame_deltas.clear();
+        }
+        if !matches!(a.group, Group::Plain) {
+            a.plain_echoes.clear();
+        }
+        format!("{a:?}")
+    }
+
+    /// Takes the counters of an assembler that assembled the stream up to where this one's
+    /// own range began (see [`AssemblerStats::joined`]); `false`, and nothing changed, when
+    /// the per-id table of unknown packets cannot be joined exactly.
+    pub fn join_stats(&mut self, earlier: &AssemblerStats, base: &AssemblerStats) -> bool {
+        match AssemblerStats::joined(earlier, &self.stats, base) {
+            Some(joined) => {
+                self.stats = joined;
+                true
+            }
+            None => false,
+        }
     }
 
     /// The next event, if any is ready.

@@ -185,6 +185,53 @@ pub struct FramerStats {
 }
 
 impl FramerStats {
+    /// `earlier + (later - base)`: the counters of a stream decoded in two ranges, `later`
+    /// having counted `base` before its own range began. `preamble` is the earlier range's.
+    pub fn joined(earlier: &Self, later: &Self, base: &Self) -> Self {
+        // Destructured whole, so that a new counter cannot be left out.
+        let Self {
+            packets,
+            preamble: _,
+            escapes,
+            garbage_bytes,
+            bad_escapes,
+            bad_escape_bytes,
+            oversized,
+            bad_long_ids,
+            unresolved_short_ids,
+            truncated_tail_bytes,
+            packet_bytes,
+            skipped_bytes,
+        } = later;
+        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        Self {
+            packets: since(*packets, base.packets, earlier.packets),
+            preamble: earlier.preamble,
+            escapes: since(*escapes, base.escapes, earlier.escapes),
+            garbage_bytes: since(*garbage_bytes, base.garbage_bytes, earlier.garbage_bytes),
+            bad_escapes: since(*bad_escapes, base.bad_escapes, earlier.bad_escapes),
+            bad_escape_bytes: since(
+                *bad_escape_bytes,
+                base.bad_escape_bytes,
+                earlier.bad_escape_bytes,
+            ),
+            oversized: since(*oversized, base.oversized, earlier.oversized),
+            bad_long_ids: since(*bad_long_ids, base.bad_long_ids, earlier.bad_long_ids),
+            unresolved_short_ids: since(
+                *unresolved_short_ids,
+                base.unresolved_short_ids,
+                earlier.unresolved_short_ids,
+            ),
+            truncated_tail_bytes: since(
+                *truncated_tail_bytes,
+                base.truncated_tail_bytes,
+                earlier.truncated_tail_bytes,
+            ),
+            packet_bytes: since(*packet_bytes, base.packet_bytes, earlier.packet_bytes),
+            skipped_bytes: since(*skipped_bytes, base.skipped_bytes, earlier.skipped_bytes),
+        }
+    }
+
     /// Every byte consumed that is not in [`FramerStats::packet_bytes`]: garbage, bad-escape
     /// packets, skipped markers and packets, truncated tails. With `packet_bytes` it sums to
     /// [`RxpFramer::stream_offset`].
@@ -295,6 +342,34 @@ impl RxpFramer {
     /// Stream byte offset of the first byte still in the caller's buffer.
     pub fn stream_offset(&self) -> u64 {
         self.consumed
+    }
+
+    /// Continues at stream offset `offset` of a stream whose bytes between the last ones
+    /// framed and `offset` this framer is not given (a byte range of a file decoded on its
+    /// own): the next byte is taken as at `offset`, and a marker is hunted for at any byte
+    /// offset from there. The id tables and the counters are kept.
+    pub fn resume_at(&mut self, offset: u64) {
+        self.state = State::Hunting { synced: false };
+        self.consumed = offset;
+    }
+
+    /// What decides how this framer frames the bytes that follow, as text to compare: the
+    /// state, stream offset, id table and cap, without the counters (they only grow) and the
+    /// long-id cache and un-escape scratch (they change no result). Two framers with the same
+    /// continuation frame the same later bytes into the same packets.
+    pub fn continuation(&self) -> String {
+        let mut f = self.clone();
+        f.stats = FramerStats::default();
+        f.long_ids = [None; LONG_CACHE];
+        f.scratch = Vec::new();
+        format!("{f:?}")
+    }
+
+    /// Takes the counters of a framer that decoded the stream up to where this one's own
+    /// range began: this one's become `earlier + (this one's - base)`, `base` being this one's
+    /// counters at that point (what it counted before its range is dropped).
+    pub fn join_stats(&mut self, earlier: &FramerStats, base: &FramerStats) {
+        self.stats = FramerStats::joined(earlier, &self.stats, base);
     }
 
     /// Frames the next packet. `Ok(None)`: need more bytes (everything useful is kept in `buf`).

@@ -127,6 +127,14 @@ impl Unwrap32 {
         Self::default()
     }
 
+    /// The same unwrapper with its last value reduced to the first period: it unwraps every
+    /// later value alike, less a whole number of periods.
+    pub fn reduced(self) -> Self {
+        Self {
+            last: self.last.map(|l| l.rem_euclid(1 << 32)),
+        }
+    }
+
     /// The unwrapped value of `ticks`.
     pub fn unwrap(&mut self, ticks: u32) -> i64 {
         let value = match self.last {
