@@ -12,6 +12,7 @@ use onesite_rxp::{Measurement, RxpError};
 use super::provenance::{StreamDigest, StreamHasher};
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
 use crate::scan::feed::{read_ahead_with, SliceFeeder};
+use crate::scan::ranges::{decode_ranges, RangePlan, RangeSink};
 use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
@@ -301,4 +302,83 @@ pub fn read_scene_gated<R: Read + Send>(
         decode_errors,
         digest: hasher.finish(),
     })
+}
+
+/// The echoes of one byte range of a file into a scene buffer ([`read_scene_file`]).
+struct SceneRange {
+    buffer: SceneBuffer,
+    errors: u64,
+}
+
+impl ScanSink for SceneRange {
+    #[inline]
+    fn echo(&mut self, echo: &TaggedEcho<'_>) {
+        push_tagged_echo(&mut self.buffer, echo);
+    }
+
+    fn error(&mut self, _error: RxpError, _decoder: &ScanDecoder) {
+        self.errors += 1;
+    }
+}
+
+impl RangeSink for SceneRange {
+    fn begin(&mut self, _decoder: &ScanDecoder) {}
+
+    fn append(&mut self, later: Self) {
+        self.buffer.append(later.buffer);
+        self.errors += later.errors;
+    }
+}
+
+/// [`read_scene`] of a regular file of `len` bytes, decoded in the byte ranges of `plan` on
+/// as many threads ([`crate::scan::ranges`]) while another reads it once more to hash it: the
+/// same scene, errors and digest. `progress` gets the bytes decoded so far.
+pub fn read_scene_file(
+    file: &std::fs::File,
+    len: u64,
+    scan: ScanConfig,
+    buffer: SceneBufferConfig,
+    plan: &RangePlan,
+    progress: impl Fn(u64) + Sync,
+) -> io::Result<ReadScene> {
+    let make = || SceneRange {
+        buffer: SceneBuffer::new(buffer),
+        errors: 0,
+    };
+    let (decoded, digest) = std::thread::scope(|scope| {
+        let hashing = scope.spawn(|| hash_file(file, len, plan.read_bytes));
+        let decoded = decode_ranges(file, len, scan, plan, make, progress);
+        let digest = hashing
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (decoded, digest)
+    });
+    let (_, mut range, report) = decoded?;
+    let digest = digest?;
+    range.buffer.note_raw_bytes(report.bytes);
+    Ok(ReadScene {
+        scene: range.buffer.finish(),
+        decode_errors: range.errors,
+        digest,
+    })
+}
+
+/// The [`StreamDigest`] of the first `len` bytes of `file` (positioned reads).
+fn hash_file(file: &std::fs::File, len: u64, read_bytes: usize) -> io::Result<StreamDigest> {
+    use std::os::unix::fs::FileExt;
+    let mut hasher = StreamHasher::new();
+    let mut buf = vec![0u8; read_bytes.max(4096)];
+    let mut pos = 0u64;
+    while pos < len {
+        let want = (len - pos).min(buf.len() as u64) as usize;
+        let n = match file.read_at(&mut buf[..want], pos) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        hasher.update(&buf[..n]);
+        pos += n as u64;
+    }
+    Ok(hasher.finish())
 }

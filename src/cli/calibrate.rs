@@ -8,7 +8,7 @@ use anyhow::{bail, Context};
 
 use crate::calib::pos_input::pos_records_from_bytes;
 use crate::calib::provenance::StreamDigest;
-use crate::calib::scene_rxp::read_scene;
+use crate::calib::scene_rxp::{read_scene, read_scene_file};
 use crate::calib::session_replay::replay_session;
 use crate::calib::{
     read_survey_csv, CalibrationConfig, Calibrator, SceneBufferConfig, SceneStats, SiteFile,
@@ -16,6 +16,7 @@ use crate::calib::{
 };
 use crate::extract::Threshold;
 use crate::regular_file::MAX_POS_BYTES;
+use crate::scan::ranges::RangePlan;
 use crate::scan::ScanConfig;
 use crate::timetag::TimeLabel;
 
@@ -304,8 +305,18 @@ fn read_one_scene(
     let file =
         crate::regular_file::open(path).with_context(|| format!("opening {}", path.display()))?;
     let bar = super::progress::FileProgress::of_file(path, true);
-    let read = read_scene(file, scan, buffer, |n| bar.set(n))
-        .with_context(|| format!("reading {}", path.display()))?;
+    // A regular file is decoded in byte ranges on every CPU.
+    let plan = RangePlan::for_this_machine();
+    let len = file
+        .metadata()
+        .map_or(None, |m| m.is_file().then_some(m.len()));
+    let read = match len {
+        Some(len) if plan.ranges > 1 => {
+            read_scene_file(&file, len, scan, buffer, &plan, |n| bar.set(n))
+        }
+        _ => read_scene(file, scan, buffer, |n| bar.set(n)),
+    }
+    .with_context(|| format!("reading {}", path.display()))?;
     bar.finish();
     if read.decode_errors > 0 {
         eprintln!(

@@ -167,6 +167,11 @@ pub fn decode_ranges<S: RangeSink>(
             report.joined += 1;
         } else {
             let from = decoder.framer().stream_offset();
+            if tracing::enabled!(tracing::Level::DEBUG) {
+                let (a, b) = (decoder.continuation(), base.continuation());
+                let differs = a.lines().zip(b.lines()).find(|(x, y)| x != y);
+                tracing::debug!(from, cut = later.cut, ?differs, "a byte range did not join");
+            }
             report.rejoined_at = Some(from);
             let mut feeder = SliceFeeder::new();
             end = reader.decode(&mut decoder, &mut feeder, &mut sink, from, len)?;
@@ -226,6 +231,11 @@ fn run_range<S: RangeSink>(
             let n = (limit - pos).min(reader.read_bytes as u64);
             pos = reader.read_quietly(&mut decoder, &mut feeder, pos, pos + n)?;
             if pulses(&decoder) - before >= plan.warmup_pulses {
+                if pos >= reader.len {
+                    // Warm only at the end of the file: nothing is left for this range.
+                    cuts.set(k, Cut::GivenUp);
+                    return Ok(None);
+                }
                 break;
             }
         }
