@@ -59,6 +59,59 @@ fn calibrates_a_capture_and_keeps_the_previous_file() {
     assert_eq!(history.len(), 1);
 }
 
+/// `--threads`: the scene decoded in byte ranges on 1, 2 or 3 threads gives the same
+/// calibration file, byte for byte, and `decode rxp --summary` the same summary and report.
+#[test]
+fn the_same_file_from_any_number_of_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    capture(&small(), 1).unwrap().write_to(dir.path()).unwrap();
+    let scene = dir.path().join("scan.rxp");
+    assert!(
+        std::fs::metadata(&scene).unwrap().len() > 40 << 20,
+        "two ranges of 16 MiB"
+    );
+    let run = |threads: &str| {
+        let out = dir.path().join(format!("cal-{threads}.toml"));
+        let cal = Command::new(env!("CARGO_BIN_EXE_onesite"))
+            .arg("calibrate")
+            .arg("--scene")
+            .arg(&scene)
+            .arg("--pos")
+            .arg(dir.path().join("pos.bin"))
+            .arg("--targets")
+            .arg(dir.path().join("targets_ecef.csv"))
+            .arg("-o")
+            .arg(&out)
+            .args(["--created", "2026-12-12T23:59:00Z", "--threads", threads])
+            .output()
+            .unwrap();
+        assert!(
+            cal.status.success(),
+            "{}",
+            String::from_utf8_lossy(&cal.stderr)
+        );
+        let summary = Command::new(env!("CARGO_BIN_EXE_onesite"))
+            .args(["decode", "rxp", "--summary", "--threads", threads])
+            .arg(&scene)
+            .output()
+            .unwrap();
+        assert!(summary.status.success());
+        (
+            std::fs::read_to_string(&out).unwrap(),
+            String::from_utf8(summary.stdout).unwrap(),
+            String::from_utf8(summary.stderr).unwrap(),
+        )
+    };
+    let one = run("1");
+    assert!(one.1.contains("pulses accepted"), "{}", one.1);
+    for threads in ["2", "3"] {
+        let many = run(threads);
+        assert_eq!(many.0, one.0, "calibration file, {threads} threads");
+        assert_eq!(many.1, one.1, "summary, {threads} threads");
+        assert_eq!(many.2, one.2, "report, {threads} threads");
+    }
+}
+
 #[test]
 fn refuses_an_unaligned_pos_with_exit_status_2() {
     let mut sc = small();

@@ -389,3 +389,91 @@ fn clean_scans_join_and_a_changed_unit_falls_back_to_one_decoder() {
     }
     assert!(joined >= 12 && rejoined == 6);
 }
+
+/// A clean scan, 12 s of counter time, written to a file.
+fn clean_file(packed: bool, damage: Damage) -> (Vec<u8>, tempfile::NamedTempFile) {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let mut runner = TestRunner::deterministic();
+    let mut scan = scan().new_tree(&mut runner).unwrap().current();
+    scan.packed = packed;
+    // Halfway through the scan.
+    let half = scan.echoes.len() / 2;
+    scan.damage = match damage {
+        Damage::None => Damage::None,
+        Damage::Garbage { .. } => Damage::Garbage { at: half },
+        Damage::WildPulse { .. } => Damage::WildPulse { at: half },
+        Damage::NewUnits { .. } => Damage::NewUnits { at: half },
+    };
+    scan.dt = (12 * TICKS_PER_S / scan.echoes.len() as u64) as u32;
+    let bytes = write(&scan);
+    let file = file_of(&bytes);
+    (bytes, file)
+}
+
+/// `onesite decode rxp --summary`'s own sink: the summary text, report line and damage
+/// reports of three joined ranges are those of one decoder.
+#[test]
+fn the_summary_of_three_ranges_is_the_summary_of_one() {
+    use onesite::cli::decode_rxp::summary_of_path;
+    for (packed, damage) in [
+        (false, Damage::None),
+        (true, Damage::None),
+        (false, Damage::Garbage { at: 0 }),
+        (true, Damage::WildPulse { at: 0 }),
+    ] {
+        let (bytes, file) = clean_file(packed, damage);
+        let label = TimeLabel::GpsWeek { week: 2400 };
+        let one = summary_of_path(file.path(), label, &plan(1, 8_192, bytes.len())).unwrap();
+        let three = summary_of_path(file.path(), label, &plan(3, 8_192, bytes.len())).unwrap();
+        assert_eq!(one.ranges.planned, 1);
+        assert_eq!(three.ranges.joined, 2, "{:?} {damage:?}", three.ranges);
+        assert_eq!(three.text, one.text);
+        assert_eq!(three.report, one.report);
+        assert_eq!(three.damage, one.damage);
+        assert!(one.text.contains("pulses accepted 12"), "{}", one.text);
+        match damage {
+            Damage::Garbage { .. } => assert_eq!(one.damage.len(), 1, "{:?}", one.damage),
+            Damage::WildPulse { .. } => assert!(one.text.contains("rejected 1"), "{}", one.text),
+            _ => {}
+        }
+    }
+}
+
+/// `onesite calibrate`'s scene path: the scene (kept points in order, statistics, the cap),
+/// errors and digest of three joined ranges are those of one decoder.
+#[test]
+fn a_scene_read_in_three_ranges_is_the_scene_read_by_one() {
+    use onesite::calib::scene::SceneBufferConfig;
+    use onesite::calib::scene_rxp::{read_scene, read_scene_file};
+    for (packed, cap) in [(false, 2_000_000), (true, 2_000_000), (false, 100)] {
+        let (bytes, file) = clean_file(packed, Damage::Garbage { at: 0 });
+        let buffer = SceneBufferConfig {
+            max_kept_points: cap,
+            ..SceneBufferConfig::default()
+        };
+        let one = read_scene(&bytes[..], config(), buffer, |_| {}).unwrap();
+        let three = read_scene_file(
+            file.as_file(),
+            bytes.len() as u64,
+            config(),
+            buffer,
+            &plan(3, 8_192, bytes.len()),
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(
+            three.ranges.as_ref().unwrap().joined,
+            2,
+            "{:?}",
+            three.ranges
+        );
+        assert_eq!(three.scene.points, one.scene.points);
+        assert_eq!(three.scene.stats, one.scene.stats);
+        assert_eq!(three.decode_errors, one.decode_errors);
+        assert_eq!(three.digest, one.digest);
+        if cap == 100 {
+            assert!(one.scene.stats.echoes_over_cap > 0);
+        }
+    }
+}

@@ -12,7 +12,7 @@ use onesite_rxp::{Measurement, RxpError};
 use super::provenance::{StreamDigest, StreamHasher};
 use super::scene::{RawSceneRecorder, Scene, SceneBuffer, SceneBufferConfig};
 use crate::scan::feed::{read_ahead_with, SliceFeeder};
-use crate::scan::ranges::{decode_ranges, RangePlan, RangeSink};
+use crate::scan::ranges::{decode_ranges, RangePlan, RangeReport, RangeSink};
 use crate::scan::{EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho};
 use crate::timetag::LockState;
 
@@ -252,6 +252,8 @@ pub struct ReadScene {
     /// Size, SHA-256 and first bytes of the stream, hashed on the reading thread as it was
     /// read (for the calibration file's `[inputs]`, without reading the file again).
     pub digest: StreamDigest,
+    /// What the byte ranges did, for a file decoded in ranges ([`read_scene_file`]).
+    pub ranges: Option<RangeReport>,
 }
 
 /// Reads a recorded RXP stream into a scene in 4 MiB reads on a second thread (overlapped
@@ -301,6 +303,7 @@ pub fn read_scene_gated<R: Read + Send>(
         scene,
         decode_errors,
         digest: hasher.finish(),
+        ranges: None,
     })
 }
 
@@ -360,6 +363,7 @@ pub fn read_scene_file(
         scene: range.buffer.finish(),
         decode_errors: range.errors,
         digest,
+        ranges: Some(report),
     })
 }
 

@@ -67,6 +67,11 @@ pub struct CalibrateArgs {
     /// Most echoes above the threshold kept per scene.
     #[arg(long, default_value_t = 2_000_000)]
     pub max_points: usize,
+    /// Threads that decode each `--scene` at once, each its own byte range, with the result of
+    /// one decoder (0: one per CPU; 1: one decoder). While a scene is read, each range keeps
+    /// up to `--max-points` echoes.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub threads: usize,
     /// Creation time written into the file (RFC 3339; default: now).
     #[arg(long)]
     pub created: Option<String>,
@@ -121,7 +126,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let mut calibrator = Calibrator::new(config, survey);
     let mut scene_digests = Vec::with_capacity(args.scenes.len());
     for (i, path) in args.scenes.iter().enumerate() {
-        let (scene, digest) = read_one_scene(path, scan, buffer)?;
+        let (scene, digest) = read_one_scene(path, scan, buffer, args.threads)?;
         scene_digests.push(digest);
         eprintln!("stop {i}: {}: {}", path.display(), scene_line(&scene.stats));
         if let Err(e) = calibrator.add_stop(&scene, &pos) {
@@ -301,12 +306,13 @@ fn read_one_scene(
     path: &Path,
     scan: ScanConfig,
     buffer: SceneBufferConfig,
+    threads: usize,
 ) -> anyhow::Result<(crate::calib::Scene, StreamDigest)> {
     let file =
         crate::regular_file::open(path).with_context(|| format!("opening {}", path.display()))?;
     let bar = super::progress::FileProgress::of_file(path, true);
     // A regular file is decoded in byte ranges on every CPU.
-    let plan = RangePlan::for_this_machine();
+    let plan = RangePlan::with_threads(threads);
     let len = file
         .metadata()
         .map_or(None, |m| m.is_file().then_some(m.len()));

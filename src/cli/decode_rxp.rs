@@ -17,7 +17,7 @@ use onesite_rxp::packet::PpsUtc;
 use onesite_rxp::{Packet, PacketId, RxpError};
 
 use crate::scan::feed::{read_ahead, SliceFeeder};
-use crate::scan::ranges::{decode_ranges, RangePlan, RangeSink};
+use crate::scan::ranges::{decode_ranges, RangePlan, RangeReport, RangeSink};
 use crate::scan::{
     echo_type_name, lock_name, EchoRecord, ScanConfig, ScanDecoder, ScanEvent, ScanSink, TaggedEcho,
 };
@@ -48,6 +48,11 @@ pub struct DecodeRxpArgs {
     /// (YYYY-MM-DD); GPS time adds the leap seconds of that date.
     #[arg(long, value_parser = parse_date)]
     pub utc_date: Option<(i32, u32, u32)>,
+    /// Threads that decode the file at once for `--summary`, each its own byte range, with
+    /// the result of one decoder (0: one per CPU; 1: one decoder; a pipe is always read by
+    /// one).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub threads: usize,
     /// How long after the last PPS time is extrapolated (flagged holdover), s.
     #[arg(long, default_value_t = ClockConfig::default().holdover_s)]
     pub holdover_s: f64,
@@ -115,27 +120,25 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         live: true,
     };
     // The summary of a regular file is decoded in byte ranges on every CPU.
-    let plan = RangePlan::for_this_machine();
+    let plan = RangePlan::with_threads(args.threads);
     let len = file
         .metadata()
         .map_or(None, |m| m.is_file().then_some(m.len()));
     if let (Mode::Summary, Some(len), true) = (mode, len, plan.ranges > 1) {
         let bar = super::progress::FileProgress::new(&args.file, len, true);
-        let make = || SummaryRange {
-            run: Run {
-                tally: Tally::default(),
-                line: String::new(),
-                ..run.clone_settings()
-            },
-            garbage_base: 0,
-            inconsistent_base: 0,
-        };
-        let (decoder, range, report) =
-            decode_ranges(&file, len, config, &plan, make, |n| bar.set(n))
-                .with_context(|| format!("cannot read {name}"))?;
+        let summary = summary_of_file(&file, len, &name, config, &run, &plan, |n| bar.set(n))
+            .with_context(|| format!("cannot read {name}"))?;
         bar.finish();
-        tracing::debug!(?report, "decoded in byte ranges");
-        return finish_summary(range.run, &decoder, &name, report.bytes, &mut out);
+        let written = out
+            .write_all(summary.text.as_bytes())
+            .and_then(|()| out.flush());
+        return finish(
+            &summary.report,
+            summary.packets,
+            &name,
+            summary.ranges.bytes,
+            written,
+        );
     }
     let mut decoder = ScanDecoder::new(config);
     let mut feeder = SliceFeeder::new();
@@ -174,25 +177,93 @@ pub fn run(args: DecodeRxpArgs) -> anyhow::Result<ExitCode> {
         out.flush()
     })();
     let read_total = read.with_context(|| format!("cannot read {name}"))?;
-    finish(&run, &decoder, &name, read_total, written)
+    let packets = decoder.framer().stats().packets;
+    let report = run.report(&decoder, &name, read_total);
+    finish(&report, packets, &name, read_total, written)
 }
 
-/// Writes the summary of a file decoded in byte ranges, then the report.
-fn finish_summary(
-    run: Run,
-    decoder: &ScanDecoder,
+/// The `--summary` of a regular file decoded in byte ranges ([`summary_of_file`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileSummary {
+    /// What goes to stdout.
+    pub text: String,
+    /// The report line for stderr.
+    pub report: String,
+    /// Every damage report, in stream order (the first [`MAX_REPORTED`] were printed on
+    /// stderr as they were met).
+    pub damage: Vec<String>,
+    /// Packets framed.
+    pub packets: u64,
+    /// What the ranges did.
+    pub ranges: RangeReport,
+}
+
+/// `onesite decode rxp --summary` of `file`, a regular file of `len` bytes named `name`,
+/// decoded in the byte ranges of `plan` ([`crate::scan::ranges`]); `settings` gives the
+/// counting rules (`--require-pps`, week). `progress` gets the bytes decoded so far.
+fn summary_of_file(
+    file: &File,
+    len: u64,
     name: &str,
-    read_total: u64,
-    out: &mut impl Write,
-) -> anyhow::Result<ExitCode> {
-    let written = run.write_summary(decoder, out).and_then(|()| out.flush());
-    finish(&run, decoder, name, read_total, written)
+    config: ScanConfig,
+    settings: &Run,
+    plan: &RangePlan,
+    progress: impl Fn(u64) + Sync,
+) -> std::io::Result<FileSummary> {
+    let make = || SummaryRange {
+        run: settings.clone_settings(),
+        garbage_base: 0,
+        inconsistent_base: 0,
+    };
+    let (decoder, range, ranges) = decode_ranges(file, len, config, plan, make, progress)?;
+    let mut text = Vec::new();
+    range.run.write_summary(&decoder, &mut text)?;
+    Ok(FileSummary {
+        text: String::from_utf8_lossy(&text).into_owned(),
+        report: range.run.report(&decoder, name, ranges.bytes),
+        packets: decoder.framer().stats().packets,
+        damage: range.run.tally.damage,
+        ranges,
+    })
+}
+
+/// The `--summary` of `path` with one thread per range of `plan`, the labels meaning `label`:
+/// [`summary_of_file`] for tests and benchmarks.
+pub fn summary_of_path(
+    path: &std::path::Path,
+    label: TimeLabel,
+    plan: &RangePlan,
+) -> anyhow::Result<FileSummary> {
+    let file = File::open(path)?;
+    let len = file.metadata()?.len();
+    let settings = Run {
+        mode: Mode::Summary,
+        require_pps: false,
+        week_given: false,
+        tally: Tally::default(),
+        line: String::new(),
+        live: false,
+    };
+    let config = ScanConfig {
+        label,
+        ..ScanConfig::default()
+    };
+    let name = path.display().to_string();
+    Ok(summary_of_file(
+        &file,
+        len,
+        &name,
+        config,
+        &settings,
+        plan,
+        |_| {},
+    )?)
 }
 
 /// The end of a decoding: stdout's fate, the report on stderr, a file of no packet refused.
 fn finish(
-    run: &Run,
-    decoder: &ScanDecoder,
+    report: &str,
+    packets: u64,
     name: &str,
     read_total: u64,
     written: std::io::Result<()>,
@@ -202,8 +273,7 @@ fn finish(
         Err(e) if e.kind() == ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
         Err(e) => return Err(e).with_context(|| format!("while decoding {name}")),
     }
-    eprintln!("{}", run.report(decoder, name, read_total));
-    let packets = decoder.framer().stats().packets;
+    eprintln!("{report}");
     anyhow::ensure!(
         packets > 0,
         "{name} holds no RXP packet ({read_total} bytes read)"

@@ -63,16 +63,24 @@ pub struct RangePlan {
 
 impl RangePlan {
     /// One range per CPU of this machine (at most [`MAX_RANGES`]), 4 MiB reads, ranges of at
-    /// least 32 MiB.
+    /// least 16 MiB (a stream warms up on a few MiB: three pulses are 3-7 MiB of a VZ-400's
+    /// plain shots).
     pub fn for_this_machine() -> Self {
+        Self::with_threads(0)
+    }
+
+    /// [`RangePlan::for_this_machine`] with `threads` ranges (0: one per CPU; at most
+    /// [`MAX_RANGES`]).
+    pub fn with_threads(threads: usize) -> Self {
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let ranges = if threads == 0 { cpus } else { threads };
         Self {
-            ranges: cpus.clamp(1, MAX_RANGES),
+            ranges: ranges.clamp(1, MAX_RANGES),
             read_bytes: 4 << 20,
             prefix_bytes: 1 << 20,
             warmup_pulses: 3,
             max_warmup_bytes: 64 << 20,
-            min_range_bytes: 32 << 20,
+            min_range_bytes: 16 << 20,
         }
     }
 
