@@ -181,8 +181,8 @@ pub fn decode_ranges<S: RangeSink>(
                 tracing::debug!(from, cut = later.cut, ?differs, "a byte range did not join");
             }
             report.rejoined_at = Some(from);
-            let mut feeder = SliceFeeder::new();
-            end = reader.decode(&mut decoder, &mut feeder, &mut sink, from, len)?;
+            let (mut feeder, mut buf) = (SliceFeeder::new(), Vec::new());
+            end = reader.decode(&mut buf, &mut decoder, &mut feeder, &mut sink, from, len)?;
             decode_end(&mut decoder, &mut feeder, &mut sink);
             break;
         }
@@ -214,6 +214,7 @@ fn run_range<S: RangeSink>(
     make_sink: impl Fn() -> S,
 ) -> io::Result<Option<Range<S>>> {
     let next_start = starts.get(k + 1).copied().unwrap_or(reader.len);
+    let mut buf = Vec::new();
     let mut decoder = ScanDecoder::new(config);
     let mut feeder = SliceFeeder::new();
     let (cut, base) = if k == 0 {
@@ -221,7 +222,7 @@ fn run_range<S: RangeSink>(
     } else {
         let start = starts[k];
         let prefix = plan.prefix_bytes.min(start);
-        reader.read_quietly(&mut decoder, &mut feeder, 0, prefix)?;
+        reader.read_quietly(&mut buf, &mut decoder, &mut feeder, 0, prefix)?;
         decoder.resume_at(start);
         feeder = SliceFeeder::new();
         let pulses = |d: &ScanDecoder| {
@@ -237,7 +238,7 @@ fn run_range<S: RangeSink>(
                 return Ok(None);
             }
             let n = (limit - pos).min(reader.read_bytes as u64);
-            pos = reader.read_quietly(&mut decoder, &mut feeder, pos, pos + n)?;
+            pos = reader.read_quietly(&mut buf, &mut decoder, &mut feeder, pos, pos + n)?;
             if pulses(&decoder) - before >= plan.warmup_pulses {
                 if pos >= reader.len {
                     // Warm only at the end of the file: nothing is left for this range.
@@ -266,7 +267,7 @@ fn run_range<S: RangeSink>(
         }
         let n = (limit - pos).min(reader.read_bytes as u64);
         let to = pos + n;
-        pos = reader.decode(&mut decoder, &mut feeder, &mut sink, pos, to)?;
+        pos = reader.decode(&mut buf, &mut decoder, &mut feeder, &mut sink, pos, to)?;
         if pos < to {
             // The file ended early (shortened while read): that is its end.
             break (pos, true);
@@ -307,13 +308,14 @@ impl Reader<'_> {
     /// end of a file that is shorter now).
     fn decode<S: ScanSink>(
         &self,
+        buf: &mut Vec<u8>,
         decoder: &mut ScanDecoder,
         feeder: &mut SliceFeeder,
         sink: &mut S,
         from: u64,
         to: u64,
     ) -> io::Result<u64> {
-        self.each_piece(from, to, true, |piece| {
+        self.each_piece(buf, from, to, true, |piece| {
             feeder.feed(piece, |data| {
                 let mut pos = 0;
                 decoder.decode_slice(data, &mut pos, false, sink);
@@ -325,12 +327,13 @@ impl Reader<'_> {
     /// [`Reader::decode`] with no output and no progress (a prefix or a warm-up).
     fn read_quietly(
         &self,
+        buf: &mut Vec<u8>,
         decoder: &mut ScanDecoder,
         feeder: &mut SliceFeeder,
         from: u64,
         to: u64,
     ) -> io::Result<u64> {
-        self.each_piece(from, to, false, |piece| {
+        self.each_piece(buf, from, to, false, |piece| {
             feeder.feed(piece, |data| {
                 let mut pos = 0;
                 decoder.decode_slice(data, &mut pos, false, &mut Quiet);
@@ -339,14 +342,17 @@ impl Reader<'_> {
         })
     }
 
+    /// Reads `from..to` into `buf` a piece at a time (one buffer per thread, reused: a fresh
+    /// one per read would fault its pages in), handing each piece to `f`.
     fn each_piece(
         &self,
+        buf: &mut Vec<u8>,
         from: u64,
         to: u64,
         counted: bool,
         mut f: impl FnMut(&[u8]),
     ) -> io::Result<u64> {
-        let mut buf = vec![0u8; self.read_bytes];
+        buf.resize(self.read_bytes, 0);
         let mut pos = from;
         while pos < to {
             let want = (to - pos).min(self.read_bytes as u64) as usize;

@@ -688,10 +688,18 @@ impl MeasurementAssembler {
                 }
             }
         }
-        let Some(c) = self.cur.as_mut() else { return };
+        // Borrowed field by field, not copied: a copy of the shot just stored by `begin_shot`
+        // is a wide load of narrow stores, which the CPU cannot forward (a stall per echo).
+        let Self {
+            cur,
+            units,
+            stats,
+            events,
+            ..
+        } = self;
+        let Some(c) = cur.as_mut() else { return };
         c.dealt += 1;
-        let c = *c;
-        self.push_echo(&c, &e, c.dealt, c.shot.num_echoes, out);
+        push_echo(units, stats, events, c, &e, c.dealt, c.shot.num_echoes, out);
     }
 
     #[inline(always)]
@@ -725,36 +733,16 @@ impl MeasurementAssembler {
         count: u8,
         out: &mut O,
     ) {
-        let Some(u) = &self.units else {
-            self.stats.echoes_without_units += 1;
-            return;
-        };
-        // `units` 2/0 has no amplitude unit: amplitudes are then unknown (NaN), not guessed.
-        let amplitude_unit = u.amplitude_unit_db.unwrap_or(f32::NAN);
-        let echo = Echo {
-            systime: c.shot.systime,
-            systime_hr: c.hr,
-            internal_time_s: c.internal_time_s,
-            range_m: f64::from(e.range) * f64::from(u.range_unit_m),
-            amplitude_db: f32::from(e.ampl) * amplitude_unit,
-            reflectance_db: f32::from(e.refl) * amplitude_unit,
-            deviation: e.dev,
-            flags: e.flags,
-            return_number: number,
-            num_returns: count,
-            echo_type: EchoType::of(number, count),
-            line_angle_rad: c.shot.line_angle as f64 * TAU / f64::from(u.line_circle_count),
-            frame_angle_rad: c.shot.frame_angle as f64 * TAU / f64::from(u.frame_circle_count),
-            line_angle_raw: c.shot.line_angle,
-            frame_angle_raw: c.shot.frame_angle,
-            range_raw: e.range,
-            amplitude_raw: e.ampl,
-            reflectance_raw: e.refl,
-            shot_index: c.index,
-            shot_offset: c.offset,
-        };
-        self.stats.echoes += 1;
-        out.echo(&mut self.events, &echo);
+        push_echo(
+            &self.units,
+            &mut self.stats,
+            &mut self.events,
+            c,
+            e,
+            number,
+            count,
+            out,
+        );
     }
 
     fn plain_shot<O: EchoOut>(
@@ -831,6 +819,53 @@ impl MeasurementAssembler {
         self.cur = None;
         self.chain = None;
     }
+}
+
+/// One echo of shot `c` (`number` of `count`) in physical units, to `out` (`events`: the
+/// assembler's queue, for an output that queues it).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn push_echo<O: EchoOut>(
+    units: &Option<Units>,
+    stats: &mut AssemblerStats,
+    events: &mut VecDeque<Measurement>,
+    c: &CurrentShot,
+    e: &RawEcho,
+    number: u8,
+    count: u8,
+    out: &mut O,
+) {
+    let Some(u) = units else {
+        stats.echoes_without_units += 1;
+        return;
+    };
+
+    // `units` 2/0 has no amplitude unit: amplitudes are then unknown (NaN), not guessed.
+    let amplitude_unit = u.amplitude_unit_db.unwrap_or(f32::NAN);
+    let echo = Echo {
+        systime: c.shot.systime,
+        systime_hr: c.hr,
+        internal_time_s: c.internal_time_s,
+        range_m: f64::from(e.range) * f64::from(u.range_unit_m),
+        amplitude_db: f32::from(e.ampl) * amplitude_unit,
+        reflectance_db: f32::from(e.refl) * amplitude_unit,
+        deviation: e.dev,
+        flags: e.flags,
+        return_number: number,
+        num_returns: count,
+        echo_type: EchoType::of(number, count),
+        line_angle_rad: c.shot.line_angle as f64 * TAU / f64::from(u.line_circle_count),
+        frame_angle_rad: c.shot.frame_angle as f64 * TAU / f64::from(u.frame_circle_count),
+        line_angle_raw: c.shot.line_angle,
+        frame_angle_raw: c.shot.frame_angle,
+        range_raw: e.range,
+        amplitude_raw: e.ampl,
+        reflectance_raw: e.refl,
+        shot_index: c.index,
+        shot_offset: c.offset,
+    };
+    stats.echoes += 1;
+    out.echo(events, &echo);
 }
 
 /// Sign-extends the low `width` bits of `v`.
