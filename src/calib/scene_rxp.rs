@@ -349,7 +349,7 @@ pub fn read_scene_file(
         errors: 0,
     };
     let (decoded, digest) = std::thread::scope(|scope| {
-        let hashing = scope.spawn(|| hash_file(file, len, plan.read_bytes));
+        let hashing = scope.spawn(|| hash_file(file, len, HASH_READ_BYTES));
         let decoded = decode_ranges(file, len, scan, plan, make, progress);
         let digest = hashing
             .join()
@@ -366,6 +366,10 @@ pub fn read_scene_file(
         ranges: Some(report),
     })
 }
+
+/// Read size of [`hash_file`], bytes: small enough that the hash reads what was just copied
+/// from the cache nearest the core (measured: 4 MiB reads cost 2 GB/s of copying).
+const HASH_READ_BYTES: usize = 256 << 10;
 
 /// The [`StreamDigest`] of the first `len` bytes of `file` (positioned reads).
 fn hash_file(file: &std::fs::File, len: u64, read_bytes: usize) -> io::Result<StreamDigest> {

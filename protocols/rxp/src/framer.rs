@@ -277,6 +277,9 @@ pub struct RxpFramer {
     max_payload_len: usize,
     /// Stream offset of `buf[0]`.
     consumed: u64,
+    /// Whether the hunt for a marker has skipped bytes since the last packet (in earlier
+    /// calls: the bytes given now start past garbage, whatever the read sizes were).
+    past_garbage: bool,
     stats: FramerStats,
     /// Un-escaped payload of the last escaped packet handed out by the slice path.
     scratch: Vec<u8>,
@@ -298,6 +301,7 @@ impl RxpFramer {
             short_id_count: 0,
             max_payload_len: DEFAULT_MAX_PAYLOAD_LEN,
             consumed: 0,
+            past_garbage: false,
             stats: FramerStats::default(),
             scratch: Vec::new(),
         }
@@ -350,6 +354,7 @@ impl RxpFramer {
     /// offset from there. The id tables and the counters are kept.
     pub fn resume_at(&mut self, offset: u64) {
         self.state = State::Hunting { synced: false };
+        self.past_garbage = false;
         self.consumed = offset;
     }
 
@@ -644,12 +649,15 @@ impl RxpFramer {
                 State::Hunting { synced: false } => match self.find_plausible_marker(buf.bytes()) {
                     Hunt::Found(p) => {
                         self.skip_garbage(buf, p);
+                        self.past_garbage = false;
                         if !self.begin_packet(buf)? {
                             return Ok(None);
                         }
                     }
                     Hunt::NeedMore(p) => {
                         self.skip_garbage(buf, p);
+                        // The next call's bytes start past what was skipped.
+                        self.past_garbage |= p > 0;
                         return Ok(None);
                     }
                 },
@@ -734,7 +742,7 @@ impl RxpFramer {
                 if plausible {
                     // Past garbage, `xx FF FF FF FF id` is more likely a stray byte before a
                     // long marker than a short marker whose payload starts with 0xFF.
-                    if p > 0 && w[0] != MARKER_LONG_ID {
+                    if (p > 0 || self.past_garbage) && w[0] != MARKER_LONG_ID {
                         match buf.get(p + 4) {
                             None => return Hunt::NeedMore(p),
                             Some(0xFF) => match plausible_long_id(buf, p + 1) {

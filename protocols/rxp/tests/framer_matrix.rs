@@ -278,3 +278,23 @@ fn fixed_length_packet_does_not_wait_for_the_next_marker() {
     assert_eq!(p.id, PacketId::PPS_SYNC);
     assert!(framer.decode(&mut buf).unwrap().is_none());
 }
+
+/// Past garbage, a read that ends inside the hunt for a marker does not change what the hunt
+/// finds: the skipped bytes are remembered. Here `FE FF FF FF` (void) right after skipped bytes
+/// and before `FF FF FF FF` is a stray byte, not a void marker; it was taken for a void packet
+/// when the next read began at it (found by the `scan_ranges` fuzz target, reads of 1 byte).
+#[test]
+fn a_hunt_split_across_reads_finds_what_one_read_finds() {
+    let p = vec![header(), TestPacket::long(PacketId::LINE_STOP, vec![])];
+    let mut bytes = stream(true, &p);
+    bytes.extend_from_slice(&[
+        0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFE, 0xFF, 0xFF, 0xFF, 0xFF, 0x03, 0x00,
+    ]);
+    let whole = run_chunks([bytes.as_slice()]);
+    assert_eq!(whole.packets, expected(&p));
+    assert_eq!(whole.stats.garbage_bytes, 12);
+    for k in 0..=bytes.len() {
+        assert_eq!(run_split(&bytes, &[k]), whole, "split at {k}");
+    }
+    assert_eq!(run_chunks(bytes.chunks(1)), whole, "byte by byte");
+}
