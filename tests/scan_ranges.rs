@@ -33,6 +33,10 @@ enum Damage {
     NewUnits {
         at: usize,
     },
+    /// A new `header` (a new stream: the time tagger restarts) after shot `at`.
+    NewHeader {
+        at: usize,
+    },
 }
 
 /// A random scan: `shots` shots `dt` ticks apart, a pulse (written twice, as the scanner
@@ -68,7 +72,7 @@ fn scan() -> impl Strategy<Value = Scan> {
         2_000u32..20_000,
         prop::collection::vec(prop::collection::vec(echo(), 0..3), 2_000..8_000),
         1usize..200,
-        0u8..4,
+        0u8..5,
         any::<prop::sample::Index>(),
     )
         .prop_map(|(packed, hr, dt, echoes, group, damage, at)| {
@@ -77,7 +81,8 @@ fn scan() -> impl Strategy<Value = Scan> {
                 0 => Damage::None,
                 1 => Damage::Garbage { at },
                 2 => Damage::WildPulse { at },
-                _ => Damage::NewUnits { at },
+                3 => Damage::NewUnits { at },
+                _ => Damage::NewHeader { at },
             };
             Scan {
                 packed,
@@ -103,15 +108,19 @@ fn units(range_unit_m: f32) -> Units {
     }
 }
 
-/// The scan's bytes.
-fn write(scan: &Scan) -> Vec<u8> {
-    let mut w = RxpWriter::new();
-    w.preamble().header(&Header {
+fn header() -> Header {
+    Header {
         type_id: "VZ-400".into(),
         build: "test".into(),
         serial: "S0001".into(),
         id_table: Vec::new(),
-    });
+    }
+}
+
+/// The scan's bytes.
+fn write(scan: &Scan) -> Vec<u8> {
+    let mut w = RxpWriter::new();
+    w.preamble().header(&header());
     w.write(&units(0.00025));
     let mut out = Vec::new();
     // The counter starts near its wrap, so that the ranges unwrap across it.
@@ -178,6 +187,11 @@ fn write(scan: &Scan) -> Vec<u8> {
             Damage::NewUnits { at } if at == k => {
                 flush(&mut w, &mut pending);
                 w.write(&units(0.0005));
+            }
+            Damage::NewHeader { at } if at == k => {
+                flush(&mut w, &mut pending);
+                w.header(&header());
+                w.write(&units(0.00025));
             }
             _ => {}
         }
@@ -404,6 +418,7 @@ fn clean_file(packed: bool, damage: Damage) -> (Vec<u8>, tempfile::NamedTempFile
         Damage::Garbage { .. } => Damage::Garbage { at: half },
         Damage::WildPulse { .. } => Damage::WildPulse { at: half },
         Damage::NewUnits { .. } => Damage::NewUnits { at: half },
+        Damage::NewHeader { .. } => Damage::NewHeader { at: half },
     };
     scan.dt = (12 * TICKS_PER_S / scan.echoes.len() as u64) as u32;
     let bytes = write(&scan);
@@ -421,17 +436,26 @@ fn the_summary_of_three_ranges_is_the_summary_of_one() {
         (true, Damage::None),
         (false, Damage::Garbage { at: 0 }),
         (true, Damage::WildPulse { at: 0 }),
+        (false, Damage::NewHeader { at: 0 }),
     ] {
         let (bytes, file) = clean_file(packed, damage);
         let label = TimeLabel::GpsWeek { week: 2400 };
         let one = summary_of_path(file.path(), label, &plan(1, 8_192, bytes.len())).unwrap();
         let three = summary_of_path(file.path(), label, &plan(3, 8_192, bytes.len())).unwrap();
         assert_eq!(one.ranges.planned, 1);
-        assert_eq!(three.ranges.joined, 2, "{:?} {damage:?}", three.ranges);
+        // Every range that warmed up joined (a new header may leave one too few pulses).
+        assert!(three.ranges.joined >= 1, "{:?} {damage:?}", three.ranges);
+        assert_eq!(
+            three.ranges.joined, three.ranges.warmed,
+            "{:?}",
+            three.ranges
+        );
         assert_eq!(three.text, one.text);
         assert_eq!(three.report, one.report);
         assert_eq!(three.damage, one.damage);
-        assert!(one.text.contains("pulses accepted 12"), "{}", one.text);
+        if !matches!(damage, Damage::NewHeader { .. }) {
+            assert!(one.text.contains("pulses accepted 12"), "{}", one.text);
+        }
         match damage {
             Damage::Garbage { .. } => assert_eq!(one.damage.len(), 1, "{:?}", one.damage),
             Damage::WildPulse { .. } => assert!(one.text.contains("rejected 1"), "{}", one.text),

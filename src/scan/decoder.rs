@@ -162,6 +162,8 @@ pub struct ScanDecoder {
     fused: bool,
     /// The framer's garbage count at the latest [`ScanSink::after_packet`] call.
     garbage_reported: u64,
+    /// `header` packets that restarted the time tagger (its counters count from the latest).
+    tagger_resets: u64,
 }
 
 impl ScanDecoder {
@@ -182,6 +184,7 @@ impl ScanDecoder {
             finished: false,
             fused: true,
             garbage_reported: 0,
+            tagger_resets: 0,
         }
     }
 
@@ -205,6 +208,12 @@ impl ScanDecoder {
     /// The time tagger (clock model stats, drift).
     pub fn tagger(&self) -> &TimeTagger {
         &self.tagger
+    }
+
+    /// How many `header` packets restarted the time tagger (a new stream: its clock
+    /// statistics count from the latest one).
+    pub fn tagger_resets(&self) -> u64 {
+        self.tagger_resets
     }
 
     /// The beam model in use (polar until a `device_geometry` packet arrives).
@@ -303,8 +312,16 @@ impl ScanDecoder {
         self.counts = counts;
         self.framer
             .join_stats(earlier.framer.stats(), base.framer.stats());
-        self.tagger.join_stats(&earlier.tagger, &base.tagger);
         let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        // A header after `base` restarted the tagger: its counters are this range's own.
+        if self.tagger_resets == base.tagger_resets {
+            self.tagger.join_stats(&earlier.tagger, &base.tagger);
+        }
+        self.tagger_resets = since(
+            self.tagger_resets,
+            base.tagger_resets,
+            earlier.tagger_resets,
+        );
         self.decode_errors = since(
             self.decode_errors,
             base.decode_errors,
@@ -568,6 +585,7 @@ impl ScanDecoder {
                     }
                     Packet::Header(_) => {
                         // A new stream: new counter epoch, new clock.
+                        self.tagger_resets += 1;
                         self.tagger = TimeTagger::new(
                             self.config.clock,
                             self.tagger.time_unit_s(),

@@ -225,11 +225,16 @@ fn run_range<S: RangeSink>(
         reader.read_quietly(&mut buf, &mut decoder, &mut feeder, 0, prefix)?;
         decoder.resume_at(start);
         feeder = SliceFeeder::new();
+        // Pulses taken since the jump (a `header` restarts the count with the tagger).
         let pulses = |d: &ScanDecoder| {
             let c = d.tagger().clock().stats();
-            c.accepted + c.reanchored
+            (d.tagger_resets(), c.accepted + c.reanchored)
         };
         let before = pulses(&decoder);
+        let taken = |d: &ScanDecoder| match pulses(d) {
+            (resets, n) if resets == before.0 => n - before.1,
+            (_, n) => n,
+        };
         let limit = start.saturating_add(plan.max_warmup_bytes).min(next_start);
         let mut pos = start;
         loop {
@@ -239,7 +244,7 @@ fn run_range<S: RangeSink>(
             }
             let n = (limit - pos).min(reader.read_bytes as u64);
             pos = reader.read_quietly(&mut buf, &mut decoder, &mut feeder, pos, pos + n)?;
-            if pulses(&decoder) - before >= plan.warmup_pulses {
+            if taken(&decoder) >= plan.warmup_pulses {
                 if pos >= reader.len {
                     // Warm only at the end of the file: nothing is left for this range.
                     cuts.set(k, Cut::GivenUp);
