@@ -260,8 +260,10 @@ impl ScanSink for Seen {
 
 impl RangeSink for Seen {
     fn begin(&mut self, d: &ScanDecoder) {
+        // What the sink has seen: the garbage reported so far, not what the framer skipped
+        // since (a hunt cut short by the read's end, reported after the next packet).
         self.last = (
-            d.framer().stats().garbage_bytes,
+            d.garbage_reported(),
             d.assembler().stats().inconsistencies(),
         );
     }
@@ -499,5 +501,89 @@ fn a_scene_read_in_three_ranges_is_the_scene_read_by_one() {
         if cap == 100 {
             assert!(one.scene.stats.echoes_over_cap > 0);
         }
+    }
+}
+
+/// Where a garbage run is cut by a warm-up's last read: after the shot packet that follows
+/// each `pps_sync` of `bytes` (a plain shot packet has a fixed length, so it ends without the
+/// next marker, and it releases the pulse held behind the shot before it): stream offsets.
+fn after_the_shot_after_each_pulse(bytes: &[u8]) -> Vec<usize> {
+    let mut framer = onesite_rxp::RxpFramer::new();
+    let mut pos = 0;
+    let mut out = Vec::new();
+    let mut after_pulse = false;
+    while let Ok(Some(p)) = framer.decode_slice(bytes, &mut pos) {
+        if p.id == onesite_rxp::PacketId::PPS_SYNC {
+            after_pulse = true;
+        } else if after_pulse
+            && (p.id == onesite_rxp::PacketId::LASER_SHOT_2ANGLES
+                || p.id == onesite_rxp::PacketId::LASER_SHOT_2ANGLES_HR)
+        {
+            out.push(pos);
+            after_pulse = false;
+        }
+    }
+    out
+}
+
+/// Garbage longer than a read, right after a pulse of a later range's warm-up (after the
+/// shot that releases it): the warm-up's last read ends inside it, so the cut falls in a hunt for a marker. The earlier range stops
+/// there without reporting what it skipped; the later one reports all of it, as one decoder
+/// does (it reported only what it skipped past the cut; found by review).
+#[test]
+fn garbage_across_a_cut_is_reported_whole() {
+    const GARBAGE: usize = 9_001;
+    use onesite::cli::decode_rxp::summary_of_path;
+    let label = TimeLabel::GpsWeek { week: 2400 };
+    let (clean, _) = clean_file(false, Damage::None);
+    let pulses: Vec<usize> = after_the_shot_after_each_pulse(&clean)
+        .into_iter()
+        .filter(|&at| at > clean.len() / 2)
+        .take(6)
+        .collect();
+    assert_eq!(pulses.len(), 6);
+    let mut straddled = 0;
+    for at in pulses {
+        let mut bytes = clean[..at].to_vec();
+        // Longer than a read (reads are at least 4 KiB).
+        bytes.extend(std::iter::repeat_n(0x11u8, GARBAGE));
+        bytes.extend_from_slice(&clean[at..]);
+        let file = file_of(&bytes);
+        let one = summary_of_path(file.path(), label, &plan(1, 4_096, bytes.len())).unwrap();
+        let two = summary_of_path(file.path(), label, &plan(2, 4_096, bytes.len())).unwrap();
+        assert_eq!(two.ranges.joined, 1, "{:?}", two.ranges);
+        let garbage = at as u64..(at + GARBAGE) as u64;
+        straddled += usize::from(garbage.contains(&two.ranges.cuts[0]));
+        assert_eq!(one.damage.len(), 1, "{:?}", one.damage);
+        assert_eq!(two.damage, one.damage, "garbage after byte {at}");
+        assert_eq!((two.text, two.report), (one.text, one.report));
+    }
+    assert!(straddled > 0, "no cut inside the garbage");
+}
+
+/// A file shorter than the length given (shortened after it was measured) and one longer
+/// (still being written): the ranges end where the file ends, as one decoder does, and do not
+/// wait for bytes that will not come (a warm-up that met the end spun for ever; found by
+/// review).
+#[test]
+fn a_file_that_changed_length_is_decoded_to_its_end() {
+    let (bytes, file) = clean_file(true, Damage::None);
+    let (want, want_stats) = serial(&bytes);
+    for len in [bytes.len() as u64 * 2, bytes.len() as u64 / 2] {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let path = file.path().to_path_buf();
+        std::thread::spawn(move || {
+            let f = std::fs::File::open(path).unwrap();
+            let plan = plan(3, 8_192, len as usize);
+            let r = decode_ranges(&f, len, config(), &plan, Seen::default, |_| {});
+            let _ = tx.send(r.map(|(d, seen, report)| (stats(&d), seen, report)));
+        });
+        let (got_stats, got, report) = rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("decode_ranges returns")
+            .unwrap();
+        assert_eq!(report.bytes, bytes.len() as u64, "length given {len}");
+        assert_eq!(got_stats, want_stats, "length given {len}");
+        assert!(got.items == want.items && got.damage == want.damage);
     }
 }

@@ -72,7 +72,7 @@ impl ScanSink for Seen {
 
 impl RangeSink for Seen {
     fn begin(&mut self, d: &ScanDecoder) {
-        self.last = Self::now(d);
+        self.last = (d.garbage_reported(), d.assembler().stats().inconsistencies());
     }
     fn append(&mut self, later: Self) {
         self.items.extend(later.items);

@@ -349,7 +349,7 @@ pub fn read_scene_file(
         errors: 0,
     };
     let (decoded, digest) = std::thread::scope(|scope| {
-        let hashing = scope.spawn(|| hash_file(file, len, HASH_READ_BYTES));
+        let hashing = scope.spawn(|| hash_file(file, HASH_READ_BYTES));
         let decoded = decode_ranges(file, len, scan, plan, make, progress);
         let digest = hashing
             .join()
@@ -371,15 +371,14 @@ pub fn read_scene_file(
 /// from the cache nearest the core (measured: 4 MiB reads cost 2 GB/s of copying).
 const HASH_READ_BYTES: usize = 256 << 10;
 
-/// The [`StreamDigest`] of the first `len` bytes of `file` (positioned reads).
-fn hash_file(file: &std::fs::File, len: u64, read_bytes: usize) -> io::Result<StreamDigest> {
+/// The [`StreamDigest`] of `file`, to its end as the decoding goes (positioned reads).
+fn hash_file(file: &std::fs::File, read_bytes: usize) -> io::Result<StreamDigest> {
     use std::os::unix::fs::FileExt;
     let mut hasher = StreamHasher::new();
     let mut buf = vec![0u8; read_bytes.max(4096)];
     let mut pos = 0u64;
-    while pos < len {
-        let want = (len - pos).min(buf.len() as u64) as usize;
-        let n = match file.read_at(&mut buf[..want], pos) {
+    loop {
+        let n = match file.read_at(&mut buf, pos) {
             Ok(0) => break,
             Ok(n) => n,
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,

@@ -373,7 +373,7 @@ impl ScanSink for SummaryRange {
 impl RangeSink for SummaryRange {
     fn begin(&mut self, decoder: &ScanDecoder) {
         self.run.live = false;
-        self.garbage_base = decoder.framer().stats().garbage_bytes;
+        self.garbage_base = decoder.garbage_reported();
         self.inconsistent_base = decoder.assembler().stats().inconsistencies();
         self.run.tally.garbage_seen = self.garbage_base;
         self.run.tally.inconsistent_seen = self.inconsistent_base;

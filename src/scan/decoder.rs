@@ -210,6 +210,13 @@ impl ScanDecoder {
         &self.tagger
     }
 
+    /// The framer's garbage count as last handed to [`ScanSink::after_packet`]: what a sink
+    /// reporting the garbage's growth has seen (the framer may have skipped more since, in a
+    /// hunt that a read's end cut short).
+    pub fn garbage_reported(&self) -> u64 {
+        self.garbage_reported
+    }
+
     /// How many `header` packets restarted the time tagger (a new stream: its clock
     /// statistics count from the latest one).
     pub fn tagger_resets(&self) -> u64 {

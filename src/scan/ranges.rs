@@ -104,12 +104,16 @@ pub struct RangeReport {
     /// Byte offset from which one decoder decoded the rest of the file, a range there not
     /// having joined.
     pub rejoined_at: Option<u64>,
-    /// Bytes of the file decoded (its length, or less when it was shortened while read).
+    /// Bytes of the file decoded (its length when it was opened, or less or more when it
+    /// changed while read).
     pub bytes: u64,
+    /// Where the later ranges that warmed up began, byte offsets.
+    pub cuts: Vec<u64>,
 }
 
-/// Decodes the `len` bytes of `file` (read with positioned reads, so `file`'s own offset is
-/// not used) in the ranges of `plan`, each into a sink made by `make_sink`; `progress` gets the
+/// Decodes `file`, `len` bytes long when opened (read with positioned reads, so `file`'s own
+/// offset is not used; the last range reads on to the end, should the file have grown), in
+/// the ranges of `plan`, each into a sink made by `make_sink`; `progress` gets the
 /// bytes decoded so far (all ranges). Returns the decoder, with the statistics of the whole
 /// file, and the joined sink. A read error ends it.
 pub fn decode_ranges<S: RangeSink>(
@@ -162,6 +166,7 @@ pub fn decode_ranges<S: RangeSink>(
     };
     let (mut decoder, mut sink, mut end) = (first.decoder, first.sink, first.end);
     report.warmed = ranges.len();
+    report.cuts = ranges.as_slice().iter().map(|r| r.cut).collect();
     for later in ranges {
         let Some(base) = later.base else { continue };
         let fits = end == later.cut
@@ -182,7 +187,14 @@ pub fn decode_ranges<S: RangeSink>(
             }
             report.rejoined_at = Some(from);
             let (mut feeder, mut buf) = (SliceFeeder::new(), Vec::new());
-            end = reader.decode(&mut buf, &mut decoder, &mut feeder, &mut sink, from, len)?;
+            end = reader.decode(
+                &mut buf,
+                &mut decoder,
+                &mut feeder,
+                &mut sink,
+                from,
+                u64::MAX,
+            )?;
             decode_end(&mut decoder, &mut feeder, &mut sink);
             break;
         }
@@ -243,7 +255,13 @@ fn run_range<S: RangeSink>(
                 return Ok(None);
             }
             let n = (limit - pos).min(reader.read_bytes as u64);
-            pos = reader.read_quietly(&mut buf, &mut decoder, &mut feeder, pos, pos + n)?;
+            let to = pos + n;
+            pos = reader.read_quietly(&mut buf, &mut decoder, &mut feeder, pos, to)?;
+            if pos < to {
+                // The file is shorter now: the range before reads to its end.
+                cuts.set(k, Cut::GivenUp);
+                return Ok(None);
+            }
             if taken(&decoder) >= plan.warmup_pulses {
                 if pos >= reader.len {
                     // Warm only at the end of the file: nothing is left for this range.
@@ -267,8 +285,21 @@ fn run_range<S: RangeSink>(
             None if pos < next_start => (next_start, false),
             None => (cuts.wait_end(k, reader.len), true),
         };
+        if last && limit >= reader.len {
+            // The last range reads on to the file's end, as one decoder does (a file being
+            // written is longer now).
+            let end = reader.decode(
+                &mut buf,
+                &mut decoder,
+                &mut feeder,
+                &mut sink,
+                pos,
+                u64::MAX,
+            )?;
+            break (end, true);
+        }
         if last && pos >= limit {
-            break (limit, limit >= reader.len);
+            break (limit, false);
         }
         let n = (limit - pos).min(reader.read_bytes as u64);
         let to = pos + n;
