@@ -210,6 +210,8 @@ struct Seen {
     /// (garbage growth, inconsistency growth, stream offset) after packets.
     damage: Vec<(u64, u64, u64)>,
     last: (u64, u64),
+    /// The decoder's counts where a later range began.
+    base: (u64, u64),
 }
 
 impl ScanSink for Seen {
@@ -266,12 +268,18 @@ impl RangeSink for Seen {
             d.garbage_reported(),
             d.assembler().stats().inconsistencies(),
         );
+        self.base = self.last;
     }
 
     fn append(&mut self, later: Self) {
         self.items.extend(later.items);
         self.errors.extend(later.errors);
         self.damage.extend(later.damage);
+        // The joined decoder counts `earlier + (later - later's base)`: so does the sink.
+        self.last = (
+            self.last.0 + later.last.0 - later.base.0,
+            self.last.1 + later.last.1 - later.base.1,
+        );
     }
 }
 
