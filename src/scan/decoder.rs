@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 
 use bytes::{Bytes, BytesMut};
+use onesite_rxp::framer::joined_count;
 use onesite_rxp::packet::PpsSync;
 use onesite_rxp::{
     decode_hot, Echo, HotRun, HotSink, Measurement, MeasurementAssembler, Packet, PacketId,
@@ -319,7 +320,7 @@ impl ScanDecoder {
         self.counts = counts;
         self.framer
             .join_stats(earlier.framer.stats(), base.framer.stats());
-        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        let since = |now: u64, then: u64, before: u64| joined_count(before, now, then);
         // A header after `base` restarted the tagger: its counters are this range's own.
         if self.tagger_resets == base.tagger_resets {
             self.tagger.join_stats(&earlier.tagger, &base.tagger);

@@ -351,13 +351,7 @@ impl Reader<'_> {
         from: u64,
         to: u64,
     ) -> io::Result<u64> {
-        self.each_piece(buf, from, to, true, |piece| {
-            feeder.feed(piece, |data| {
-                let mut pos = 0;
-                decoder.decode_slice(data, &mut pos, false, sink);
-                pos
-            });
-        })
+        self.decode_counted(buf, decoder, feeder, sink, from, to, true)
     }
 
     /// [`Reader::decode`] with no output and no progress (a prefix or a warm-up).
@@ -369,10 +363,24 @@ impl Reader<'_> {
         from: u64,
         to: u64,
     ) -> io::Result<u64> {
-        self.each_piece(buf, from, to, false, |piece| {
+        self.decode_counted(buf, decoder, feeder, &mut Quiet, from, to, false)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn decode_counted<S: ScanSink>(
+        &self,
+        buf: &mut Vec<u8>,
+        decoder: &mut ScanDecoder,
+        feeder: &mut SliceFeeder,
+        sink: &mut S,
+        from: u64,
+        to: u64,
+        counted: bool,
+    ) -> io::Result<u64> {
+        self.each_piece(buf, from, to, counted, |piece| {
             feeder.feed(piece, |data| {
                 let mut pos = 0;
-                decoder.decode_slice(data, &mut pos, false, &mut Quiet);
+                decoder.decode_slice(data, &mut pos, false, sink);
                 pos
             });
         })

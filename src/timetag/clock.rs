@@ -15,6 +15,7 @@
 //! to [`ClockConfig::holdover_s`], then no time at all.
 
 use onesite_core::time::MAX_CARRY_NS;
+use onesite_rxp::framer::joined_count;
 
 use crate::timetag::counter::{Ticks, FINE_PER_TICK};
 
@@ -245,7 +246,7 @@ impl ClockModel {
             out_of_range,
             bad_time_units,
         } = self.stats;
-        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        let since = |now: u64, then: u64, before: u64| joined_count(before, now, then);
         self.stats = ClockStats {
             pulses: since(pulses, base.pulses, earlier.pulses),
             duplicates: since(duplicates, base.duplicates, earlier.duplicates),

@@ -205,7 +205,8 @@ impl AssemblerStats {
             unknown,
             unknown_other,
         } = later;
-        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        let since =
+            |now: u64, then: u64, before: u64| crate::framer::joined_count(before, now, then);
         let mut joined_unknown = earlier.unknown.clone();
         if *unknown_other != base.unknown_other {
             return None;

@@ -184,6 +184,13 @@ pub struct FramerStats {
     pub skipped_bytes: u64,
 }
 
+/// A counter of a stream decoded in two ranges: `earlier`'s count, plus what the later
+/// range's decoder counted (`now`) since it began its range (`then`).
+#[inline]
+pub fn joined_count(earlier: u64, now: u64, then: u64) -> u64 {
+    earlier + now.saturating_sub(then)
+}
+
 impl FramerStats {
     /// `earlier + (later - base)`: the counters of a stream decoded in two ranges, `later`
     /// having counted `base` before its own range began. `preamble` is the earlier range's.
@@ -203,7 +210,7 @@ impl FramerStats {
             packet_bytes,
             skipped_bytes,
         } = later;
-        let since = |now: u64, then: u64, before: u64| before + now.saturating_sub(then);
+        let since = |now: u64, then: u64, before: u64| joined_count(before, now, then);
         Self {
             packets: since(*packets, base.packets, earlier.packets),
             preamble: earlier.preamble,
