@@ -514,6 +514,11 @@ impl RxpFramer {
     /// defined short id): its id's entry and the header length, bytes.
     #[inline]
     fn marker_at_front(&mut self, b: &[u8]) -> Option<(ShortEntry, usize)> {
+        // Right after skipped bytes the hunt reads `xx FF FF FF FF id` as a stray byte before a
+        // long marker, not as the short marker `xx` (`find_plausible_marker`): its call.
+        if self.past_garbage {
+            return None;
+        }
         // A marker word is the bytes `xx FF FF FF`.
         let [m0, m1, m2, m3, i0, i1, i2, i3, ..] = *b else {
             return None;

@@ -298,3 +298,30 @@ fn a_hunt_split_across_reads_finds_what_one_read_finds() {
     }
     assert_eq!(run_chunks(bytes.chunks(1)), whole, "byte by byte");
 }
+
+/// The same when the read ends on the stray byte itself: the next read starts with
+/// `xx FF FF FF FF id`, which the one-step path at the front of a read took for the short
+/// marker `xx` of a fixed-length packet (found by the `scan_ranges` fuzz target: a `units`
+/// packet after garbage lost, a shot made of its bytes).
+#[test]
+fn a_stray_byte_before_a_long_marker_after_garbage_is_skipped_at_any_split() {
+    // A header whose short id 1 is `laser_shot_2angles_hr` 67/0, a fixed-length packet.
+    let mut table = header();
+    table.payload.truncate(12);
+    table.payload.push(0x0043_0000);
+    let p = vec![
+        table,
+        TestPacket::long(PacketId::LINE_STOP, vec![]),
+        TestPacket::long(UNKNOWN, vec![7, 8, 9, 10, 11]),
+    ];
+    let mut bytes = stream(true, &p[..2]);
+    // Garbage, then a stray byte that is a defined short id (1), then the long marker.
+    bytes.extend_from_slice(&[0xE3, 0xE3, 0xE3, 0xE3, 0xE3, 0x01]);
+    bytes.extend(stream(false, &p[2..]));
+    let whole = run_chunks([bytes.as_slice()]);
+    assert_eq!(whole.packets, expected(&p));
+    assert_eq!(whole.stats.garbage_bytes, 6);
+    for k in 0..=bytes.len() {
+        assert_eq!(run_split(&bytes, &[k]), whole, "split at {k}");
+    }
+}
