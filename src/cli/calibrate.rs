@@ -69,7 +69,8 @@ pub struct CalibrateArgs {
     pub max_points: usize,
     /// Threads that decode each `--scene` at once, each its own byte range, with the result of
     /// one decoder (0: one per CPU; 1: one decoder). While a scene is read, each range keeps
-    /// up to `--max-points` echoes.
+    /// up to `--max-points` echoes. A `--session` replay reads its recordings with one
+    /// decoder.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub threads: usize,
     /// Creation time written into the file (RFC 3339; default: now).
