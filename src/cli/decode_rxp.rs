@@ -380,18 +380,30 @@ impl RangeSink for SummaryRange {
     }
 
     fn append(&mut self, later: Self) {
-        let (t, l) = (&mut self.run.tally, later.run.tally);
-        t.echoes += l.echoes;
-        t.emitted += l.emitted;
-        for (a, b) in t.by_lock.iter_mut().zip(l.by_lock) {
+        // Destructured whole, so that a new count cannot be left out of the join.
+        let Tally {
+            echoes,
+            emitted,
+            by_lock,
+            pps_records,
+            last_utc,
+            errors,
+            garbage_seen,
+            inconsistent_seen,
+            damage,
+        } = later.run.tally;
+        let t = &mut self.run.tally;
+        t.echoes += echoes;
+        t.emitted += emitted;
+        for (a, b) in t.by_lock.iter_mut().zip(by_lock) {
             *a += b;
         }
-        t.pps_records += l.pps_records;
-        t.last_utc = l.last_utc.or(t.last_utc);
-        t.errors += l.errors;
-        t.garbage_seen += l.garbage_seen - later.garbage_base;
-        t.inconsistent_seen += l.inconsistent_seen - later.inconsistent_base;
-        for text in l.damage {
+        t.pps_records += pps_records;
+        t.last_utc = last_utc.or(t.last_utc);
+        t.errors += errors;
+        t.garbage_seen += garbage_seen - later.garbage_base;
+        t.inconsistent_seen += inconsistent_seen - later.inconsistent_base;
+        for text in damage {
             self.run.damage(text);
         }
     }

@@ -250,8 +250,9 @@ fn run_range<S: RangeSink>(
         let limit = start.saturating_add(plan.max_warmup_bytes).min(next_start);
         let mut pos = start;
         loop {
+            // Each `return Ok(None)` gives the range up (`GiveUpOnExit`): the range before
+            // decodes its bytes.
             if pos >= limit {
-                cuts.set(k, Cut::GivenUp);
                 return Ok(None);
             }
             let n = (limit - pos).min(reader.read_bytes as u64);
@@ -259,13 +260,11 @@ fn run_range<S: RangeSink>(
             pos = reader.read_quietly(&mut buf, &mut decoder, &mut feeder, pos, to)?;
             if pos < to {
                 // The file is shorter now: the range before reads to its end.
-                cuts.set(k, Cut::GivenUp);
                 return Ok(None);
             }
             if taken(&decoder) >= plan.warmup_pulses {
                 if pos >= reader.len {
                     // Warm only at the end of the file: nothing is left for this range.
-                    cuts.set(k, Cut::GivenUp);
                     return Ok(None);
                 }
                 break;
